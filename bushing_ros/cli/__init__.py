@@ -1,0 +1,79 @@
+"""`bushing`: the offline command-line tool (simulate, replay, calibrate, validate, diagnose, ...).
+
+Each subcommand is a module in this package with `HELP`, `add_arguments(parser)` and
+`run(args) -> dict`; `run` prints its human output and returns the JSON summary. This shell turns
+BadInput into one stderr line and exit 2, prints the summary as the last stdout line with --json,
+and exits 1 only for a bug.
+"""
+
+import argparse
+import importlib
+import json
+import sys
+
+from ..errors import BadInput
+
+# Subcommand name -> module; a module that does not exist yet is left out of the tool.
+SUBCOMMANDS = ("simulate", "replay", "calibrate", "validate", "diagnose", "dynamic", "report",
+               "demo")
+
+
+def _modules():
+    mods = {}
+    for name in SUBCOMMANDS:
+        try:
+            mods[name] = importlib.import_module(f"{__name__}.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise
+    return mods
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(
+        prog="bushing", description="Offline tools of bushing_ros: the virtual bushing and rig.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name, mod in _modules().items():
+        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
+        p.add_argument("--json", action="store_true",
+                       help="print one JSON object on stdout as the last output")
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        summary = args._run(args)
+    except BadInput as exc:
+        print(f"bushing {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"bushing {args.command}: interrupted", file=sys.stderr)
+        return 130
+    if args.json:
+        sys.stdout.flush()
+        print(json.dumps(summary if summary is not None else {}, default=_jsonable))
+    return 0
+
+
+def _jsonable(x):
+    try:
+        import numpy as np
+
+        if isinstance(x, np.generic):
+            return x.item()
+        if isinstance(x, np.ndarray):
+            return x.tolist()
+    except ImportError:
+        pass
+    return str(x)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,288 @@
+"""The Pipkin-Rogers bushing model (paper Eq. 2, 13, 16, 18, 19) and its exact recursive update.
+
+    F(t) = sum_n [ g_n_inf f_n(d(t)) + sum_k g_nk h_nk(t) ],
+    h_nk(t) = int_0^t exp(-(t-s)/tau_nk) d/ds f_n(d(s)) ds,
+
+which is Eq. 18 with R(d, t) = sum_n f_n(d) (g_n_inf + sum_k g_nk exp(-t/tau_nk)) and R(0, t) = 0.
+Each h_nk is a state variable; over a step with linear displacement
+
+    h(t + dt) = exp(-dt/tau) h(t) + I(d0, d1, dt/tau)      (I exact: see basis.py).
+
+So the model is exact for piecewise-linear displacement at any step size, and with a constant
+step each mode is a first-order linear filter of its increments (`scipy.signal.lfilter`).
+Units inside: metres, newtons, seconds.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.signal import lfilter
+
+from .basis import PAPER_BASIS, get_basis
+from .exact_kernels import decay
+
+
+@dataclass(frozen=True)
+class PronySeries:
+    """G(t) = g_inf + sum_k g_k exp(-t / tau_k)  (N per unit of the basis function, SI)."""
+
+    g_inf: float
+    g: tuple = ()
+    tau: tuple = ()
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        out = self.g_inf + 0.0 * t
+        for gk, tk in zip(self.g, self.tau):
+            out = out + gk * np.exp(-t / tk)
+        return out
+
+    @property
+    def instantaneous(self) -> float:
+        return self.g_inf + sum(self.g)
+
+
+@dataclass(frozen=True)
+class ViscoelasticTerm:
+    """One basis function f_n with its relaxation function G_n."""
+
+    basis_name: str
+    relaxation: PronySeries
+
+    @property
+    def basis(self):
+        return get_basis(self.basis_name)
+
+
+@dataclass(frozen=True)
+class BushingModel:
+    """A bushing model: the separable viscoelastic terms plus optional extensions (issue 5)."""
+
+    terms: tuple
+    calibrated_range_m: float = 8e-3
+    extensions: dict = field(default_factory=dict)
+
+    def relaxation_function(self, d, t):
+        """R(d, t) = sum_n f_n(d) G_n(t): force at t after a step of size d at 0 (N)."""
+        d = np.asarray(d, dtype=float)
+        out = 0.0 * d * np.asarray(t, dtype=float)
+        for term in self.terms:
+            out = out + term.basis.value(d) * term.relaxation(t)
+        return out
+
+    def equilibrium_force(self, d):
+        """Fully relaxed force sum_n g_n_inf f_n(d) (N)."""
+        d = np.asarray(d, dtype=float)
+        out = 0.0 * d
+        for term in self.terms:
+            out = out + term.relaxation.g_inf * term.basis.value(d)
+        return out
+
+    @property
+    def n_modes(self) -> int:
+        return sum(len(t.relaxation.tau) for t in self.terms)
+
+
+def paper_model(c1=(1.6222, 0.0586, 0.1860), tau1=(33.9885, 2.8163),
+                c3=(2.0179, 0.1994, 0.2814), tau3=(38.3531, 1.4039)) -> BushingModel:
+    """The paper's Table 2 model, converted from its mm/N units to SI."""
+    s1, s3 = get_basis("d").unit_scale(1000.0), get_basis("d3").unit_scale(1000.0)
+    return BushingModel(terms=(
+        ViscoelasticTerm("d", PronySeries(c1[0] * s1, tuple(c * s1 for c in c1[1:]), tuple(tau1))),
+        ViscoelasticTerm("d3", PronySeries(c3[0] * s3, tuple(c * s3 for c in c3[1:]),
+                                           tuple(tau3))),
+    ))
+
+
+assert PAPER_BASIS == ("d", "d3")
+
+
+class _ModeCoefficients:
+    """Cache of exp(-dt/tau) and the increment weights of every mode, keyed by dt.
+
+    Stamps i/fs in floating point give a handful of distinct steps, so a small cache makes the
+    per-sample path pure float arithmetic; it is bounded so that random steps cannot grow it.
+    """
+
+    MAX_ENTRIES = 256
+
+    def __init__(self, model: BushingModel):
+        self._model = model
+        self._cache = {}
+
+    def get(self, dt: float):
+        hit = self._cache.get(dt)
+        if hit is None:
+            if len(self._cache) >= self.MAX_ENTRIES:
+                self._cache.clear()
+            hit = self._cache[dt] = _coefficients(self._model, dt)
+        return hit
+
+
+def _coefficients(model: BushingModel, dt):
+    """exp(-dt/tau) and increment weights for each mode, as floats (dt scalar) or arrays."""
+    scalar = np.ndim(dt) == 0
+    decays, weights = [], []
+    for term in model.terms:
+        tdec, tw = [], []
+        for tau in term.relaxation.tau:
+            x = np.asarray(dt, dtype=float) / tau
+            a = decay(x)
+            w = term.basis.increment_coefficients(x)
+            if scalar:
+                a = float(a)
+                w = [float(c) for c in w]
+            tdec.append(a)
+            tw.append(w)
+        decays.append(tdec)
+        weights.append(tw)
+    return decays, weights
+
+
+def _output(model: BushingModel, d, states):
+    """Force from displacement and hereditary states; one expression for floats and arrays."""
+    f_total = 0.0 * d
+    for term, hs in zip(model.terms, states):
+        f_total = f_total + term.relaxation.g_inf * term.basis.value(d)
+        for gk, h in zip(term.relaxation.g, hs):
+            f_total = f_total + gk * h
+    return f_total
+
+
+class BushingState:
+    """The recursive integrator: a specimen with a memory.
+
+    `step(t, d)` takes one sample (time in s, displacement in m) and returns the force in N.
+    The first sample after `reset()` starts the history: the specimen is taken to have been at
+    rest at d = 0 before it (R(0, t) = 0), so a non-zero first sample is a step from zero.
+    `step_dt(dt, d)` is the same with the time step given directly (the node uses it with
+    dt from integer nanosecond stamps, which keeps full precision at large absolute times).
+    """
+
+    def __init__(self, model: BushingModel):
+        self.model = model
+        self._coeffs = _ModeCoefficients(model)
+        self.reset()
+
+    def reset(self):
+        self.t = None
+        self.d = 0.0
+        self.h = [[0.0] * len(term.relaxation.tau) for term in self.model.terms]
+
+    @property
+    def started(self) -> bool:
+        return self.t is not None
+
+    def step(self, t: float, d: float) -> float:
+        if self.t is None:
+            self.t = float(t)
+            return self._first(float(d))
+        dt = float(t) - self.t
+        if not dt > 0.0:
+            raise ValueError(f"time must increase: t={t!r} after {self.t!r}")
+        self.t = float(t)
+        return self._advance(dt, float(d))
+
+    def step_dt(self, dt: float, d: float) -> float:
+        """Advance by dt > 0 (the first call after reset only starts the history)."""
+        if self.t is None:
+            self.t = 0.0
+            return self._first(float(d))
+        if not dt > 0.0:
+            raise ValueError(f"time step must be positive, got {dt!r}")
+        self.t += dt
+        return self._advance(float(dt), float(d))
+
+    def _first(self, d: float) -> float:
+        # A jump from rest at 0 to d: the step response R(d, 0) (the dt -> 0 limit of a ramp).
+        for ti, term in enumerate(self.model.terms):
+            f1 = term.basis.value(d)
+            self.h[ti] = [f1 for _ in term.relaxation.tau]
+        self.d = d
+        return _output(self.model, d, self.h)
+
+    def _advance(self, dt: float, d1: float) -> float:
+        decays, weights = self._coeffs.get(dt)
+        d0 = self.d
+        for ti, term in enumerate(self.model.terms):
+            basis = term.basis
+            hs = self.h[ti]
+            for k in range(len(hs)):
+                hs[k] = decays[ti][k] * hs[k] + basis.increment(d0, d1, weights[ti][k])
+        self.d = d1
+        return _output(self.model, d1, self.h)
+
+    def simulate(self, t, d) -> np.ndarray:
+        """Run a whole record from the current state; returns forces (N) at every sample.
+
+        Bit-identical to calling `step` sample by sample. A constant step is vectorised
+        (one `lfilter` per mode); a variable step computes the weights vectorised and runs the
+        scalar recurrence in a loop.
+        """
+        t = np.asarray(t, dtype=float)
+        d = np.asarray(d, dtype=float)
+        if t.shape != d.shape or t.ndim != 1:
+            raise ValueError("t and d must be 1-D arrays of equal length")
+        if t.size == 0:
+            return np.empty(0)
+        if self.t is None:
+            f0 = self.step(t[0], d[0])
+            rest = self.simulate(t[1:], d[1:]) if t.size > 1 else np.empty(0)
+            return np.concatenate(([f0], rest))
+        dt = np.diff(np.concatenate(([self.t], t)))
+        out = self.simulate_dt(dt, d)
+        self.t = float(t[-1])
+        return out
+
+    def simulate_dt(self, dt, d) -> np.ndarray:
+        """Like `simulate`, with the steps dt[i] = t[i] - t[i-1] given (dt[0] from the state)."""
+        dt = np.asarray(dt, dtype=float)
+        d = np.asarray(d, dtype=float)
+        if dt.size == 0:
+            return np.empty(0)
+        if self.t is None:
+            f0 = self.step_dt(0.0, d[0])
+            rest = self.simulate_dt(dt[1:], d[1:])
+            return np.concatenate(([f0], rest))
+        if not np.all(dt > 0.0):
+            raise ValueError("time must increase strictly between samples")
+        d0 = np.concatenate(([self.d], d[:-1]))
+        constant = bool(np.all(dt == dt[0]))
+        if constant:
+            decays, weights = self._coeffs.get(float(dt[0]))
+        else:
+            decays, weights = _coefficients(self.model, dt)
+        states = []
+        for ti, term in enumerate(self.model.terms):
+            basis = term.basis
+            hs_out = []
+            for k in range(len(term.relaxation.tau)):
+                inc = basis.increment(d0, d, weights[ti][k])
+                h_prev = self.h[ti][k]
+                if constant:
+                    a = decays[ti][k]
+                    h, _ = lfilter([1.0], [1.0, -a], inc, zi=[a * h_prev])
+                else:
+                    h = _scan(decays[ti][k], inc, h_prev)
+                self.h[ti][k] = float(h[-1])
+                hs_out.append(h)
+            states.append(hs_out)
+        for step in dt.tolist():  # the same sum as repeated step_dt calls
+            self.t += step
+        self.d = float(d[-1])
+        return _output(self.model, d, states)
+
+
+def _scan(a, inc, h_prev):
+    """h[i] = a[i] h[i-1] + inc[i], the same float operations as the scalar step."""
+    out = np.empty(len(inc))
+    h = h_prev
+    for i, (ai, ii) in enumerate(zip(a.tolist(), inc.tolist())):
+        h = ai * h + ii
+        out[i] = h
+    return out
+
+
+def simulate(model: BushingModel, t, d) -> np.ndarray:
+    """Force history (N) of a fresh specimen for displacement samples d (m) at times t (s)."""
+    return BushingState(model).simulate(t, d)
