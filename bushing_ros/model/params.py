@@ -206,7 +206,7 @@ def model_to_flat(model: BushingModel, units: str = "mm") -> dict:
         if r.tau:
             flat[f"{key}.g"] = [float(x / scale) for x in r.g]
             flat[f"{key}.tau"] = [float(x) for x in r.tau]
-    for key, ext in model.extensions.items():
+    for ext in model.extensions.values():
         if hasattr(ext, "to_flat"):
             flat.update(ext.to_flat(units))
     return flat

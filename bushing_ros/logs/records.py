@@ -1,0 +1,71 @@
+"""What every log reader returns: a campaign of tests, in SI, with stamps in integer ns."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class TestRecord:
+    """One test of a campaign: samples from its start to its end, paired by stamp.
+
+    `meta` holds the kind's own fields in SI (`amplitude_m`, `rise_time_s`, `hold_s`,
+    `rate_m_per_s`, `frequency_hz`, `cycles`, `offset_m`, ...) as numbers where they are numbers.
+    """
+
+    id: str
+    kind: str
+    t_ns: np.ndarray          # int64 stamps
+    d: np.ndarray             # displacement, m (the actual position the specimen saw)
+    f: np.ndarray             # measured force, N
+    meta: dict = field(default_factory=dict)
+    source: str = ""          # file the test came from
+    aborted: bool = False
+    d_command: np.ndarray | None = None  # commanded displacement, m, where recorded
+
+    __test__ = False  # not a pytest test class
+
+    @property
+    def t(self) -> np.ndarray:
+        """Seconds since the test's first sample."""
+        return (self.t_ns - self.t_ns[0]) * 1e-9
+
+    @property
+    def start_ns(self) -> int:
+        return int(self.t_ns[0])
+
+    @property
+    def end_ns(self) -> int:
+        return int(self.t_ns[-1])
+
+    def __len__(self):
+        return len(self.t_ns)
+
+
+@dataclass
+class Campaign:
+    """A whole log: the continuous record (rests included) and the tests cut from it.
+
+    The continuous arrays let a model be run over the whole history, so the memory a test
+    inherits from earlier tests is the real one; `tests` index into the same samples.
+    """
+
+    t_ns: np.ndarray
+    d: np.ndarray
+    f: np.ndarray
+    tests: list
+    meta: dict = field(default_factory=dict)   # bushing_ros.campaign record (program, rate, ...)
+    source: str = ""
+    recovered: str = ""                        # what a reader recovered from a damaged file
+
+    def test(self, test_id: str) -> TestRecord:
+        for t in self.tests:
+            if t.id == test_id:
+                return t
+        raise KeyError(test_id)
+
+    def slice_of(self, test: TestRecord) -> slice:
+        """Indices of a test's samples in the continuous arrays."""
+        i0 = int(np.searchsorted(self.t_ns, test.t_ns[0]))
+        i1 = int(np.searchsorted(self.t_ns, test.t_ns[-1], side="right"))
+        return slice(i0, i1)
