@@ -9,7 +9,8 @@ because  integral_0^dt exp(-w/tau) w^j dw = dt^(j+1) phi_j(x).  phi_j(x) equals
 j! P(j+1, x) / x^(j+1) with P the regularised lower incomplete gamma function; that form has no
 subtraction of nearly equal numbers, so it keeps full precision for x down to 1e-9 (where the
 textbook antiderivative loses five digits) and it does not overflow for large x (exp(-x) only
-underflows to 0). Below X_SERIES the power series is used so that x^(j+1) never underflows.
+underflows to 0). Below X_SERIES the power series is used: x^(j+1) never underflows there, and
+it is more accurate than the incomplete gamma function for small x.
 """
 
 from math import factorial
@@ -17,8 +18,8 @@ from math import factorial
 import numpy as np
 from scipy.special import gammainc
 
-X_SERIES = 1e-3
-_SERIES_TERMS = 9  # the first omitted term is x^9/9! < 3e-33 relative at x = 1e-3
+X_SERIES = 1.0
+_SERIES_TERMS = 22  # alternating, decreasing for x < 1: first omitted term < 1/22! ~ 9e-22
 
 
 def phi(j: int, x):
