@@ -17,6 +17,7 @@ file, the parameter and the rule broken.
 """
 
 import math
+import re
 import warnings
 from pathlib import Path
 
@@ -93,7 +94,12 @@ def unflatten(flat: dict) -> dict:
     return tree
 
 
+_YAML11_FLOAT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
+
+
 def _number(source, name, value, positive=False, nonneg=False):
+    if isinstance(value, str) and _YAML11_FLOAT.match(value.strip()):
+        value = float(value)  # '1e-3': YAML 1.1 reads a string, rcl's parser a double
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         _fail(source, name, f"must be a number, got {value!r}")
     value = float(value)
