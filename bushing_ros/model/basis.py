@@ -14,10 +14,13 @@ The same Python expression is evaluated on floats (one sample, `BushingState.ste
 arrays (a whole record, `simulate`) so that both give bit-identical results.
 """
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from math import comb
 
-from .exact_kernels import phi
+import numpy as np
+
+from .exact_kernels import exprel_neg, phi, phi_upto
 
 
 def ipow(x, n: int):
@@ -67,6 +70,138 @@ class Monomial:
         """Factor that turns a coefficient per unit^n into one per m^n (mm: 1000.0**n)."""
         return float(units_per_metre) ** self.power
 
+    # The whole-array form is the same expression (Python loops are not needed for d^n).
+    increment_array = increment
+
+    @property
+    def phi_order(self) -> int:
+        """Highest j of phi_j the increment needs (for the shift factor's per-step weights)."""
+        return self.power - 1
+
+    def coefficients_from_phi(self, phis, x):
+        """`increment_coefficients` from phi_0..phi_{n-1} already evaluated at x (floats)."""
+        n = self.power
+        return [n * comb(n - 1, j) * (-1.0) ** j * phis[j] for j in range(n)]
+
+
+@dataclass(frozen=True)
+class SignedSquare:
+    """f(d) = d |d|: d^2 for d >= 0, -d^2 below; odd, but its derivative 2|d| is even, so a term
+    of it next to d and d^3 makes tension and compression differ (asymmetry).
+
+    Piecewise polynomial: a step that crosses zero is split exactly at the crossing
+    (theta = d0 / (d0 - d1) of the step, exact for linear d), each piece by the d^2 formula.
+    Coefficients are per unit^2 (like d2). The crossing needs phi at theta x, so the array form
+    patches crossing samples with the scalar formula (the same float operations).
+    """
+
+    name: str = "d_abs_d"
+
+    def value(self, d):
+        return d * abs(d)
+
+    def derivative(self, d):
+        return 2.0 * abs(d)
+
+    def increment_coefficients(self, x):
+        # d^2 weights (2 phi_0, -2 phi_1) plus x itself for split steps
+        return [2.0 * phi(0, x), -2.0 * phi(1, x), np.asarray(x, dtype=float)]
+
+    def coefficients_from_phi(self, phis, x):
+        return [2.0 * phis[0], -2.0 * phis[1], x]
+
+    phi_order = 1
+
+    def increment(self, d0, d1, coeffs):
+        """Scalar (float) increment; exact, zero crossings split."""
+        if d0 * d1 < 0.0:
+            return self._crossing(d0, d1, coeffs[2])
+        delta = d1 - d0
+        s = 1.0 if d0 + d1 > 0.0 else -1.0
+        return s * (coeffs[0] * (d1 * delta) + coeffs[1] * (delta * delta))
+
+    def increment_array(self, d0, d1, coeffs):
+        delta = d1 - d0
+        s = np.where(d0 + d1 > 0.0, 1.0, -1.0)
+        out = s * (coeffs[0] * (d1 * delta) + coeffs[1] * (delta * delta))
+        x = coeffs[2]
+        for i in np.flatnonzero(d0 * d1 < 0.0).tolist():
+            xi = float(x) if np.ndim(x) == 0 else float(x[i])
+            out[i] = self._crossing(float(d0[i]), float(d1[i]), xi)
+        return out
+
+    @staticmethod
+    def _crossing(d0, d1, x):
+        theta = d0 / (d0 - d1)
+        x1 = theta * x
+        x2 = x - x1
+        _, p1 = phi_upto(1, x1)
+        e2, p2 = phi_upto(1, x2)
+        s0 = 1.0 if d0 > 0.0 else -1.0
+        # piece 1: d0 -> 0, f from s0 d0^2 to 0; piece 2: 0 -> d1, f from 0 to -s0 d1^2
+        inc1 = s0 * (-2.0 * p1[1]) * (d0 * d0)
+        inc2 = -s0 * (2.0 * p2[0] - 2.0 * p2[1]) * (d1 * d1)
+        return e2 * inc1 + inc2
+
+    def unit_scale(self, units_per_metre: float) -> float:
+        return float(units_per_metre) ** 2
+
+
+@dataclass(frozen=True)
+class SinhLaw:
+    """f(d) = d_ref sinh(d / d_ref): a smooth hardening elastic law, d + d^3/(6 d_ref^2) + ...
+
+    Not a polynomial, yet its hereditary increment over a linear step has a closed form, because
+    f'(d) = cosh(d/d_ref) is a sum of two exponentials: with delta = (d1 - d0)/d_ref, x = dt/tau,
+
+        I = (d1 - d0)/2 [ e^{d1/d_ref} E(x + delta) + e^{-d1/d_ref} E(x - delta) ],
+        E(y) = (1 - e^{-y}) / y  (expm1, no cancellation),
+
+    so the update is exact at any step. f has the unit of length (coefficients per unit, as d).
+    Evaluated with `math` on floats; the array forms loop over the same float expressions.
+    """
+
+    d_ref_m: float
+    name: str = field(default="sinh")
+
+    def _value(self, d: float) -> float:
+        return self.d_ref_m * math.sinh(d / self.d_ref_m)
+
+    def value(self, d):
+        if np.ndim(d) == 0:
+            return self._value(float(d))
+        return np.array([self._value(v) for v in np.asarray(d, dtype=float).tolist()])
+
+    def derivative(self, d):
+        return np.cosh(np.asarray(d, dtype=float) / self.d_ref_m)
+
+    def increment_coefficients(self, x):
+        return [np.asarray(x, dtype=float)]
+
+    def coefficients_from_phi(self, phis, x):
+        return [x]
+
+    phi_order = 0
+
+    def increment(self, d0, d1, coeffs):
+        r = self.d_ref_m
+        x = coeffs[0]
+        delta = (d1 - d0) / r
+        ep = math.exp(d1 / r)
+        return 0.5 * (d1 - d0) * (ep * exprel_neg(x + delta) + exprel_neg(x - delta) / ep)
+
+    def increment_array(self, d0, d1, coeffs):
+        x = coeffs[0]
+        d0l, d1l = np.asarray(d0, dtype=float).tolist(), np.asarray(d1, dtype=float).tolist()
+        if np.ndim(x) == 0:
+            xs = float(x)
+            return np.array([self.increment(a, b, [xs]) for a, b in zip(d0l, d1l)])
+        return np.array([self.increment(a, b, [xi])
+                         for a, b, xi in zip(d0l, d1l, np.asarray(x).tolist())])
+
+    def unit_scale(self, units_per_metre: float) -> float:
+        return float(units_per_metre)
+
 
 BASES = {
     "d": Monomial("d", 1),
@@ -74,7 +209,19 @@ BASES = {
     "d3": Monomial("d3", 3),
     "d5": Monomial("d5", 5),
     "d7": Monomial("d7", 7),
+    "d_abs_d": SignedSquare(),
 }
+
+# Bases with a parameter of their own: name -> (class, parameter names in SI).
+PARAMETRIC_BASES = {"sinh": (SinhLaw, ("d_ref_m",))}
+
+
+def make_basis(name: str, **params):
+    """A basis by name: the fixed ones from BASES, parametric ones built from params (SI)."""
+    if name in BASES:
+        return BASES[name]
+    cls, _ = PARAMETRIC_BASES[name]
+    return cls(**params)
 
 PAPER_BASIS = ("d", "d3")
 

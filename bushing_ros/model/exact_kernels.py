@@ -13,7 +13,7 @@ underflows to 0). Below X_SERIES the power series is used: x^(j+1) never underfl
 it is more accurate than the incomplete gamma function for small x.
 """
 
-from math import factorial
+from math import exp, expm1, factorial
 
 import numpy as np
 from scipy.special import gammainc
@@ -45,3 +45,48 @@ def phi(j: int, x):
 def decay(x):
     """exp(-x) as an ndarray (underflows to 0 for large x, never overflows)."""
     return np.exp(-np.asarray(x, dtype=float))
+
+
+_KUMMER_REL = 1e-17
+
+
+def phi_upto(jmax: int, x: float):
+    """(exp(-x), [phi_0(x), ..., phi_jmax(x)]) for one float x >= 0, in plain float arithmetic.
+
+    For steps whose x changes every sample (the shift factor's reduced time), where `phi` and a
+    per-dt cache are too slow. Stable in both regimes: for x > jmax the upward recurrence
+    phi_j = (j phi_{j-1} - e^-x) / x shrinks errors (factor j/x < 1); otherwise phi_jmax comes
+    from Kummer's all-positive series e^-x sum_k x^k / ((j+1)...(j+k+1)) and the downward
+    recurrence phi_{j-1} = (x phi_j + e^-x) / j (factor x/j). Agrees with `phi` to ~1e-15.
+    """
+    e = exp(-x)
+    if x == 0.0:
+        return e, [1.0 / (j + 1) for j in range(jmax + 1)]
+    if x > jmax:
+        p = -expm1(-x) / x
+        out = [p]
+        for j in range(1, jmax + 1):
+            p = (j * p - e) / x
+            out.append(p)
+        return e, out
+    term = 1.0 / (jmax + 1)
+    acc = term
+    k = jmax + 2
+    while term > _KUMMER_REL * acc:
+        term = term * x / k
+        acc += term
+        k += 1
+    p = e * acc
+    out = [p]
+    for j in range(jmax, 0, -1):
+        p = (x * p + e) / j
+        out.append(p)
+    out.reverse()
+    return e, out
+
+
+def exprel_neg(y: float) -> float:
+    """(1 - exp(-y)) / y for any float y (1 at y = 0), without cancellation (expm1)."""
+    if y == 0.0:
+        return 1.0
+    return -expm1(-y) / y

@@ -25,7 +25,7 @@ import numpy as np
 import yaml
 
 from ..errors import BadInput
-from .basis import BASES
+from .basis import BASES, PARAMETRIC_BASES, make_basis
 from .pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
 
 DISPLACEMENT_UNITS = {"m": 1.0, "mm": 1000.0, "um": 1e6, "in": 1.0 / 0.0254}
@@ -151,11 +151,14 @@ def model_from_flat(flat: dict, source: str = "<parameters>") -> BushingModel:
         _fail(source, "model.basis", "must be a non-empty list of basis names")
     if len(set(basis)) != len(basis):
         _fail(source, "model.basis", f"names a basis twice: {list(basis)}")
+    _register_members()
     terms = []
     for name in basis:
-        if name not in BASES:
-            _fail(source, "model.basis", f"unknown basis {name!r} (known: {', '.join(BASES)})")
+        if name not in BASES and name not in PARAMETRIC_BASES:
+            known_names = ", ".join([*BASES, *PARAMETRIC_BASES])
+            _fail(source, "model.basis", f"unknown basis {name!r} (known: {known_names})")
         key = f"model.{name}"
+        law = _parametric_basis(flat, source, name, per_m) if name in PARAMETRIC_BASES else None
         if f"{key}.g_inf" not in flat:
             _fail(source, f"{key}.g_inf", "is required")
         g_inf = _number(source, f"{key}.g_inf", flat[f"{key}.g_inf"])
@@ -171,9 +174,10 @@ def model_from_flat(flat: dict, source: str = "<parameters>") -> BushingModel:
             warnings.warn(f"{source}: parameter '{key}.g' has a negative term {list(g)}: "
                           "the relaxation function is not monotonically non-increasing",
                           stacklevel=2)
-        scale = BASES[name].unit_scale(per_m) * n_per_unit
+        scale = (law or BASES.get(name)).unit_scale(per_m) * n_per_unit
         terms.append(ViscoelasticTerm(name, PronySeries(
-            g_inf * scale, tuple(x * scale for x in g), tuple(x * s_per_unit for x in tau))))
+            g_inf * scale, tuple(x * scale for x in g), tuple(x * s_per_unit for x in tau)),
+            law=law))
     rng = _number(source, "model.calibrated_range",
                   flat.get("model.calibrated_range", 8e-3 * per_m), positive=True)
     extensions = {}
@@ -185,12 +189,41 @@ def model_from_flat(flat: dict, source: str = "<parameters>") -> BushingModel:
              "model.calibrated_range"}
     for name in basis:
         known |= {f"model.{name}.g_inf", f"model.{name}.g", f"model.{name}.tau"}
+        if name in PARAMETRIC_BASES:
+            known |= {f"model.{name}.{_file_key(p)}" for p in PARAMETRIC_BASES[name][1]}
     for key in flat:
         top = key.split(".")[1] if key.startswith("model.") and key.count(".") >= 1 else None
         if key.startswith("model.") and key not in known and top not in EXTENSION_PARSERS:
             _fail(source, key, "is not a known model parameter")
     return BushingModel(terms=tuple(terms), calibrated_range_m=rng / per_m,
                         extensions=extensions)
+
+
+def _file_key(si_name: str) -> str:
+    """Parameter-file name of a basis parameter: 'd_ref_m' (SI, metres) -> 'd_ref'."""
+    return si_name[:-2] if si_name.endswith("_m") else si_name
+
+
+def _parametric_basis(flat, source, name, per_m):
+    """Build a basis with parameters (lengths in the file's displacement unit, > 0)."""
+    values = {}
+    for p in PARAMETRIC_BASES[name][1]:
+        key = f"model.{name}.{_file_key(p)}"
+        if key not in flat:
+            _fail(source, key, f"is required for basis {name!r} (a length, > 0)")
+        values[p] = _number(source, key, flat[key], positive=True) / per_m
+    return make_basis(name, **values)
+
+
+def _register_members():
+    """Register the model family's member parsers (imported late: they use this module)."""
+    if not _MEMBERS_REGISTERED:
+        from .extensions import register
+        register(EXTENSION_PARSERS)
+        _MEMBERS_REGISTERED.append(True)
+
+
+_MEMBERS_REGISTERED = []
 
 
 def load_model(path, node_name=None) -> BushingModel:
@@ -212,6 +245,9 @@ def model_to_flat(model: BushingModel, units: str = "mm") -> dict:
         if r.tau:
             flat[f"{key}.g"] = [float(x / scale) for x in r.g]
             flat[f"{key}.tau"] = [float(x) for x in r.tau]
+        if term.law is not None:
+            for p in PARAMETRIC_BASES[term.basis_name][1]:
+                flat[f"{key}.{_file_key(p)}"] = float(getattr(term.law, p) * per_m)
     for ext in model.extensions.values():
         if hasattr(ext, "to_flat"):
             flat.update(ext.to_flat(units))

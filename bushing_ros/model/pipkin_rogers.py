@@ -19,7 +19,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from .basis import PAPER_BASIS, get_basis
-from .exact_kernels import decay
+from .exact_kernels import decay, phi_upto
 
 
 @dataclass(frozen=True)
@@ -48,10 +48,11 @@ class ViscoelasticTerm:
 
     basis_name: str
     relaxation: PronySeries
+    law: object = None  # a basis with parameters of its own (basis.SinhLaw), else None
 
     @property
     def basis(self):
-        return get_basis(self.basis_name)
+        return self.law if self.law is not None else get_basis(self.basis_name)
 
 
 @dataclass(frozen=True)
@@ -162,12 +163,25 @@ class BushingState:
     def __init__(self, model: BushingModel):
         self.model = model
         self._coeffs = _ModeCoefficients(model)
+        ext = model.extensions
+        self._shift = ext.get("amplitude_dependent_relaxation")
+        self._mullins = ext.get("mullins")
+        self._friction = ext.get("friction")
+        self._drift = ext.get("sensor_drift")
+        # members acting after the viscoelastic force; None keeps the paper's path untouched
+        self._post = bool(self._mullins or self._friction or self._drift)
+        self._shift_modes = [(term.basis, term.basis.phi_order, tuple(term.relaxation.tau))
+                             for term in model.terms] if self._shift else None
         self.reset()
 
     def reset(self):
         self.t = None
+        self.t_first = 0.0
         self.d = 0.0
         self.h = [[0.0] * len(term.relaxation.tau) for term in self.model.terms]
+        self.d_max = 0.0            # Mullins memory: largest |d| since reset
+        self.friction_force = 0.0   # Dahl element state (N)
+        self.material_force = 0.0   # last force without the instrument members (N)
 
     @property
     def started(self) -> bool:
@@ -175,7 +189,7 @@ class BushingState:
 
     def step(self, t: float, d: float) -> float:
         if self.t is None:
-            self.t = float(t)
+            self.t = self.t_first = float(t)
             return self._first(float(d))
         dt = float(t) - self.t
         if not dt > 0.0:
@@ -186,7 +200,7 @@ class BushingState:
     def step_dt(self, dt: float, d: float) -> float:
         """Advance by dt > 0 (the first call after reset only starts the history)."""
         if self.t is None:
-            self.t = 0.0
+            self.t = self.t_first = 0.0
             return self._first(float(d))
         if not dt > 0.0:
             raise ValueError(f"time step must be positive, got {dt!r}")
@@ -199,18 +213,46 @@ class BushingState:
             f1 = term.basis.value(d)
             self.h[ti] = [f1 for _ in term.relaxation.tau]
         self.d = d
-        return _output(self.model, d, self.h)
+        f = _output(self.model, d, self.h)
+        return self._members(0.0, d, f) if self._post else f
 
     def _advance(self, dt: float, d1: float) -> float:
-        decays, weights = self._coeffs.get(dt)
         d0 = self.d
-        for ti, term in enumerate(self.model.terms):
-            basis = term.basis
-            hs = self.h[ti]
-            for k in range(len(hs)):
-                hs[k] = decays[ti][k] * hs[k] + basis.increment(d0, d1, weights[ti][k])
+        if self._shift is None:
+            decays, weights = self._coeffs.get(dt)
+            for ti, term in enumerate(self.model.terms):
+                basis = term.basis
+                hs = self.h[ti]
+                for k in range(len(hs)):
+                    hs[k] = decays[ti][k] * hs[k] + basis.increment(d0, d1, weights[ti][k])
+        else:
+            self._advance_reduced(self._shift.reduced_step(dt, d0, d1), d0, d1)
         self.d = d1
-        return _output(self.model, d1, self.h)
+        f = _output(self.model, d1, self.h)
+        return self._members(d0, d1, f) if self._post else f
+
+    def _advance_reduced(self, dpsi: float, d0: float, d1: float):
+        """Prony modes over a reduced-time step dpsi (shift factor): weights fresh every step."""
+        for hs, (basis, order, taus) in zip(self.h, self._shift_modes):
+            for k, tau in enumerate(taus):
+                x = dpsi / tau
+                e, phis = phi_upto(order, x)
+                hs[k] = e * hs[k] + basis.increment(d0, d1, basis.coefficients_from_phi(phis, x))
+
+    def _members(self, d0: float, d1: float, f: float) -> float:
+        """Mullins, friction, then the instrument, on one sample (floats)."""
+        if self._mullins is not None:
+            a1 = abs(d1)
+            if a1 > self.d_max:
+                self.d_max = a1
+            f = f * self._mullins.eta_scalar(d1, self.d_max)
+        if self._friction is not None:
+            self.friction_force = self._friction.advance(self.friction_force, d0, d1)
+            f = f + self.friction_force
+        self.material_force = f
+        if self._drift is not None:
+            f = self._drift.apply(self.t - self.t_first, f)
+        return f
 
     def simulate(self, t, d) -> np.ndarray:
         """Run a whole record from the current state; returns forces (N) at every sample.
@@ -246,6 +288,9 @@ class BushingState:
             return np.concatenate(([f0], rest))
         if not np.all(dt > 0.0):
             raise ValueError("time must increase strictly between samples")
+        if self._shift is not None:
+            # reduced-time weights change every sample: the scalar step is the batch path
+            return np.array([self.step_dt(step, di) for step, di in zip(dt.tolist(), d.tolist())])
         d0 = np.concatenate(([self.d], d[:-1]))
         constant = bool(np.all(dt == dt[0]))
         if constant:
@@ -257,7 +302,7 @@ class BushingState:
             basis = term.basis
             hs_out = []
             for k in range(len(term.relaxation.tau)):
-                inc = basis.increment(d0, d, weights[ti][k])
+                inc = basis.increment_array(d0, d, weights[ti][k])
                 h_prev = self.h[ti][k]
                 if constant:
                     a = decays[ti][k]
@@ -267,10 +312,36 @@ class BushingState:
                 self.h[ti][k] = float(h[-1])
                 hs_out.append(h)
             states.append(hs_out)
+        t_end = self.t
+        elapsed = []
         for step in dt.tolist():  # the same sum as repeated step_dt calls
-            self.t += step
+            t_end += step
+            elapsed.append(t_end - self.t_first)
+        self.t = t_end
         self.d = float(d[-1])
-        return _output(self.model, d, states)
+        f = _output(self.model, d, states)
+        return self._members_array(d0, d, f, elapsed) if self._post else f
+
+    def _members_array(self, d0, d1, f, elapsed):
+        """`_members` over a record: the same float operations, sample by sample."""
+        if self._mullins is not None:
+            d_max = np.maximum.accumulate(np.concatenate(([self.d_max], np.abs(d1))))[1:]
+            eta = self._mullins.eta_scalar
+            f = f * np.array([eta(a, b) for a, b in zip(d1.tolist(), d_max.tolist())])
+            self.d_max = float(d_max[-1])
+        if self._friction is not None:
+            advance = self._friction.advance
+            ff = self.friction_force
+            out = []
+            for a, b in zip(d0.tolist(), d1.tolist()):
+                ff = advance(ff, a, b)
+                out.append(ff)
+            self.friction_force = ff
+            f = f + np.array(out)
+        self.material_force = float(f[-1])
+        if self._drift is not None:
+            f = self._drift.apply(np.array(elapsed), f)
+        return f
 
 
 def _scan(a, inc, h_prev):

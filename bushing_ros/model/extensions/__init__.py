@@ -27,3 +27,47 @@ Helpers: `with_member(model, name, member)`, `without_member(model, name)`,
 `MATERIAL_MEMBERS`, `INSTRUMENT_MEMBERS`. Bases with a parameter (`sinh`) live in
 `ViscoelasticTerm.law`: `basis.make_basis("sinh", d_ref_m=...)`.
 """
+
+from dataclasses import replace
+
+from .friction import DahlFriction
+from .mullins import MullinsSoftening
+from .sensor_drift import SensorDrift
+from .shift_factor import ShiftFactor
+
+MEMBER_CLASSES = {
+    "amplitude_dependent_relaxation": ShiftFactor,
+    "friction": DahlFriction,
+    "mullins": MullinsSoftening,
+    "sensor_drift": SensorDrift,
+}
+MATERIAL_MEMBERS = ("amplitude_dependent_relaxation", "friction", "mullins")
+INSTRUMENT_MEMBERS = ("sensor_drift",)
+
+
+def with_member(model, name: str, member):
+    """A copy of model with member `name` switched on (replaced if it was on)."""
+    if name not in MEMBER_CLASSES:
+        raise KeyError(f"unknown member {name!r} (known: {', '.join(MEMBER_CLASSES)})")
+    return replace(model, extensions={**model.extensions, name: member})
+
+
+def without_member(model, name: str):
+    return replace(model, extensions={k: v for k, v in model.extensions.items() if k != name})
+
+
+def material_model(model):
+    """The model without instrument members: the force the specimen itself carries."""
+    return replace(model, extensions={k: v for k, v in model.extensions.items()
+                                      if k not in INSTRUMENT_MEMBERS})
+
+
+def register(parsers: dict):
+    """Add every member's parser to params.EXTENSION_PARSERS."""
+    for name, cls in MEMBER_CLASSES.items():
+        parsers[name] = cls.from_flat
+
+
+__all__ = ["DahlFriction", "INSTRUMENT_MEMBERS", "MATERIAL_MEMBERS", "MEMBER_CLASSES",
+           "MullinsSoftening", "SensorDrift", "ShiftFactor", "material_model", "register",
+           "with_member", "without_member"]
