@@ -57,6 +57,8 @@ class Campaign:
     meta: dict = field(default_factory=dict)   # bushing_ros.campaign record (program, rate, ...)
     source: str = ""
     recovered: str = ""                        # what a reader recovered from a damaged file
+    d_command: np.ndarray | None = None        # commanded displacement, m, where recorded
+    extra_forces: dict = field(default_factory=dict)  # other force topics, e.g. /force_recorded
 
     def test(self, test_id: str) -> TestRecord:
         for t in self.tests:

@@ -1,0 +1,112 @@
+"""Rig settings (actuator, load cell, limits), from a YAML file with units; all off by default.
+
+    actuator: {natural_frequency: 15 Hz, damping_ratio: 0.7}   # absent: actual = command
+    load_cell: {noise_sigma: 0.2 N, resolution: 0.05 N}
+    limits: {stroke: 25 mm, force: 1500 N}
+    abort_return_time: 1 s       # how fast the rig returns to zero when it aborts a test
+"""
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import yaml
+
+from ..errors import BadInput
+from .actuator import SecondOrderActuator
+from .loadcell import LoadCell
+from .units import file_units, quantity
+
+MAX_RIG_BYTES = 1024 * 1024
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    actuator_natural_frequency_hz: float | None = None
+    actuator_damping_ratio: float = 0.7
+    noise_sigma_N: float = 0.0
+    resolution_N: float = 0.0
+    stroke_limit_m: float | None = None
+    force_limit_N: float | None = None
+    abort_return_time_s: float = 1.0
+
+    @property
+    def actuator(self) -> SecondOrderActuator | None:
+        if self.actuator_natural_frequency_hz is None:
+            return None
+        return SecondOrderActuator(self.actuator_natural_frequency_hz, self.actuator_damping_ratio)
+
+    @property
+    def load_cell(self) -> LoadCell:
+        return LoadCell(self.noise_sigma_N, self.resolution_N)
+
+    def metadata(self) -> dict:
+        """Flat string values for the `bushing_ros.campaign` record ('none' = off)."""
+        return {f"rig.{k}": ("none" if v is None else repr(float(v)))
+                for k, v in asdict(self).items()}
+
+
+def rig_config_from_dict(doc: dict, source: str = "<rig>") -> RigConfig:
+    if doc is None:
+        return RigConfig()
+    if not isinstance(doc, dict):
+        raise BadInput(f"{source}: expected a mapping (actuator, load_cell, limits)")
+    units = file_units(doc, source)
+    sections = {"actuator": {"natural_frequency", "damping_ratio", "enabled"},
+                "load_cell": {"noise_sigma", "resolution"}, "limits": {"stroke", "force"}}
+    for key in doc:
+        if key not in sections and key not in ("abort_return_time", "units"):
+            raise BadInput(f"{source}: field '{key}': unknown; rig fields are "
+                           f"{sorted(sections) + ['abort_return_time', 'units']}")
+    values = {}
+    for name, allowed in sections.items():
+        sec = doc.get(name) or {}
+        if not isinstance(sec, dict):
+            raise BadInput(f"{source}: field '{name}': expected a mapping")
+        for key in sec:
+            if key not in allowed:
+                raise BadInput(f"{source}: field '{name}.{key}': unknown; use {sorted(allowed)}")
+        values[name] = sec
+
+    def q(section, key, dim, positive=True):
+        where_field = f"{section}.{key}"
+        x = quantity(values[section][key], dim, source, where_field, units)
+        if (x <= 0) if positive else (x < 0):
+            raise BadInput(f"{source}: field '{where_field}': must be "
+                           f"{'> 0' if positive else '>= 0'}, got {values[section][key]!r}")
+        return x
+
+    act = values["actuator"]
+    kw = {}
+    if act and act.get("enabled", True) is not False and "natural_frequency" in act:
+        kw["actuator_natural_frequency_hz"] = q("actuator", "natural_frequency", "frequency")
+    elif act.get("enabled") is True:
+        raise BadInput(f"{source}: field 'actuator.natural_frequency': required when enabled")
+    if "damping_ratio" in act:
+        kw["actuator_damping_ratio"] = q("actuator", "damping_ratio", "count")
+    if "noise_sigma" in values["load_cell"]:
+        kw["noise_sigma_N"] = q("load_cell", "noise_sigma", "force", positive=False)
+    if "resolution" in values["load_cell"]:
+        kw["resolution_N"] = q("load_cell", "resolution", "force", positive=False)
+    if "stroke" in values["limits"]:
+        kw["stroke_limit_m"] = q("limits", "stroke", "length")
+    if "force" in values["limits"]:
+        kw["force_limit_N"] = q("limits", "force", "force")
+    if "abort_return_time" in doc:
+        x = quantity(doc["abort_return_time"], "time", source, "abort_return_time", units)
+        if x < 0:
+            raise BadInput(f"{source}: field 'abort_return_time': must be >= 0")
+        kw["abort_return_time_s"] = x
+    return RigConfig(**kw)
+
+
+def load_rig_config(path) -> RigConfig:
+    path = Path(path)
+    try:
+        if path.stat().st_size > MAX_RIG_BYTES:
+            raise BadInput(f"{path}: rig file over {MAX_RIG_BYTES} bytes")
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise BadInput(f"{path}: cannot read rig file ({exc.strerror})") from None
+    except (yaml.YAMLError, UnicodeDecodeError):
+        raise BadInput(f"{path}: not valid YAML") from None
+    return rig_config_from_dict(doc, str(path))

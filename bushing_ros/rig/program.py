@@ -1,0 +1,540 @@
+"""Campaign programs: YAML files of tests -> `Program`; `render(program)` -> the sample timeline.
+
+A program file (yaml.safe_load; values carry their units, or bare numbers take the file's
+`units:` mapping, else SI):
+
+    name: paper_table1
+    sample_rate: 100 Hz          # overridable (`bushing simulate --rate`)
+    rest: 150 s                  # at zero displacement after each test (a test may override)
+    lead_in: 1 s                 # zeros before the first test and after the last
+    units: {displacement: mm}    # optional: unit of bare numbers (displacement, time, ...)
+    include: [other.yaml]        # optional: tests of other programs first, in order
+    tests:
+      - {id: d4_T8, kind: ramp_hold, amplitude: 4 mm, rise_time: 8 s, hold_until: 120 s}
+      - {kind: triangle, amplitude: -3 mm, rate: 0.5 mm/s, cycles: 2, symmetric: false}
+      - {kind: sine, amplitude: [1 mm, 2 mm], frequency: [0.1 Hz, 1 Hz], cycles: 10,
+         offset: 2 mm, preload_rise_time: 2 s, preload_hold: 60 s}
+      - {kind: staircase, levels: [2 mm, 4 mm, 6 mm], rise_time: 1 s, dwell: 30 s}
+      - {kind: samples, file: history.csv, units: {time: s, displacement: mm}}
+
+Every test starts from rest at d = 0 on a sample; the commanded displacement is piecewise
+linear between samples and every corner (end of a ramp, start of a hold) falls on a sample:
+durations are rounded to whole sample periods and the actual values are what the test's
+metadata records (`rise_time_s`, `rate_m_per_s`, ...). After a test's window the command ramps
+back to zero over `return_time` (default: the rise time for ramp_hold, 1 s otherwise), then rests.
+
+Stamps are integers: period_ns = round(1e9 / sample_rate), t_ns[i] = i * period_ns, so every
+step dt = period_ns * 1e-9 is the same float.
+"""
+
+import csv
+import itertools
+import json
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..errors import BadInput
+from .units import file_units, quantity
+
+MAX_PROGRAM_BYTES = 4 * 1024 * 1024
+MAX_SAMPLES_FILE_BYTES = 256 * 1024 * 1024
+MAX_INCLUDE_DEPTH = 8
+MIN_SAMPLES_PER_CYCLE = 10
+DEFAULT_RATE_HZ = 100.0
+DEFAULT_REST_S = 150.0
+DEFAULT_LEAD_IN_S = 1.0
+DEFAULT_RETURN_S = 1.0
+DEFAULT_PRELOAD_RISE_S = 2.0
+DEFAULT_PRELOAD_HOLD_S = 60.0
+
+KINDS = ("ramp_hold", "triangle", "sine", "staircase", "samples")
+COMMON_FIELDS = {"id", "kind", "rest", "return_time"}
+# kind -> {field: (dimension, required)}
+KIND_FIELDS = {
+    "ramp_hold": {"amplitude": ("length", True), "rise_time": ("time", True),
+                  "hold": ("time", False), "hold_until": ("time", False)},
+    "triangle": {"amplitude": ("length", True), "rate": ("rate", True),
+                 "cycles": ("count", False), "symmetric": ("bool", False)},
+    "sine": {"amplitude": ("length", True), "frequency": ("frequency", True),
+             "cycles": ("count", True), "offset": ("length", False),
+             "preload_rise_time": ("time", False), "preload_hold": ("time", False)},
+    "staircase": {"levels": ("length", True), "rise_time": ("time", True),
+                  "dwell": ("time", True)},
+    "samples": {"file": ("path", True), "columns": ("map", False), "units": ("map", False)},
+}
+
+
+@dataclass(frozen=True)
+class TestSpec:
+    """One test as the program file defines it, values in SI (before rounding to samples)."""
+
+    id: str
+    kind: str
+    fields: dict                    # SI values: amplitude_m, rise_time_s, ... (lists expanded)
+    rest_s: float
+    return_time_s: float | None
+    source: str = ""
+    samples_t_s: np.ndarray | None = None   # `samples` kind: the history read from its file
+    samples_d_m: np.ndarray | None = None
+
+    __test__ = False
+
+
+@dataclass(frozen=True)
+class Program:
+    name: str
+    sample_rate_hz: float
+    tests: tuple
+    lead_in_s: float = DEFAULT_LEAD_IN_S
+    source: str = ""
+
+    @property
+    def period_ns(self) -> int:
+        return int(round(1e9 / self.sample_rate_hz))
+
+    def with_rate(self, sample_rate_hz: float) -> "Program":
+        _check_rate(sample_rate_hz, self.source or "<program>")
+        return replace(self, sample_rate_hz=float(sample_rate_hz))
+
+
+@dataclass
+class TestWindow:
+    """Where a test sits in the timeline: samples start_index..end_index inclusive."""
+
+    index: int
+    id: str
+    kind: str
+    start_index: int
+    end_index: int
+    start_ns: int
+    end_ns: int
+    meta: dict                      # the kind's own fields in SI, as rendered (actual values)
+    max_abs_command_m: float = 0.0
+    aborted: bool = False
+    abort_reason: str = ""
+
+    __test__ = False
+
+    def metadata_record(self) -> dict:
+        """The `bushing_ros.test` MCAP metadata: every value a string (interfaces.md)."""
+        out = {"id": self.id, "kind": self.kind, "start_ns": str(self.start_ns),
+               "end_ns": str(self.end_ns), "aborted": "true" if self.aborted else "false"}
+        if self.abort_reason:
+            out["abort_reason"] = self.abort_reason
+        for key, value in self.meta.items():
+            out[key] = metadata_string(value)
+        return out
+
+
+def metadata_string(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return json.dumps([float(v) if isinstance(v, (int, float)) else v for v in value])
+    return str(value)
+
+
+@dataclass
+class Timeline:
+    """The continuous commanded history of a campaign, on an exact integer-ns sample grid."""
+
+    program: Program
+    period_ns: int
+    t_ns: np.ndarray                # int64, t_ns[i] = i * period_ns
+    d_command: np.ndarray           # m
+    test_index: np.ndarray          # int32, index into `windows`, -1 between tests
+    windows: list = field(default_factory=list)
+
+    @property
+    def dt_s(self) -> float:
+        return self.period_ns * 1e-9
+
+    @property
+    def sample_rate_hz(self) -> float:
+        return 1e9 / self.period_ns
+
+    def __len__(self):
+        return len(self.t_ns)
+
+    def test_id_at(self, i: int) -> str:
+        k = int(self.test_index[i])
+        return self.windows[k].id if k >= 0 else ""
+
+
+# --------------------------------------------------------------------------- loading
+
+def load_program(path, sample_rate_hz: float | None = None) -> Program:
+    """Read a program file (and its includes); BadInput names the file, the test and the field."""
+    program = _load(Path(path), depth=0)
+    if sample_rate_hz is not None:
+        program = program.with_rate(sample_rate_hz)
+    ids = [t.id for t in program.tests]
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    if dup:
+        raise BadInput(f"{path}: test ids must be unique, repeated: {', '.join(dup)}")
+    if not program.tests:
+        raise BadInput(f"{path}: field 'tests': the program has no tests")
+    return program
+
+
+def _read_yaml(path: Path):
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise BadInput(f"{path}: cannot read program file ({exc.strerror})") from None
+    if size > MAX_PROGRAM_BYTES:
+        raise BadInput(f"{path}: program file is {size} bytes, over {MAX_PROGRAM_BYTES}")
+    try:
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        line = getattr(getattr(exc, "problem_mark", None), "line", None)
+        where = f" at line {line + 1}" if line is not None else ""
+        raise BadInput(f"{path}: not valid YAML{where}") from None
+    if not isinstance(doc, dict):
+        raise BadInput(f"{path}: expected a mapping with 'tests:' (a campaign program)")
+    return doc
+
+
+def _load(path: Path, depth: int) -> Program:
+    if depth > MAX_INCLUDE_DEPTH:
+        raise BadInput(f"{path}: field 'include': nested more than {MAX_INCLUDE_DEPTH} deep")
+    doc = _read_yaml(path)
+    return program_from_dict(doc, source=str(path), base_dir=path.parent, _depth=depth)
+
+
+def program_from_dict(doc: dict, source: str = "<program>", base_dir=None,
+                      _depth: int = 0) -> Program:
+    known = {"name", "sample_rate", "rest", "lead_in", "units", "include", "tests",
+             "description"}
+    for key in doc:
+        if key not in known:
+            raise BadInput(f"{source}: field '{key}': unknown; program fields are "
+                           f"{sorted(known)}")
+    units = file_units(doc, source)
+    base_dir = Path(base_dir) if base_dir is not None else Path(".")
+    name = str(doc.get("name") or Path(source).stem)
+    rate = quantity(doc.get("sample_rate", DEFAULT_RATE_HZ), "frequency", source,
+                    "sample_rate", units)
+    _check_rate(rate, source)
+    rest = _nonneg(quantity(doc.get("rest", DEFAULT_REST_S), "time", source, "rest", units),
+                   source, "rest")
+    lead_in = _nonneg(quantity(doc.get("lead_in", DEFAULT_LEAD_IN_S), "time", source,
+                               "lead_in", units), source, "lead_in")
+    tests = []
+    includes = doc.get("include") or []
+    if isinstance(includes, str):
+        includes = [includes]
+    if not isinstance(includes, list):
+        raise BadInput(f"{source}: field 'include': expected a list of program files")
+    for inc in includes:
+        if not isinstance(inc, str):
+            raise BadInput(f"{source}: field 'include': expected file names, got {inc!r}")
+        tests.extend(_load(base_dir / inc, _depth + 1).tests)
+    raw = doc.get("tests", [])
+    if raw is None:
+        raw = []
+    if not isinstance(raw, list):
+        raise BadInput(f"{source}: field 'tests': expected a list of tests")
+    for i, entry in enumerate(raw):
+        tests.extend(_parse_test(entry, i, source, units, rest, base_dir))
+    return Program(name=name, sample_rate_hz=rate, tests=tuple(tests), lead_in_s=lead_in,
+                   source=source)
+
+
+def _check_rate(rate, source):
+    if not (rate > 0 and math.isfinite(rate)) or round(1e9 / rate) < 1:
+        raise BadInput(f"{source}: field 'sample_rate': must be > 0 and at most 1 GHz")
+
+
+def _nonneg(x, where, name):
+    if x < 0:
+        raise BadInput(f"{where}: field '{name}': must be >= 0, got {x!r}")
+    return x
+
+
+def _parse_test(entry, i, source, units, rest, base_dir):
+    if not isinstance(entry, dict):
+        raise BadInput(f"{source}: test #{i + 1}: expected a mapping with 'kind:'")
+    tid = entry.get("id")
+    label = f"test #{i + 1}" + (f" ({tid})" if tid is not None else "")
+    where = f"{source}: {label}"
+    kind = entry.get("kind")
+    if kind not in KINDS:
+        raise BadInput(f"{where}: field 'kind': {kind!r} is not one of {', '.join(KINDS)}")
+    spec = KIND_FIELDS[kind]
+    for key in entry:
+        if key not in spec and key not in COMMON_FIELDS:
+            raise BadInput(f"{where}: field '{key}': unknown for kind {kind}; fields are "
+                           f"{sorted(set(spec) | COMMON_FIELDS)}")
+    for key, (_, required) in spec.items():
+        if required and key not in entry:
+            raise BadInput(f"{where}: field '{key}': required for kind {kind}")
+    if tid is None:
+        tid = f"{kind}_{i + 1:02d}"
+    if not isinstance(tid, (str, int)) or not str(tid).strip() or any(
+            c in str(tid) for c in "\n\r\t"):
+        raise BadInput(f"{where}: field 'id': expected a non-empty one-line name")
+    tid = str(tid)
+    rest_s = rest
+    if "rest" in entry:
+        rest_s = _nonneg(quantity(entry["rest"], "time", where, "rest", units), where, "rest")
+    ret = None
+    if "return_time" in entry:
+        ret = _nonneg(quantity(entry["return_time"], "time", where, "return_time", units),
+                      where, "return_time")
+
+    def q(key, dim=None):
+        return quantity(entry[key], dim or spec[key][0], where, key, units)
+
+    def positive(key, dim=None):
+        x = q(key, dim)
+        if not x > 0:
+            raise BadInput(f"{where}: field '{key}': must be > 0, got {entry[key]!r}")
+        return x
+
+    def test(fields, suffix="", **extra):
+        return TestSpec(id=tid + suffix, kind=kind, fields=fields, rest_s=rest_s,
+                        return_time_s=ret, source=source, **extra)
+
+    if kind == "ramp_hold":
+        f = {"amplitude_m": _nonzero(q("amplitude"), where, "amplitude"),
+             "rise_time_s": positive("rise_time")}
+        if ("hold" in entry) == ("hold_until" in entry):
+            raise BadInput(f"{where}: field 'hold': give exactly one of 'hold' or 'hold_until'")
+        if "hold" in entry:
+            f["hold_s"] = _nonneg(q("hold"), where, "hold")
+        else:
+            f["hold_until_s"] = q("hold_until")
+            if f["hold_until_s"] < f["rise_time_s"]:
+                raise BadInput(f"{where}: field 'hold_until': must be >= rise_time "
+                               f"({f['rise_time_s']} s), got {entry['hold_until']!r}")
+        return [test(f)]
+    if kind == "triangle":
+        f = {"amplitude_m": _nonzero(q("amplitude"), where, "amplitude"),
+             "rate_m_per_s": positive("rate"),
+             "cycles": _count(entry.get("cycles", 1), where, "cycles", integer=True),
+             "symmetric": _bool(entry.get("symmetric", False), where, "symmetric")}
+        return [test(f)]
+    if kind == "sine":
+        amps = _listed(entry["amplitude"], "length", where, "amplitude", units)
+        freqs = _listed(entry["frequency"], "frequency", where, "frequency", units)
+        for a in amps:
+            _nonzero(a, where, "amplitude")
+        for fr in freqs:
+            if not fr > 0:
+                raise BadInput(f"{where}: field 'frequency': must be > 0, got {fr!r}")
+        cycles = _count(entry["cycles"], where, "cycles", integer=False)
+        offset = q("offset") if "offset" in entry else 0.0
+        pre_rise = (positive("preload_rise_time") if "preload_rise_time" in entry
+                    else DEFAULT_PRELOAD_RISE_S)
+        pre_hold = (_nonneg(q("preload_hold"), where, "preload_hold") if "preload_hold" in entry
+                    else DEFAULT_PRELOAD_HOLD_S)
+        if offset == 0.0:
+            pre_rise = pre_hold = 0.0
+        blocks = list(itertools.product(freqs, amps))
+        out = []
+        for j, (fr, a) in enumerate(blocks):
+            f = {"amplitude_m": a, "frequency_hz": fr, "cycles": cycles, "offset_m": offset,
+                 "preload_rise_time_s": pre_rise, "preload_hold_s": pre_hold}
+            out.append(test(f, suffix=f"_{j + 1:02d}" if len(blocks) > 1 else ""))
+        return out
+    if kind == "staircase":
+        levels = _listed(entry["levels"], "length", where, "levels", units)
+        f = {"levels_m": levels, "rise_time_s": positive("rise_time"),
+             "dwell_s": _nonneg(q("dwell"), where, "dwell")}
+        return [test(f)]
+    # samples
+    path = entry["file"]
+    if not isinstance(path, str):
+        raise BadInput(f"{where}: field 'file': expected a CSV file name")
+    path = Path(path) if Path(path).is_absolute() else Path(base_dir) / path
+    t, d = _read_samples_csv(path, entry.get("columns") or {}, entry.get("units") or {}, where)
+    f = {"file": str(path), "duration_s": float(t[-1])}
+    return [test(f, samples_t_s=t, samples_d_m=d)]
+
+
+def _nonzero(x, where, key):
+    if x == 0.0:
+        raise BadInput(f"{where}: field '{key}': must not be zero")
+    return x
+
+
+def _bool(x, where, key):
+    if not isinstance(x, bool):
+        raise BadInput(f"{where}: field '{key}': expected true or false, got {x!r}")
+    return x
+
+
+def _count(x, where, key, integer):
+    ok = isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x > 0
+    if ok and integer and x != int(x):
+        ok = False
+    if not ok:
+        kind = "a positive whole number" if integer else "a positive number"
+        raise BadInput(f"{where}: field '{key}': expected {kind}, got {x!r}")
+    return int(x) if integer else float(x)
+
+
+def _listed(value, dim, where, key, units):
+    items = value if isinstance(value, list) else [value]
+    if not items:
+        raise BadInput(f"{where}: field '{key}': empty list")
+    return [quantity(v, dim, where, f"{key}[{k}]" if isinstance(value, list) else key, units)
+            for k, v in enumerate(items)]
+
+
+def _read_samples_csv(path: Path, columns, units, where):
+    """A displacement history (time, displacement) from a CSV file, in SI."""
+    if not isinstance(columns, dict) or not isinstance(units, dict):
+        raise BadInput(f"{where}: fields 'columns'/'units': expected mappings")
+    tcol = columns.get("time", "time_s")
+    dcol = columns.get("displacement", "displacement_m")
+    ut = quantity("1 " + str(units.get("time", "s")), "time", where, "units.time")
+    ud = quantity("1 " + str(units.get("displacement", "m")), "length", where,
+                  "units.displacement")
+    try:
+        size = path.stat().st_size
+        if size > MAX_SAMPLES_FILE_BYTES:
+            raise BadInput(f"{where}: field 'file': {path} is {size} bytes, over the limit")
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError as exc:
+        raise BadInput(f"{where}: field 'file': cannot read {path} ({exc.strerror})") from None
+    except (UnicodeDecodeError, csv.Error):
+        raise BadInput(f"{where}: field 'file': {path} is not a UTF-8 CSV file") from None
+    if not rows or tcol not in rows[0] or dcol not in rows[0]:
+        raise BadInput(f"{where}: field 'file': {path} needs a header with columns "
+                       f"'{tcol}' and '{dcol}' and at least two rows")
+    try:
+        t = np.array([float(r[tcol]) for r in rows]) * ut
+        d = np.array([float(r[dcol]) for r in rows]) * ud
+    except (TypeError, ValueError):
+        raise BadInput(f"{where}: field 'file': {path} has a non-numeric value in "
+                       f"'{tcol}' or '{dcol}'") from None
+    if len(t) < 2 or not np.all(np.isfinite(t)) or not np.all(np.isfinite(d)):
+        raise BadInput(f"{where}: field 'file': {path} needs >= 2 finite rows")
+    if not np.all(np.diff(t) > 0):
+        raise BadInput(f"{where}: field 'file': {path}: time must increase strictly")
+    return t - t[0], d
+
+
+# --------------------------------------------------------------------------- rendering
+
+def _ramp(d0, d1, n):
+    """Samples 1..n of a linear ramp from d0 to d1 (the start sample is the caller's)."""
+    k = np.arange(1, n + 1, dtype=float)
+    return d0 + (d1 - d0) * (k / n)
+
+
+def _steps(seconds, period_s, minimum=0):
+    return max(minimum, int(round(seconds / period_s)))
+
+
+def render_test(spec: TestSpec, period_ns: int):
+    """(samples of the test window from d = 0 at its first sample, meta with actual values)."""
+    p = period_ns * 1e-9
+    f = spec.fields
+    segs = [np.zeros(1)]
+    if spec.kind == "ramp_hold":
+        n_rise = _steps(f["rise_time_s"], p, 1)
+        n_total = (_steps(f["hold_until_s"], p) if "hold_until_s" in f
+                   else n_rise + _steps(f["hold_s"], p))
+        n_total = max(n_total, n_rise)
+        segs += [_ramp(0.0, f["amplitude_m"], n_rise),
+                 np.full(n_total - n_rise, f["amplitude_m"])]
+        meta = {"amplitude_m": f["amplitude_m"], "rise_time_s": n_rise * p,
+                "hold_s": (n_total - n_rise) * p}
+        if "hold_until_s" in f:
+            meta["hold_until_s"] = n_total * p
+    elif spec.kind == "triangle":
+        a = f["amplitude_m"]
+        n_leg = _steps(abs(a) / f["rate_m_per_s"], p, 1)
+        corners = [a, 0.0, -a, 0.0] if f["symmetric"] else [a, 0.0]
+        for _ in range(f["cycles"]):
+            last = 0.0
+            for c in corners:
+                segs.append(_ramp(last, c, n_leg))
+                last = c
+        meta = {"amplitude_m": a, "rate_m_per_s": abs(a) / (n_leg * p),
+                "cycles": f["cycles"], "symmetric": f["symmetric"]}
+    elif spec.kind == "sine":
+        a, fr, off = f["amplitude_m"], f["frequency_hz"], f["offset_m"]
+        if 1.0 / (fr * p) < MIN_SAMPLES_PER_CYCLE:
+            raise BadInput(f"{spec.source}: test {spec.id}: field 'frequency': {fr} Hz has "
+                           f"{1.0 / (fr * p):.1f} samples per cycle at this sample rate, need "
+                           f">= {MIN_SAMPLES_PER_CYCLE}: raise sample_rate")
+        n_pre_rise = n_pre_hold = 0
+        if off != 0.0:
+            n_pre_rise = _steps(f["preload_rise_time_s"], p, 1)
+            n_pre_hold = _steps(f["preload_hold_s"], p)
+            segs += [_ramp(0.0, off, n_pre_rise), np.full(n_pre_hold, off)]
+        n_sine = _steps(f["cycles"] / fr, p, 1)
+        k = np.arange(1, n_sine + 1, dtype=float)
+        segs.append(off + a * np.sin(2.0 * np.pi * fr * p * k))
+        meta = {"amplitude_m": a, "frequency_hz": fr, "cycles": n_sine * p * fr,
+                "offset_m": off, "preload_rise_time_s": n_pre_rise * p,
+                "preload_hold_s": n_pre_hold * p,
+                "sine_start_s": (n_pre_rise + n_pre_hold) * p}
+    elif spec.kind == "staircase":
+        n_rise = _steps(f["rise_time_s"], p, 1)
+        n_dwell = _steps(f["dwell_s"], p)
+        last = 0.0
+        for level in f["levels_m"]:
+            segs += [_ramp(last, level, n_rise), np.full(n_dwell, level)]
+            last = level
+        meta = {"levels_m": list(f["levels_m"]), "rise_time_s": n_rise * p,
+                "dwell_s": n_dwell * p}
+    elif spec.kind == "samples":
+        t, d = spec.samples_t_s, spec.samples_d_m
+        n = _steps(t[-1], p, 1)
+        grid = np.arange(1, n + 1, dtype=float) * p
+        segs.append(np.interp(grid, t, d))
+        meta = {"file": f["file"], "duration_s": n * p}
+    else:  # pragma: no cover - kinds are checked on load
+        raise BadInput(f"{spec.source}: test {spec.id}: field 'kind': {spec.kind!r}")
+    return np.concatenate(segs), meta
+
+
+def default_return_time_s(spec: TestSpec) -> float:
+    if spec.return_time_s is not None:
+        return spec.return_time_s
+    if spec.kind == "ramp_hold":
+        return spec.fields["rise_time_s"]
+    return DEFAULT_RETURN_S
+
+
+def render(program: Program) -> Timeline:
+    """The whole campaign on its sample grid: lead-in, tests, returns to zero, rests."""
+    period_ns = program.period_ns
+    p = period_ns * 1e-9
+    pieces, owners, windows = [], [], []
+    n = _steps(program.lead_in_s, p, 1)
+    pieces.append(np.zeros(n))
+    owners.append(np.full(n, -1, dtype=np.int32))
+    cursor = n
+    for k, spec in enumerate(program.tests):
+        window, meta = render_test(spec, period_ns)
+        start = cursor
+        end = start + len(window) - 1
+        windows.append(TestWindow(index=k, id=spec.id, kind=spec.kind, start_index=start,
+                                  end_index=end, start_ns=start * period_ns,
+                                  end_ns=end * period_ns, meta=meta,
+                                  max_abs_command_m=float(np.max(np.abs(window)))))
+        last = k == len(program.tests) - 1
+        n_ret = _steps(default_return_time_s(spec), p, 1)
+        n_rest = _steps(program.lead_in_s if last else spec.rest_s, p, 1)
+        tail = np.concatenate((_ramp(window[-1], 0.0, n_ret), np.zeros(n_rest)))
+        pieces += [window, tail]
+        owners += [np.full(len(window), k, dtype=np.int32), np.full(len(tail), -1, np.int32)]
+        cursor = end + 1 + len(tail)
+    d = np.concatenate(pieces)
+    d[d == 0.0] = 0.0  # no negative zeros in logs
+    t_ns = np.arange(len(d), dtype=np.int64) * np.int64(period_ns)
+    return Timeline(program=program, period_ns=period_ns, t_ns=t_ns, d_command=d,
+                    test_index=np.concatenate(owners), windows=windows)

@@ -1,0 +1,77 @@
+"""Quantities with their units, as program and rig files write them: "4 mm", "0.5 s", "5 Hz".
+
+A bare number is in the file's declared unit for that dimension (the `units:` mapping) or SI.
+"""
+
+import math
+import re
+
+from ..errors import BadInput
+
+# dimension -> {unit: factor to SI}
+UNITS = {
+    "length": {"m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "cm": 1e-2},
+    "time": {"s": 1.0, "ms": 1e-3, "min": 60.0, "h": 3600.0},
+    "frequency": {"Hz": 1.0, "hz": 1.0, "kHz": 1e3, "mHz": 1e-3},
+    "rate": {"m/s": 1.0, "mm/s": 1e-3, "um/s": 1e-6, "mm/min": 1e-3 / 60.0, "cm/s": 1e-2},
+    "force": {"N": 1.0, "kN": 1e3, "mN": 1e-3},
+    "count": {"": 1.0},
+}
+# the `units:` keys a file may use for bare numbers, per dimension
+UNIT_KEYS = {"length": "displacement", "time": "time", "frequency": "frequency",
+             "rate": "rate", "force": "force"}
+_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\s\d].*?)?\s*$")
+
+
+def file_units(tree, where: str) -> dict:
+    """{dimension: factor} from a file's optional `units:` mapping (e.g. displacement: mm)."""
+    spec = tree.get("units", {}) if isinstance(tree, dict) else {}
+    if spec is None:
+        spec = {}
+    if not isinstance(spec, dict):
+        raise BadInput(f"{where}: field 'units': expected a mapping like {{displacement: mm}}")
+    out = {dim: 1.0 for dim in UNITS}
+    known = {v: k for k, v in UNIT_KEYS.items()}
+    for key, unit in spec.items():
+        dim = known.get(key)
+        if dim is None:
+            raise BadInput(f"{where}: field 'units.{key}': unknown; use one of "
+                           f"{sorted(known)}")
+        if unit not in UNITS[dim]:
+            raise BadInput(f"{where}: field 'units.{key}': unknown unit {unit!r}; use one of "
+                           f"{sorted(UNITS[dim])}")
+        out[dim] = UNITS[dim][unit]
+    return out
+
+
+def quantity(value, dimension: str, where: str, field: str, units=None) -> float:
+    """The SI value of a number or a "number unit" string; BadInput naming `where` and `field`."""
+    table = UNITS[dimension]
+    if isinstance(value, bool):
+        raise BadInput(f"{where}: field '{field}': expected a {dimension}, got {value!r}")
+    if isinstance(value, (int, float)):
+        out = float(value) * (units or {}).get(dimension, 1.0)
+    elif isinstance(value, str):
+        m = _QUANTITY.match(value)
+        unit = (m.group(2) or "") if m else None
+        if m is None or unit not in table and not (unit == "" and dimension == "count"):
+            if m is not None and unit == "":
+                out = float(m.group(1)) * (units or {}).get(dimension, 1.0)
+                return _finite(out, where, field)
+            raise BadInput(f"{where}: field '{field}': cannot read {value!r} as a {dimension} "
+                           f"(write e.g. '4 {_example(dimension)}'; units {sorted(table)})")
+        out = float(m.group(1)) * table[unit]
+    else:
+        raise BadInput(f"{where}: field '{field}': expected a {dimension}, got {value!r}")
+    return _finite(out, where, field)
+
+
+def _finite(x, where, field):
+    if not math.isfinite(x):
+        raise BadInput(f"{where}: field '{field}': must be finite, got {x!r}")
+    return x
+
+
+def _example(dimension):
+    return {"length": "mm", "time": "s", "frequency": "Hz", "rate": "mm/s",
+            "force": "N"}.get(dimension, "")
