@@ -16,6 +16,7 @@ setup(
         ("share/" + package_name + "/config/programs", glob("config/programs/*.yaml")),
         ("share/" + package_name + "/config/examples", glob("config/examples/*.yaml")),
     ],
+    package_data={"bushing_ros.logs": ["msg/*/*.msg", "msg/*/*.hash"]},
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="bushing_ros developers",
