@@ -239,7 +239,8 @@ class CampaignWriter:
         self.write_force(t_ns, f_N)
 
     # ------------------------------------------------------------------ bulk
-    def write_arrays(self, t_ns, d, f, d_command=None, extra_forces=None, block: int = 8192):
+    def write_arrays(self, t_ns, d, f, d_command=None, extra_forces=None, block: int = 8192,
+                     progress=None):
         """Many samples at once, in time order: per sample /clock, /displacement,
         /displacement_command, /force, then the extra force topics."""
         t_ns = np.asarray(t_ns, dtype=np.int64)
@@ -264,6 +265,8 @@ class CampaignWriter:
                 for cid, datas in cols:
                     add(channel_id=cid, log_time=t, publish_time=t, data=datas[j])
             self.messages_written += len(ts) * len(cols)
+            if progress is not None:
+                progress(len(ts))
 
     # ------------------------------------------------------------------ metadata, end
     def write_test(self, window):
@@ -295,7 +298,8 @@ class CampaignWriter:
 
 
 def write_campaign_file(path, campaign: Campaign, windows=None, command: bool = False,
-                        extra_forces=None, meta=None, clock: bool = False) -> int:
+                        extra_forces=None, meta=None, clock: bool = False,
+                        progress=None) -> int:
     """Write a whole Campaign (continuous arrays + test records) in one go; returns samples."""
     extra_forces = extra_forces or {}
     with CampaignWriter(path, command=command, clock=clock,
@@ -303,7 +307,7 @@ def write_campaign_file(path, campaign: Campaign, windows=None, command: bool = 
         w.write_campaign(meta if meta is not None else campaign.meta)
         d_command = getattr(campaign, "d_command", None)
         w.write_arrays(campaign.t_ns, campaign.d, campaign.f, d_command=d_command,
-                       extra_forces=extra_forces)
+                       extra_forces=extra_forces, progress=progress)
         for rec in (windows if windows is not None else campaign.tests):
             w.write_test(rec if hasattr(rec, "metadata_record") else test_metadata(rec))
     return len(campaign.t_ns)

@@ -1,0 +1,80 @@
+"""`bushing replay`: a recorded log's displacement through a model, new forces beside the old.
+
+The regression use: yesterday's log replayed through today's model. Offline by default (the
+model core over the log's stamps, dt = (t_ns - last_ns) * 1e-9, as the node computes it).
+`--live` sends the samples through a running `bushing_node` instead; that path lives with the
+ROS shells: `bushing_ros.nodes.live_replay.replay_forces(campaign, args) -> forces (N)`.
+"""
+
+import importlib
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import BadInput
+from ..paths import default_params
+
+HELP = "feed a recorded log's displacement through a model; record new forces beside the old"
+RECORDED_TOPIC = "/force_recorded"
+
+
+def add_arguments(p):
+    p.add_argument("log", type=Path, help="MCAP (or CSV) log to replay")
+    p.add_argument("--params", type=Path, default=None,
+                   help="bushing parameter file (default: the paper's Table 2)")
+    p.add_argument("-o", "--output", type=Path, required=True, help="MCAP file to write")
+    p.add_argument("--displacement-topic", default="/displacement")
+    p.add_argument("--force-topic", default="/force")
+    p.add_argument("--live", action="store_true",
+                   help="through a running bushing_node over DDS instead of offline")
+    p.add_argument("--columns", default=None, help="CSV columns, e.g. time=t,force=F")
+    p.add_argument("--units", default=None, help="CSV units, e.g. mm/N/ms")
+    p.add_argument("--encoding", default=None, help="CSV text encoding")
+
+
+def offline_forces(model, t_ns, d) -> np.ndarray:
+    from ..model.pipkin_rogers import BushingState
+
+    dt = np.empty(len(t_ns))
+    if len(t_ns):
+        dt[0] = 0.0
+        dt[1:] = np.diff(np.asarray(t_ns, dtype=np.int64)) * 1e-9
+    return BushingState(model).simulate_dt(dt, d)
+
+
+def run(args) -> dict:
+    from ..logs import read_logs
+    from ..logs.mcap_io import write_campaign_file
+    from ..model.params import load_model
+    from .progress import Progress
+
+    params = args.params or default_params()
+    model = load_model(params)
+    campaign = read_logs([args.log], displacement_topic=args.displacement_topic,
+                         force_topic=args.force_topic, columns=args.columns,
+                         units=args.units, encoding=args.encoding)
+    if args.live:
+        try:
+            live = importlib.import_module("bushing_ros.nodes.live_replay")
+        except ModuleNotFoundError:
+            raise BadInput("--live: the DDS replay (bushing_ros.nodes.live_replay) is not "
+                           "available in this install") from None
+        forces = np.asarray(live.replay_forces(campaign, args), dtype=float)
+    else:
+        forces = offline_forces(model, campaign.t_ns, campaign.d)
+    recorded = campaign.f
+    diff = np.abs(forces - recorded)
+    max_diff = float(np.nanmax(diff)) if np.isfinite(diff).any() else float("nan")
+    meta = dict(campaign.meta)
+    meta.update({"replay_of": str(args.log), "params": str(params),
+                 "writer": "bushing replay", "recorded_force_topic": RECORDED_TOPIC})
+    out = type(campaign)(t_ns=campaign.t_ns, d=campaign.d, f=forces, tests=campaign.tests,
+                         meta=meta, source=str(args.output), d_command=campaign.d_command)
+    with Progress(len(out.t_ns), "writing MCAP") as step:
+        write_campaign_file(args.output, out, command=campaign.d_command is not None,
+                            extra_forces={RECORDED_TOPIC: recorded}, meta=meta, progress=step)
+    note = f" ({campaign.recovered})" if campaign.recovered else ""
+    print(f"replayed {args.log}{note}: {len(out.t_ns)} samples, {len(out.tests)} tests; "
+          f"max |F_new - F_recorded| = {max_diff:.6g} N; wrote {args.output}")
+    return {"output": str(args.output), "samples": len(out.t_ns), "tests": len(out.tests),
+            "max_abs_diff_N": max_diff, "params": str(params), "live": bool(args.live)}

@@ -1,0 +1,165 @@
+"""CSV measurements (interfaces.md): header row, columns `time_s, displacement_m, force_N`
+and optionally `test_id`; other names and units by option.
+
+    read_csv(path, columns={"time": "t", "displacement": "x", "force": "F", "test_id": "run"},
+             units="mm/N/ms", encoding="utf-8") -> Campaign
+
+`units` is a mapping {displacement: mm, force: N, time: ms} or a string of units separated by
+'/' or ',' (each unit says its own dimension: "mm/N/ms"). One file per test (the test id is the
+file's stem) or one file holding several tests in a `test_id` column. If the time restarts in
+each test, the continuous record lays the tests end to end, each after the previous one's end
+plus one sample period.
+"""
+
+import csv
+import io
+
+import numpy as np
+
+from ..errors import BadInput
+from ..rig.units import UNITS
+from .records import Campaign, TestRecord
+from .segment import guess_kind
+
+MAX_CSV_BYTES = 512 * 1024 * 1024
+DEFAULT_COLUMNS = {"time": "time_s", "displacement": "displacement_m", "force": "force_N",
+                   "test_id": "test_id"}
+_DIMS = {"time": "time", "displacement": "length", "force": "force"}
+
+
+def parse_columns(spec) -> dict:
+    """{role: column name} from a mapping or "time=t,displacement=x,force=F[,test_id=run]"."""
+    out = dict(DEFAULT_COLUMNS)
+    if not spec:
+        return out
+    if isinstance(spec, str):
+        pairs = [p.split("=", 1) for p in spec.split(",") if p.strip()]
+        if any(len(p) != 2 for p in pairs):
+            raise BadInput(f"--columns {spec!r}: expected role=name pairs, e.g. "
+                           "time=t,displacement=x,force=F")
+        spec = {k.strip(): v.strip() for k, v in pairs}
+    for role, name in spec.items():
+        if role not in DEFAULT_COLUMNS:
+            raise BadInput(f"--columns: unknown role {role!r}; roles are "
+                           f"{sorted(DEFAULT_COLUMNS)}")
+        out[role] = str(name)
+    return out
+
+
+def parse_units(spec) -> dict:
+    """{role: factor to SI} from a mapping or a string like "mm/N/ms"."""
+    out = {"time": 1.0, "displacement": 1.0, "force": 1.0}
+    if not spec:
+        return out
+    if isinstance(spec, str):
+        items = {}
+        for tok in spec.replace(",", "/").split("/"):
+            tok = tok.strip()
+            if not tok:
+                continue
+            for role, dim in _DIMS.items():
+                if tok in UNITS[dim]:
+                    items[role] = tok
+                    break
+            else:
+                raise BadInput(f"--units {spec!r}: unknown unit {tok!r} (use e.g. mm/N/ms)")
+        spec = items
+    for role, unit in spec.items():
+        if role not in _DIMS or unit not in UNITS[_DIMS[role]]:
+            raise BadInput(f"--units: {role}={unit!r} is not a known {role} unit")
+        out[role] = UNITS[_DIMS[role]][unit]
+    return out
+
+
+def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaign:
+    path = str(path)
+    cols = parse_columns(columns)
+    scale = parse_units(units)
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_CSV_BYTES + 1)
+    except OSError as exc:
+        raise BadInput(f"{path}: cannot read CSV file ({exc.strerror})") from None
+    if len(raw) > MAX_CSV_BYTES:
+        raise BadInput(f"{path}: CSV file over {MAX_CSV_BYTES} bytes")
+    try:
+        text = raw.decode(encoding)
+    except LookupError:
+        raise BadInput(f"--encoding {encoding!r}: unknown text encoding") from None
+    except UnicodeDecodeError:
+        raise BadInput(f"{path}: not valid {encoding} text (try --encoding)") from None
+    text = text.lstrip("\ufeff")
+    try:
+        sample = text[:4096]
+        dialect = csv.Sniffer().sniff(sample, delimiters=",;\t") if sample else csv.excel
+    except csv.Error:
+        dialect = csv.excel
+    reader = csv.reader(io.StringIO(text), dialect)
+    try:
+        header = [h.strip() for h in next(reader)]
+    except StopIteration:
+        raise BadInput(f"{path}: empty CSV file (expected a header row)") from None
+    except csv.Error as exc:
+        raise BadInput(f"{path}: not a CSV file ({exc})") from None
+    idx = {}
+    for role in ("time", "displacement", "force"):
+        if cols[role] not in header:
+            raise BadInput(f"{path}: no column '{cols[role]}' ({role}); header is "
+                           f"{','.join(header)[:200]} (use --columns)")
+        idx[role] = header.index(cols[role])
+    tid_col = header.index(cols["test_id"]) if cols["test_id"] in header else None
+    t, d, f, ids = [], [], [], []
+    try:
+        for line_no, row in enumerate(reader, start=2):
+            if not row or all(not c.strip() for c in row):
+                continue
+            try:
+                t.append(float(row[idx["time"]]))
+                d.append(float(row[idx["displacement"]]))
+                f.append(float(row[idx["force"]]))
+            except (ValueError, IndexError):
+                raise BadInput(f"{path}: line {line_no}: expected numbers in columns "
+                               f"{cols['time']}, {cols['displacement']}, {cols['force']}"
+                               ) from None
+            ids.append(row[tid_col].strip() if tid_col is not None and tid_col < len(row)
+                       else "")
+    except csv.Error as exc:
+        raise BadInput(f"{path}: malformed CSV ({exc})") from None
+    if len(t) < 2:
+        raise BadInput(f"{path}: fewer than 2 data rows")
+    t = np.asarray(t) * scale["time"]
+    d = np.asarray(d) * scale["displacement"]
+    f = np.asarray(f) * scale["force"]
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(d)) and np.all(np.isfinite(f))):
+        raise BadInput(f"{path}: non-finite values (nan/inf) in the data")
+    stem = path.rsplit("/", 1)[-1].rsplit(".", 1)[0]
+    order, groups = [], {}
+    for i, k in enumerate(ids if tid_col is not None else [stem] * len(t)):
+        if k not in groups:
+            groups[k] = []
+            order.append(k)
+        groups[k].append(i)
+    tests, all_t, all_d, all_f = [], [], [], []
+    offset_ns = None
+    for k in order:
+        rows = np.asarray(groups[k])
+        t_ns = np.round(t[rows] * 1e9).astype(np.int64)
+        if not np.all(np.diff(t_ns) > 0):
+            raise BadInput(f"{path}: test {k or '?'}: time must increase strictly "
+                           f"(at 1 ns resolution)")
+        step = int(np.median(np.diff(t_ns))) if len(t_ns) > 1 else 1
+        if offset_ns is None:
+            shift = 0
+        else:
+            shift = 0 if t_ns[0] > offset_ns else offset_ns + step - int(t_ns[0])
+        t_ns = t_ns + shift
+        offset_ns = int(t_ns[-1])
+        kind, _ = guess_kind(d[rows])
+        tests.append(TestRecord(id=k or f"test_{len(tests) + 1:02d}", kind=kind, t_ns=t_ns,
+                                d=d[rows], f=f[rows], meta={"time_shift_ns": shift},
+                                source=path))
+        all_t.append(t_ns)
+        all_d.append(d[rows])
+        all_f.append(f[rows])
+    return Campaign(t_ns=np.concatenate(all_t), d=np.concatenate(all_d),
+                    f=np.concatenate(all_f), tests=tests, meta={"format": "csv"}, source=path)
