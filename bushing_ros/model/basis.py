@@ -16,7 +16,7 @@ arrays (a whole record, `simulate`) so that both give bit-identical results.
 
 import math
 from dataclasses import dataclass, field
-from math import comb
+from math import comb, exp, expm1
 
 import numpy as np
 
@@ -83,11 +83,32 @@ class Monomial:
         n = self.power
         return [n * comb(n - 1, j) * (-1.0) ** j * phis[j] for j in range(n)]
 
+    def decay_increment(self, d0: float, d1: float, x: float):
+        """(exp(-x), exact increment) for a step with x = dpsi / tau fresh on this step."""
+        delta = d1 - d0
+        n = self.power
+        if n == 1:
+            if x == 0.0:
+                return 1.0, delta
+            return exp(-x), -expm1(-x) / x * delta
+        e, p = phi_upto(n - 1, x)
+        mult = _MULTIPLIERS[n]
+        acc = mult[0] * p[0] * (ipow(d1, n - 1) * delta)
+        dpow = delta
+        for j in range(1, n):
+            dpow = dpow * delta
+            acc = acc + mult[j] * p[j] * (ipow(d1, n - 1 - j) * dpow)
+        return e, acc
+
+
+_MULTIPLIERS = {n: tuple(n * comb(n - 1, j) * (-1.0) ** j for j in range(n)) for n in range(1, 8)}
+
 
 @dataclass(frozen=True)
 class SignedSquare:
-    """f(d) = d |d|: d^2 for d >= 0, -d^2 below; odd, but its derivative 2|d| is even, so a term
-    of it next to d and d^3 makes tension and compression differ (asymmetry).
+    """f(d) = d |d|: d^2 for d >= 0, -d^2 below. Odd, like d and d^3, but quadratic in |d|: with
+    d2 next to it, the quadratic stiffness of each side is set on its own (a d^2 + b d|d| is
+    (a + b) d^2 in tension, -(a - b) d^2 in compression); alone it does not break the symmetry.
 
     Piecewise polynomial: a step that crosses zero is split exactly at the crossing
     (theta = d0 / (d0 - d1) of the step, exact for linear d), each piece by the d^2 formula.
@@ -111,6 +132,10 @@ class SignedSquare:
         return [2.0 * phis[0], -2.0 * phis[1], x]
 
     phi_order = 1
+
+    def decay_increment(self, d0: float, d1: float, x: float):
+        e, p = phi_upto(1, x)
+        return e, self.increment(d0, d1, [2.0 * p[0], -2.0 * p[1], x])
 
     def increment(self, d0, d1, coeffs):
         """Scalar (float) increment; exact, zero crossings split."""
@@ -168,7 +193,7 @@ class SinhLaw:
         return self.d_ref_m * math.sinh(d / self.d_ref_m)
 
     def value(self, d):
-        if np.ndim(d) == 0:
+        if isinstance(d, float) or np.ndim(d) == 0:
             return self._value(float(d))
         return np.array([self._value(v) for v in np.asarray(d, dtype=float).tolist()])
 
@@ -182,6 +207,9 @@ class SinhLaw:
         return [x]
 
     phi_order = 0
+
+    def decay_increment(self, d0: float, d1: float, x: float):
+        return exp(-x), self.increment(d0, d1, [x])
 
     def increment(self, d0, d1, coeffs):
         r = self.d_ref_m

@@ -14,12 +14,13 @@ Units inside: metres, newtons, seconds.
 """
 
 from dataclasses import dataclass, field
+from math import exp
 
 import numpy as np
 from scipy.signal import lfilter
 
 from .basis import PAPER_BASIS, get_basis
-from .exact_kernels import decay, phi_upto
+from .exact_kernels import decay
 
 
 @dataclass(frozen=True)
@@ -233,11 +234,14 @@ class BushingState:
 
     def _advance_reduced(self, dpsi: float, d0: float, d1: float):
         """Prony modes over a reduced-time step dpsi (shift factor): weights fresh every step."""
-        for hs, (basis, order, taus) in zip(self.h, self._shift_modes):
+        hold = d1 == d0
+        for hs, (basis, _, taus) in zip(self.h, self._shift_modes):
             for k, tau in enumerate(taus):
-                x = dpsi / tau
-                e, phis = phi_upto(order, x)
-                hs[k] = e * hs[k] + basis.increment(d0, d1, basis.coefficients_from_phi(phis, x))
+                if hold:  # no increment: only the decay
+                    hs[k] = exp(-dpsi / tau) * hs[k]
+                else:
+                    e, inc = basis.decay_increment(d0, d1, dpsi / tau)
+                    hs[k] = e * hs[k] + inc
 
     def _members(self, d0: float, d1: float, f: float) -> float:
         """Mullins, friction, then the instrument, on one sample (floats)."""
