@@ -100,7 +100,7 @@ def cycle_windows(t, t_start: float, frequency_hz: float, cycles: int):
 
 def estimate_stiffness(t, d, f, frequency_hz: float, t_start: float, cycles: int,
                        skip_cycles: int, name: str = "sine test") -> StiffnessEstimate:
-    """K* from each whole steady cycle; the estimate is the mean, u the standard error.
+    """K* from each whole steady cycle; the estimate is their mean, u its standard error.
 
     The first `skip_cycles` cycles are start-up transient and not used. Fewer than 2 steady
     cycles leave no scatter to judge the estimate by: BadInput naming the test.
@@ -127,13 +127,14 @@ def estimate_stiffness(t, d, f, frequency_hz: float, t_start: float, cycles: int
         means.append(float(np.mean(d[w])))
     ks = np.array(ks)
     n = len(ks)
-    mags = np.abs(ks)
-    # Angles relative to the first cycle's, so that a loss angle near +-pi cannot wrap.
-    ref = np.angle(ks[0])
-    angles = ref + np.angle(ks * np.exp(-1j * ref))
+    # Mean of the complex per-cycle K*: unbiased under noise (a mean of |K_j| is not). Its
+    # scatter splits into a radial part (|K*|) and a tangential part (delta).
+    k_mean = complex(np.mean(ks))
+    rot = ks * (abs(k_mean) / k_mean)
+    u_radial = float(np.std(rot.real, ddof=1) / np.sqrt(n))
+    u_tangential = float(np.std(rot.imag, ddof=1) / np.sqrt(n))
     return StiffnessEstimate(
         frequency_hz=float(frequency_hz), amplitude_m=float(np.mean(amps)),
-        offset_m=float(np.mean(means)), k_abs=float(np.mean(mags)),
-        k_abs_u=float(np.std(mags, ddof=1) / np.sqrt(n)), delta=float(np.mean(angles)),
-        delta_u=float(np.std(angles, ddof=1) / np.sqrt(n)), cycles_used=n,
+        offset_m=float(np.mean(means)), k_abs=abs(k_mean), k_abs_u=u_radial,
+        delta=float(np.angle(k_mean)), delta_u=u_tangential / abs(k_mean), cycles_used=n,
         cycles_skipped=int(skip_cycles), per_cycle=ks)

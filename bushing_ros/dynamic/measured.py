@@ -73,48 +73,59 @@ def locate_sine(rec: TestRecord) -> SineLayout:
 
 
 def _detect(rec, fr, name) -> SineLayout:
-    """Sine found from d alone: the last run of motion about the final static level.
+    """The sine found from d alone (a log without test records).
 
-    The offset is the median of d over the last band of samples within the oscillation; the
-    sine starts at the first sample after the hold there that leaves the offset by more than
-    5 % of the amplitude, and the frequency (when not given) comes from its crossings of the
-    offset.
+    Samples where d moves (a step above the read-out's noise floor) form runs; runs separated by
+    gaps shorter than a tenth of the shorter one are merged (a sine pauses briefly at each
+    turning point, a hold between the ramp to the offset and the sine is long). The run that
+    crosses its own median most often is the sine; it starts at phase 0 on the sample before
+    its first move. The frequency, when not given, is from the crossings.
     """
     t, d = rec.t, np.asarray(rec.d, dtype=float)
-    # The sine ends where d last crosses its centre before a ramp back (or the record ends).
-    level = np.median(d[len(d) // 2:])
-    spread = np.percentile(np.abs(d - level), 95)
-    if not spread > 0:
-        raise BadInput(f"{name}: the displacement does not oscillate: not a sine test")
-    band = np.abs(d - level) <= 1.2 * spread
-    i_end = len(d) - 1
-    while i_end > 0 and not band[i_end]:
-        i_end -= 1
-    i_band = i_end
-    while i_band > 0 and band[i_band - 1]:
-        i_band -= 1
-    seg = slice(i_band, i_end + 1)
-    offset = float(np.median(d[seg]))
-    amp = float(np.percentile(np.abs(d[seg] - offset), 99))
-    moving = np.abs(d[seg] - offset) > 0.05 * amp
-    idx = np.nonzero(moving)[0]
-    still = np.nonzero(~moving)[0]
-    if idx.size < 4:
-        raise BadInput(f"{name}: no sine found in the displacement signal")
-    # skip a ramp into the band: first still sample, then the first moving one after it
-    first_still = still[0] if still.size else 0
-    after = idx[idx > first_still]
-    i0 = i_band + int(after[0] if after.size else idx[0])
-    x = d[i0:i_end + 1] - offset
-    up = np.nonzero((x[:-1] < 0) & (x[1:] >= 0))[0]
+    step = np.abs(np.diff(d))
+    if not step.max() > 0:
+        raise BadInput(f"{name}: the displacement does not move: no sine found")
+    # Noise floor of the position read-out from third differences (a sampled sine has a
+    # fraction (w dt)^2 of its step there; white noise of std s gives s sqrt(20)), so that
+    # holds count as still.
+    noise = np.median(np.abs(np.diff(d, 3))) / 0.6745 / math.sqrt(20.0) if d.size > 3 else 0.0
+    active = np.nonzero(step > 5.0 * math.sqrt(2.0) * noise + 1e-9 * step.max())[0]
+    runs = []  # [first step, last step]
+    for i in active.tolist():
+        if runs and i == runs[-1][1] + 1:
+            runs[-1][1] = i
+        else:
+            runs.append([i, i])
+    merged = [runs[0]]
+    for r in runs[1:]:
+        last = merged[-1]
+        gap = r[0] - last[1] - 1
+        if gap <= max(2, 0.1 * min(last[1] - last[0] + 1, r[1] - r[0] + 1)):
+            last[1] = r[1]
+        else:
+            merged.append(r)
+
+    def crossings(r):
+        x = d[r[0]:r[1] + 2]
+        x = x - np.median(x)
+        return np.nonzero((x[:-1] < 0) & (x[1:] >= 0))[0] + r[0]
+
+    best = max(merged, key=lambda r: len(crossings(r)))
+    up = crossings(best)
+    i0, i_end = best[0], best[1] + 1
     if fr is None:
-        if up.size < 2:
+        if len(up) < 2:
             raise BadInput(f"{name}: fewer than 2 cycles of motion found in the displacement")
-        tt = t[i0:i_end + 1]
-        fr = (up.size - 1) / (tt[up[-1]] - tt[up[0]])
-    t0 = t[i0] - math.asin(0.05) / (2.0 * math.pi * fr)
-    cycles = int(math.floor((t[i_end] - t0) * fr + 0.25))
-    return SineLayout(float(t0), float(fr), cycles, offset, False)
+        centre = np.median(d[best[0]:best[1] + 2])
+
+        def at_crossing(i):  # linear interpolation between the samples around the crossing
+            a, b = d[i] - centre, d[i + 1] - centre
+            return t[i] + (t[i + 1] - t[i]) * (-a / (b - a))
+
+        fr = (len(up) - 1) / (at_crossing(up[-1]) - at_crossing(up[0]))
+    cycles = int(math.floor((t[i_end] - t[i0]) * fr + 0.1))
+    return SineLayout(float(t[i0]), float(fr), cycles, float(np.median(d[i0:i_end + 1])),
+                      False)
 
 
 def _name(rec: TestRecord) -> str:
