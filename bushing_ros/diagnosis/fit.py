@@ -1,0 +1,183 @@
+"""Fit a member of the model family to a continuous record by variable projection.
+
+The model is run over the whole record (rests included), so every test inherits the real memory
+of the tests before it; only the samples of the fitting tests enter the loss. For fixed shape
+parameters the force is linear in the amplitudes (g_inf, g, friction force, drift), which are
+solved by least squares; the few shape parameters are searched by `scipy.optimize.least_squares`
+on the projected residual.
+"""
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import scipy.linalg
+from scipy.optimize import least_squares
+
+from . import columns
+
+
+@dataclass(frozen=True)
+class Structure:
+    """Which columns a family member has. Each mode group is the bases sharing one tau."""
+
+    elastic: tuple = ("d", "d3")
+    modes: tuple = (("d",), ("d",), ("d3",), ("d3",))
+    shift: bool = False
+    friction: bool = False
+    mullins: bool = False
+    drift: bool = False
+
+    def extended(self, **kw) -> "Structure":
+        return replace(self, **kw)
+
+    def shape_names(self) -> list:
+        names = [f"tau[{i}]" for i in range(len(self.modes))]
+        if self.shift:
+            names.append("shift_beta")
+        if self.friction:
+            names.append("friction_yield_m")
+        if self.mullins:
+            names.append("mullins_eta")
+        return names
+
+
+# Shape parameters are searched in these coordinates (log for scale parameters).
+_LOG_SHAPES = ("tau", "friction_yield_m")
+
+
+def _is_log(name):
+    return name.startswith(_LOG_SHAPES)
+
+
+@dataclass
+class Record:
+    """A continuous record at a constant step, with the tests it holds as index ranges."""
+
+    dt: float
+    t: np.ndarray        # s from the first sample
+    d: np.ndarray        # m
+    f: np.ndarray        # N
+    segments: list       # [(test_id, kind, slice, meta)] test window + the rest that follows
+    windows: dict = field(default_factory=dict)   # test_id -> slice of the test itself
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    def cached(self, key, make):
+        """Columns by their shape key: a finite-difference step changes one shape at a time."""
+        hit = self._cache.get(key)
+        if hit is None:
+            if len(self._cache) > 400:
+                self._cache.clear()
+            hit = self._cache[key] = make()
+        return hit
+
+    def mask_of(self, test_ids) -> np.ndarray:
+        mask = np.zeros(len(self.t), dtype=bool)
+        wanted = set(test_ids)
+        for tid, _kind, sl, _meta in self.segments:
+            if tid in wanted:
+                mask[sl] = True
+        return mask
+
+
+@dataclass
+class Fit:
+    structure: Structure
+    shapes: dict          # shape name -> value (tau in s, yield in m, ...)
+    amplitudes: dict      # column name -> value (SI)
+    prediction: np.ndarray
+    sse_fit: float
+    n_params: int
+
+
+def design(structure: Structure, shapes: dict, rec: Record):
+    """Columns (n x p) and their names for the given shape parameters."""
+    beta = shapes.get("shift_beta") if structure.shift else None
+    cols, names = [], []
+    for b in structure.elastic:
+        cols.append(rec.cached(("f", b), lambda b=b: columns.get_basis(b).value(rec.d)))
+        names.append(f"{b}.g_inf")
+    for gi, group in enumerate(structure.modes):
+        tau = shapes[f"tau[{gi}]"]
+        for b in group:
+            cols.append(rec.cached(("h", b, tau, beta), lambda b=b, tau=tau: (
+                columns.hereditary_column(b, tau, rec.dt, rec.d, beta=beta))))
+            names.append(f"{b}.g@tau[{gi}]")
+    if structure.mullins:
+        soft = 1.0 - shapes["mullins_eta"] * rec.cached(
+            ("m",), lambda: columns.mullins_softness(rec.d))
+        cols = [c * soft for c in cols]
+    if structure.friction:
+        y = shapes["friction_yield_m"]
+        cols.append(rec.cached(("fr", y), lambda: columns.friction_column(rec.d, y)))
+        names.append("friction.force_N")
+    if structure.drift:
+        cols.append(np.ones_like(rec.t))
+        names.append("drift.offset_N")
+        cols.append(rec.t.copy())
+        names.append("drift.rate_N_per_s")
+    return np.column_stack(cols), names
+
+
+def solve_amplitudes(x, f, mask):
+    """Least-squares amplitudes on the masked rows, with columns scaled to unit RMS.
+
+    Normal equations with one step of iterative refinement: for the few, well-scaled columns
+    here this matches an SVD solve, and it avoids LAPACK's threaded least squares, which is
+    ten times slower on a shared machine.
+    """
+    xm = x[mask]
+    fm = f[mask]
+    scale = np.sqrt(np.mean(xm * xm, axis=0))
+    scale[scale == 0.0] = 1.0
+    xs = xm / scale
+    gram = xs.T @ xs
+    try:
+        cho = scipy.linalg.cho_factor(gram, check_finite=False)
+        coef = scipy.linalg.cho_solve(cho, xs.T @ fm, check_finite=False)
+        coef = coef + scipy.linalg.cho_solve(cho, xs.T @ (fm - xs @ coef), check_finite=False)
+    except np.linalg.LinAlgError:
+        coef, *_ = scipy.linalg.lstsq(xs, fm, lapack_driver="gelsy", check_finite=False)
+    return coef / scale
+
+
+def evaluate(structure, shapes, rec, mask):
+    x, names = design(structure, shapes, rec)
+    coef = solve_amplitudes(x, rec.f, mask)
+    return x @ coef, dict(zip(names, coef.tolist()))
+
+
+def fit(structure: Structure, rec: Record, mask, start: dict, bounds: dict,
+        max_nfev: int = 60) -> Fit:
+    """Variable-projection fit of `structure` on the samples in `mask`.
+
+    `start` and `bounds` give every shape parameter (natural units); log-scaled ones are
+    searched in log coordinates.
+    """
+    names = structure.shape_names()
+
+    def to_u(name, v):
+        return np.log(v) if _is_log(name) else v
+
+    def from_u(u):
+        return {n: (float(np.exp(x)) if _is_log(n) else float(x)) for n, x in zip(names, u)}
+
+    u0 = np.array([to_u(n, start[n]) for n in names])
+    lo = np.array([to_u(n, bounds[n][0]) for n in names])
+    hi = np.array([to_u(n, bounds[n][1]) for n in names])
+    u0 = np.clip(u0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
+    fm = rec.f[mask]
+
+    def residual(u):
+        pred, _ = evaluate(structure, from_u(u), rec, mask)
+        return pred[mask] - fm
+
+    if names:
+        sol = least_squares(residual, u0, bounds=(lo, hi), method="trf", x_scale=1.0,
+                            diff_step=1e-4, max_nfev=max_nfev)
+        u = sol.x
+    else:
+        u = u0
+    shapes = from_u(u)
+    pred, amps = evaluate(structure, shapes, rec, mask)
+    r = pred[mask] - fm
+    return Fit(structure, shapes, amps, pred, float(r @ r), len(names) + len(amps))

@@ -1,0 +1,272 @@
+""""Measured" campaigns with a hidden effect: the test bench of the diagnosis.
+
+Truth = the paper's Table-2 bushing plus zero, one or two effects of the discrepancy catalogue
+(or backlash in the fixture, which is outside it), each at a magnitude drawn from a realistic
+range with a seed; the load cell adds white noise. The viscoelastic part runs through the core
+(`BushingState`); the effects are written here sample by sample, independently of the
+vectorised columns the diagnosis fits with (`columns.py`), so a test compares two codes.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..logs.records import Campaign, TestRecord
+from ..model.basis import get_basis
+from ..model.exact_kernels import decay
+from ..model.pipkin_rogers import (BushingModel, BushingState, PronySeries, ViscoelasticTerm,
+                                   paper_model)
+from .columns import D_REF_M
+
+MM = 1e-3
+CATALOGUE = ("fast_relaxation", "slow_relaxation", "elastic_nonlinearity", "asymmetry",
+             "amplitude_dependent_relaxation", "friction", "mullins", "sensor_drift")
+OUTSIDE = ("backlash",)
+
+
+# --- programs ---------------------------------------------------------------------------
+
+@dataclass
+class TestSpec:
+    id: str
+    kind: str
+    waypoints: list            # [(t_s, d_m)] piecewise linear, from t = 0
+    meta: dict
+    rest_s: float = 20.0
+    sine: tuple | None = None  # (amplitude_m, frequency_hz, cycles): sampled exactly
+
+    __test__ = False
+
+    @property
+    def duration_s(self):
+        if self.sine:
+            return self.sine[2] / self.sine[1]
+        return self.waypoints[-1][0]
+
+
+def ramp_hold(tid, amplitude_m, rise_time_s, hold_s, unload_s=1.0, rest_s=20.0):
+    a, r = amplitude_m, rise_time_s
+    return TestSpec(tid, "ramp_hold", [(0.0, 0.0), (r, a), (r + hold_s, a),
+                                       (r + hold_s + unload_s, 0.0)],
+                    {"amplitude_m": a, "rise_time_s": r, "hold_s": hold_s,
+                     "unload_s": unload_s}, rest_s)
+
+
+def triangle(tid, amplitude_m, rate_m_per_s, cycles=2, rest_s=20.0):
+    half = abs(amplitude_m) / rate_m_per_s
+    pts = [(0.0, 0.0)]
+    for c in range(cycles):
+        pts += [((2 * c + 1) * half, amplitude_m), ((2 * c + 2) * half, 0.0)]
+    return TestSpec(tid, "triangle", pts, {"amplitude_m": amplitude_m,
+                                           "rate_m_per_s": rate_m_per_s, "cycles": cycles},
+                    rest_s)
+
+
+def sine(tid, amplitude_m, frequency_hz, cycles, rest_s=20.0):
+    return TestSpec(tid, "sine", [(0.0, 0.0), (cycles / frequency_hz, 0.0)],
+                    {"amplitude_m": amplitude_m, "frequency_hz": frequency_hz,
+                     "cycles": cycles}, rest_s, sine=(amplitude_m, frequency_hz, cycles))
+
+
+def reduced_program(table1_hold_s=60.0, long_hold_s=300.0) -> list:
+    """A Table-1 subset plus the validation histories every catalogue entry needs."""
+    tests = []
+    for a in (4.0, 6.0, 8.0):
+        for r in (4.0, 1.0, 0.5):
+            tests.append(ramp_hold(f"T1_d{a:g}_r{r:g}", a * MM, r, table1_hold_s, rest_s=30.0))
+    tests += [ramp_hold("neg_d4", -4 * MM, 1.0, 30.0), ramp_hold("neg_d8", -8 * MM, 1.0, 30.0)]
+    tests += [triangle("tri_d6_fast", 6 * MM, 6 * MM), triangle("tri_d6_mid", 6 * MM, 1.5 * MM),
+              triangle("tri_d6_slow", 6 * MM, 0.3 * MM, cycles=1),
+              triangle("tri_d8_mid", 8 * MM, 2 * MM)]
+    tests.append(sine("sine_d3_0.5Hz", 3 * MM, 0.5, 5))
+    tests.append(ramp_hold("long_hold_d6", 6 * MM, 1.0, long_hold_s, rest_s=60.0))
+    tests.append(ramp_hold("repeat_d4", 4 * MM, 1.0, 30.0))
+    return tests
+
+
+def render(tests, rate_hz: float, lead_rest_s: float = 5.0):
+    """Sample times (int ns) and commanded displacement (m), plus each test's sample range."""
+    dt_ns = int(round(1e9 / rate_hz))
+    pieces_t, pieces_d, windows = [], [], []
+    n0 = 0
+    t_start = lead_rest_s
+    n_lead = int(round(lead_rest_s * rate_hz))
+    pieces_d.append(np.zeros(n_lead))
+    n0 = n_lead
+    for spec in tests:
+        n_test = int(round(spec.duration_s * rate_hz)) + 1
+        tt = np.arange(n_test) / rate_hz
+        if spec.sine:
+            a, fr, _ = spec.sine
+            dd = a * np.sin(2 * np.pi * fr * tt)
+            dd[-1] = 0.0
+        else:
+            wt, wd = zip(*spec.waypoints)
+            dd = np.interp(tt, wt, wd)
+        n_rest = int(round(spec.rest_s * rate_hz))
+        windows.append((spec, n0, n0 + n_test))
+        pieces_d += [dd, np.zeros(n_rest)]
+        n0 += n_test + n_rest
+        t_start += spec.duration_s + spec.rest_s
+    d = np.concatenate(pieces_d)
+    t_ns = np.arange(len(d), dtype=np.int64) * dt_ns
+    del pieces_t
+    return t_ns, d, windows
+
+
+# --- truth ------------------------------------------------------------------------------
+
+@dataclass
+class Truth:
+    """The hidden model: Table 2 plus effects, each with its parameters (SI)."""
+
+    effects: dict = field(default_factory=dict)   # name -> {param: value}
+    noise_n: float = 0.5
+
+    def describe(self) -> str:
+        parts = [f"{k}({', '.join(f'{p}={v:.4g}' for p, v in ps.items())})"
+                 for k, ps in self.effects.items()]
+        return " + ".join(parts) if parts else "clean"
+
+
+def draw_truth(effects, rng, noise_n=0.5) -> Truth:
+    """Magnitudes drawn from ranges that a real bushing or rig shows, loud enough to matter."""
+    base = paper_model()
+    g1, g3 = base.terms[0].relaxation.g_inf, base.terms[1].relaxation.g_inf
+    out = {}
+    for name in effects:
+        u = rng.uniform
+        if name == "fast_relaxation":
+            rho = u(0.10, 0.25)
+            out[name] = {"tau_s": u(0.15, 0.35), "g_d": rho * g1, "g_d3": rho * g3}
+        elif name == "slow_relaxation":
+            rho = u(0.05, 0.10)
+            out[name] = {"tau_s": u(250.0, 600.0), "g_d": rho * g1, "g_d3": rho * g3}
+        elif name == "elastic_nonlinearity":
+            # a d^5 stiffening worth 4..10 % of the force at 8 mm
+            share = u(0.04, 0.10)
+            out[name] = {"g_inf_d5": share * g3 * (8 * MM) ** 3 / (8 * MM) ** 5}
+        elif name == "asymmetry":
+            share = u(0.04, 0.10) * rng.choice([-1.0, 1.0])
+            out[name] = {"g_inf_d2": share * g3 * (8 * MM) ** 3 / (8 * MM) ** 2}
+        elif name == "amplitude_dependent_relaxation":
+            out[name] = {"shift_beta": u(0.8, 1.6)}
+        elif name == "friction":
+            out[name] = {"force_N": u(8.0, 20.0), "yield_m": u(0.1, 0.3) * MM}
+        elif name == "mullins":
+            out[name] = {"eta": u(0.15, 0.35)}
+        elif name == "sensor_drift":
+            out[name] = {"offset_N": u(2.0, 6.0) * rng.choice([-1.0, 1.0]),
+                         "rate_N_per_s": u(2e-3, 5e-3) * rng.choice([-1.0, 1.0])}
+        elif name == "backlash":
+            out[name] = {"gap_m": u(0.15, 0.3) * MM}
+        else:
+            raise ValueError(f"unknown effect {name!r}")
+    return Truth(out, noise_n)
+
+
+def truth_model(truth: Truth) -> BushingModel:
+    """The viscoelastic part of the truth as a core model (extra modes and bases)."""
+    base = paper_model()
+    terms = {t.basis_name: [t.relaxation.g_inf, list(t.relaxation.g), list(t.relaxation.tau)]
+             for t in base.terms}
+    for name in ("fast_relaxation", "slow_relaxation"):
+        if name in truth.effects:
+            p = truth.effects[name]
+            for b in ("d", "d3"):
+                terms[b][1].append(p[f"g_{b}"])
+                terms[b][2].append(p["tau_s"])
+    if "elastic_nonlinearity" in truth.effects:
+        terms["d5"] = [truth.effects["elastic_nonlinearity"]["g_inf_d5"], [], []]
+    if "asymmetry" in truth.effects:
+        terms["d2"] = [truth.effects["asymmetry"]["g_inf_d2"], [], []]
+    return BushingModel(terms=tuple(ViscoelasticTerm(b, PronySeries(v[0], tuple(v[1]),
+                                                                    tuple(v[2])))
+                                    for b, v in terms.items()))
+
+
+def _shifted_viscoelastic(model: BushingModel, dt, d, beta):
+    """Step-by-step recursion in material time: each step's kernel uses tau a(d_mid)."""
+    out = np.zeros(len(d))
+    for term in model.terms:
+        basis = term.basis
+        r = term.relaxation
+        out += r.g_inf * basis.value(d)
+        for gk, tau in zip(r.g, r.tau):
+            h = 0.0
+            d0 = 0.0
+            for i, d1 in enumerate(d.tolist()):
+                if i == 0:
+                    h = basis.value(d1)
+                else:
+                    a_mid = np.exp(-beta * (0.5 * (d0 + d1) / D_REF_M) ** 2)
+                    x = dt / (tau * a_mid)
+                    w = [float(c) for c in basis.increment_coefficients(np.asarray(x))]
+                    h = float(decay(x)) * h + basis.increment(d0, d1, w)
+                out[i] += gk * h
+                d0 = d1
+    return out
+
+
+def _play(d, gap):
+    """Backlash: the specimen follows the actuator only after the gap is taken up."""
+    out = np.empty(len(d))
+    s = 0.0
+    half = 0.5 * gap
+    for i, x in enumerate(d.tolist()):
+        s = min(max(s, x - half), x + half)
+        out[i] = s
+    return out
+
+
+def true_force(truth: Truth, t_ns, d_actuator):
+    """Noise-free force (N) the load cell sees, and the displacement the specimen saw."""
+    dt = (int(t_ns[1]) - int(t_ns[0])) * 1e-9
+    t = (t_ns - t_ns[0]) * 1e-9
+    eff = truth.effects
+    d = _play(d_actuator, eff["backlash"]["gap_m"]) if "backlash" in eff else d_actuator
+    model = truth_model(truth)
+    if "amplitude_dependent_relaxation" in eff:
+        f = _shifted_viscoelastic(model, dt, d, eff["amplitude_dependent_relaxation"]
+                                  ["shift_beta"])
+    else:
+        f = BushingState(model).simulate_dt(np.full(len(d), dt), d)
+    if "mullins" in eff:
+        peak = 0.0
+        soft = np.empty(len(d))
+        for i, x in enumerate(np.abs(d).tolist()):
+            peak = max(peak, x)
+            soft[i] = 1.0 - eff["mullins"]["eta"] * ((1.0 - x / peak) if peak > 1e-5 else 0.0)
+        f = f * soft
+    if "friction" in eff:
+        fy, y = eff["friction"]["force_N"], eff["friction"]["yield_m"]
+        k = fy / y
+        z = 0.0
+        fr = np.empty(len(d))
+        prev = 0.0
+        for i, x in enumerate(d.tolist()):
+            z = min(max(z + k * (x - prev), -fy), fy)
+            fr[i] = z
+            prev = x
+        f = f + fr
+    if "sensor_drift" in eff:
+        f = f + eff["sensor_drift"]["offset_N"] + eff["sensor_drift"]["rate_N_per_s"] * t
+    return f, d
+
+
+def generate(effects=(), seed=0, rate_hz=20.0, tests=None, noise_n=0.5, truth=None):
+    """A measured campaign (in memory) and the truth behind it."""
+    rng = np.random.default_rng(seed)
+    truth = truth or draw_truth(effects, rng, noise_n)
+    tests = tests or reduced_program()
+    t_ns, d_cmd, windows = render(tests, rate_hz)
+    f_true, _ = true_force(truth, t_ns, d_cmd)
+    f = f_true + rng.normal(0.0, truth.noise_n, len(f_true))
+    records = [TestRecord(spec.id, spec.kind, t_ns[i0:i1], d_cmd[i0:i1], f[i0:i1],
+                          dict(spec.meta)) for spec, i0, i1 in windows]
+    camp = Campaign(t_ns, d_cmd, f, records,
+                    meta={"program": "diagnosis_reduced", "sample_rate_hz": rate_hz})
+    return camp, truth
+
+
+assert get_basis("d5") and get_basis("d2")

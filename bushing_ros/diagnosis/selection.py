@@ -1,0 +1,153 @@
+"""Naming causes from held-out evidence: greedy forward selection over the catalogue.
+
+Split: a fixed calibration/validation split of the tests (chosen here unless the user gives one):
+within each group of like tests (kind, sign of d, hold length) in time order, tests alternate
+fit / held out; a test with no like test is fitted. Every model is run over the whole record and
+fitted on the fit tests' samples only; it is scored on the held-out tests' samples.
+
+Criterion for keeping a candidate (all three):
+  1. held-out SSE falls by dSSE > 0, and dSSE is Z_MIN noise standard errors wide: with white
+     load-cell noise of std sigma, two predictions a and b differ in held-out SSE by noise alone
+     with std 2 sigma ||a - b||, so z = dSSE / (2 sigma ||a - b||) >= Z_MIN;
+  2. it removes at least MIN_EXCESS_SHARE of the held-out excess SSE (SSE - n sigma^2) that is
+     left: a real cause explains a large share of what is wrong, a stand-in only a little;
+  3. it is the best such candidate of its round (greedy: add, refit, repeat).
+After the last round: `none` if nothing was added and the held-out residual is at the noise
+level; `unexplained` if the residual left is still structured (RMS over AT_NOISE x sigma and
+lag-1 autocorrelation over STRUCTURED_RHO).
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import candidates as cands
+from .fit import Record, fit
+
+Z_MIN = 5.0
+MIN_EXCESS_SHARE = 0.25
+AT_NOISE = 1.15            # held-out RMS / sigma below this: at the noise level
+STRUCTURED_RHO = 0.3
+MAX_ROUNDS = 3
+
+
+@dataclass
+class Step:
+    name: str
+    fit: object
+    sse_holdout: float
+    z: float
+    excess_share: float
+    accepted: bool
+    parameters: dict = field(default_factory=dict)
+
+
+@dataclass
+class Selection:
+    baseline: object
+    final: object
+    named: list                 # accepted Steps in order
+    tried: list                 # every Step scored
+    sigma_n: float
+    sse_baseline_ho: float
+    sse_final_ho: float
+    n_holdout: int
+    verdict: list               # effect names, or ['none'] / [..., 'unexplained']
+    rho1_final: float
+    rms_ratio_final: float
+
+
+def data_scales(rec: Record) -> cands.DataScales:
+    rises = [m.get("rise_time_s") for _i, k, _s, m in rec.segments if k == "ramp_hold"]
+    rises = [r for r in rises if isinstance(r, (int, float)) and r > 0]
+    holds = [m.get("hold_s") for _i, k, _s, m in rec.segments if k == "ramp_hold"]
+    holds = [h for h in holds if isinstance(h, (int, float)) and h > 0]
+    shortest = min(rises) if rises else 10 * rec.dt
+    longest = max(holds) if holds else 0.2 * rec.t[-1]
+    return cands.DataScales(rec.dt, shortest, longest, float(rec.t[-1]))
+
+
+def noise_sigma(residual) -> float:
+    """White-noise std from second differences (smooth model error cancels), robust (MAD)."""
+    dd = np.diff(residual, 2)
+    mad = np.median(np.abs(dd - np.median(dd)))
+    return float(1.4826 * mad / np.sqrt(6.0))
+
+
+def lag1(x) -> float:
+    x = x - x.mean()
+    den = float(x @ x)
+    return float(x[1:] @ x[:-1] / den) if den > 0 else 0.0
+
+
+def _best_fit(structure, rec, mask, starts, bounds, base_shapes):
+    best = None
+    for st in starts:
+        shapes = dict(base_shapes)
+        shapes.update(st)
+        f = fit(structure, rec, mask, shapes, bounds)
+        if best is None or f.sse_fit < best.sse_fit:
+            best = f
+    return best
+
+
+def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
+           progress=None) -> Selection:
+    scales = data_scales(rec)
+    structure = cands.baseline_structure()
+    bounds = cands.baseline_bounds(scales)
+    base = _best_fit(structure, rec, fit_mask, cands.baseline_starts(scales), bounds, {})
+    sigma = noise_sigma((base.prediction - rec.f)[fit_mask | ho_mask])
+    n_ho = int(ho_mask.sum())
+    noise_sse = n_ho * sigma ** 2
+
+    def sse_ho(f):
+        r = (f.prediction - rec.f)[ho_mask]
+        return float(r @ r)
+
+    current, cur_sse = base, sse_ho(base)
+    base_sse = cur_sse
+    named, tried = [], []
+    for _round in range(MAX_ROUNDS):
+        excess = cur_sse - noise_sse
+        if excess <= 0:
+            break
+        steps = []
+        for cand in candidate_list:
+            if not cands.applicable(cand, current.structure):
+                continue
+            s2 = cand.extend(current.structure)
+            b2 = dict(bounds)
+            b2.update(cand.bounds(current.structure, scales))
+            f2 = _best_fit(s2, rec, fit_mask, cand.starts(current.structure, scales), b2,
+                           current.shapes)
+            sse2 = sse_ho(f2)
+            gain = cur_sse - sse2
+            diff = (f2.prediction - current.prediction)[ho_mask]
+            z = gain / (2.0 * sigma * max(float(np.sqrt(diff @ diff)), 1e-12))
+            step = Step(cand.name, f2, sse2, z, gain / excess, False,
+                        cand.report(f2, current.structure))
+            step._bounds = b2
+            steps.append(step)
+            if progress:
+                progress(f"  {cand.name:32s} held-out SSE {sse2:12.1f}  z {z:8.1f}  "
+                         f"share {gain / excess:6.2f}")
+        tried += steps
+        ok = [s for s in steps if s.z >= Z_MIN and s.excess_share >= MIN_EXCESS_SHARE]
+        if not ok:
+            break
+        best = max(ok, key=lambda s: s.excess_share)
+        best.accepted = True
+        named.append(best)
+        current, cur_sse, bounds = best.fit, best.sse_holdout, best._bounds
+    r_final = (current.prediction - rec.f)[ho_mask]
+    rms_ratio = float(np.sqrt(cur_sse / n_ho) / sigma) if sigma > 0 else float("inf")
+    rho = lag1(r_final)
+    verdict = [s.name for s in named]
+    structured = rms_ratio > AT_NOISE and rho > STRUCTURED_RHO
+    if structured:
+        verdict.append("unexplained")
+    elif not verdict:
+        verdict = ["none"]
+    return Selection(base, current, named, tried, sigma, base_sse, cur_sse, n_ho, verdict,
+                     rho, rms_ratio)
