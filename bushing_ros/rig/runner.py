@@ -105,8 +105,9 @@ class CampaignRunner:
 
     def __iter__(self):
         while self._next < len(self.t_ns):
-            yield self.sample(self._next)
-            self._next += 1
+            sample = self.sample(self._next)
+            self._next += 1  # before yielding: an abort must not rewrite a sample handed out
+            yield sample
 
     def sample(self, i: int) -> Sample:
         k = int(self.test_index[i])
