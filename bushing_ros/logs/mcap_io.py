@@ -99,6 +99,8 @@ class _Template:
         n = len(t_ns)
         out = np.tile(self.base, (n, 1))
         t_ns = np.asarray(t_ns, dtype=np.int64)
+        if n and (t_ns.min() < 0 or t_ns.max() >= 2**31 * 1_000_000_000):
+            raise ValueError("stamps must fit builtin_interfaces/Time (0 <= sec < 2^31)")
         out[:, 4:8] = (t_ns // 1_000_000_000).astype("<i4").view(np.uint8).reshape(n, 4)
         out[:, 8:12] = (t_ns % 1_000_000_000).astype("<u4").view(np.uint8).reshape(n, 4)
         v = np.asarray(values, dtype="<f8").view(np.uint8).reshape(n, 8)
