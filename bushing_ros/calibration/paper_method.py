@@ -35,6 +35,14 @@ def _phi(x):
     return np.where(small, 1.0 - x / 2.0 + x * x / 6.0, -np.expm1(-xs) / xs)
 
 
+def _dphi(x):
+    """d/dx of (1 - exp(-x)) / x."""
+    x = np.asarray(x, dtype=float)
+    small = x < 1e-4
+    xs = np.where(small, 1.0, x)
+    return np.where(small, -0.5 + x / 3.0, (xs * np.exp(-xs) + np.expm1(-xs)) / (xs * xs))
+
+
 def _projected_rss(u, y):
     """Per column: residual sum of squares of y ~ C1 + C2 u and the coefficients (closed form).
 
@@ -96,6 +104,22 @@ def extrapolate_step_response(rise_times_s, forces, tau_bounds_s=None, grid=160,
         left = rss_at(x1)[0] <= rss_at(x2)[0]
         a, b = np.where(left, a, x1), np.where(left, x2, b)
     logtau = 0.5 * (a + b)
+    # Golden section finds the minimum of a flat RSS only to ~sqrt(eps); a few Gauss-Newton
+    # steps on (C1, C2, log tau), batched over the columns, take it to full precision.
+    _, c1, c2 = rss_at(logtau)
+    for _ in range(3):
+        x = T[:, None] / np.exp(logtau)[None, :]
+        r = c1 + c2 * _phi(x) - y
+        J = np.stack([np.ones_like(x), _phi(x), -c2 * x * _dphi(x)], axis=-1)   # (n_T, n, 3)
+        JtJ = np.einsum("jnk,jnl->nkl", J, J)
+        Jtr = np.einsum("jnk,jn->nk", J, r)
+        ok = np.abs(np.linalg.det(JtJ)) > 1e-300
+        step = np.zeros_like(Jtr)
+        step[ok] = np.linalg.solve(JtJ[ok], Jtr[ok][..., None])[..., 0]
+        trial = np.clip(logtau - step[:, 2], log_grid[0], log_grid[-1])
+        better = rss_at(trial)[0] <= rss_at(logtau)[0]
+        logtau = np.where(better, trial, logtau)
+        _, c1, c2 = rss_at(logtau)
     rss, c1, c2 = rss_at(logtau)
     at_bound = (best == 0) | (best == grid - 1)
     return ExtrapolationFit(c1, c2, np.exp(logtau), np.sqrt(rss / T.size), at_bound)
