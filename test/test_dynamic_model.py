@@ -146,3 +146,45 @@ def test_table2_loss_peaks(table2, d0_mm):
     # the loss angle falls away on both sides of the band
     assert np.all(np.angle(sim.simulated_stiffness(table2, [relax[0] / 30, relax[-1] * 30],
                                                    1e-6, d0)) < delta.max())
+
+
+def _dahl_first_harmonic_stiffness(force_n, slip_m, amp_m, n=200001):
+    """Steady Dahl loop in closed form, its first harmonic by quadrature (no simulation).
+
+    Going up from -A the force is F_c + (-F_p - F_c) exp(-(d + A)/slip), with the turning-point
+    force F_p = F_c tanh(A/slip) (the loop is odd); coming down it is the mirror image.
+    """
+    theta = np.linspace(-np.pi / 2, 3 * np.pi / 2, n)
+    d = amp_m * np.sin(theta)
+    fp = force_n * np.tanh(amp_m / slip_m)
+    up = force_n + (-fp - force_n) * np.exp(-(d + amp_m) / slip_m)
+    down = -force_n + (fp + force_n) * np.exp(-(amp_m - d) / slip_m)
+    f = np.where(theta <= np.pi / 2, up, down)
+    f1 = np.trapezoid(f * np.exp(-1j * theta), theta) / np.pi
+    return f1 / (-1j * amp_m)
+
+
+def test_friction_by_simulation_fletcher_gent(table2):
+    """Dahl friction has no linearisation: simulated, rate independent, softening with A."""
+    from bushing_ros.dynamic import measured
+    from bushing_ros.model.extensions import with_member
+    from bushing_ros.model.extensions.friction import DahlFriction
+
+    force_n, slip_m = 2.0, 0.02e-3
+    model = with_member(table2, "friction", DahlFriction(force_n, slip_m))
+    assert lin.by_simulation(model) == ["friction"]
+    assert measured.prediction_method(model) == "simulation"
+    amps = np.array([0.005, 0.02, 0.1, 0.5, 1.0]) * 1e-3
+    for fr in (0.1, 10.0):
+        ks = []
+        for a in amps:
+            k = sim.steady_sine_response(model, fr, a, 0.0, samples_per_cycle=256).k_star
+            # friction and viscoelastic forces add, and the latter's first harmonic is exact
+            k_friction = k - lin.harmonic_stiffness(table2, fr, a, 0.0)
+            # the sampled (piecewise-linear) sine differs from the pure one by ~(pi/N)^2
+            assert _rel(k_friction, _dahl_first_harmonic_stiffness(force_n, slip_m, a)) < 1e-3
+            ks.append(k)
+        assert np.all(np.diff(np.abs(ks)) < 0)  # stiffness falls with amplitude
+    # large amplitude: the Coulomb limit, a loss term 4 F_c/(pi A) in quadrature
+    k_big = _dahl_first_harmonic_stiffness(force_n, slip_m, 100 * slip_m)
+    assert k_big.imag == pytest.approx(4 * force_n / (np.pi * 100 * slip_m), rel=0.02)
