@@ -64,7 +64,7 @@ class TestError:
     __test__ = False
 
 
-def test_errors(model, campaigns, fit_ids=(), ramp_hold_window_s=60.0, forces=None):
+def per_test_errors(model, campaigns, fit_ids=(), ramp_hold_window_s=60.0, forces=None):
     """Eq. 20 per test. Ramp-holds use the paper's window (0..60 s after the start), others
     their whole record. `forces` may hold precomputed model forces per campaign."""
     out = []

@@ -1,0 +1,98 @@
+"""The direct full-history calibration: round trip, noise within the reported uncertainties,
+and the fast-mode truth case that the paper's method cannot see (issue 4)."""
+
+import numpy as np
+import pytest
+
+from bushing_ros.calibration.direct_method import calibrate_direct, unit_mode_response
+from bushing_ros.calibration.paper_method import calibrate_paper
+from bushing_ros.calibration.synthetic import build_campaign, fast_history_specs, table1_specs
+from bushing_ros.calibration.validation import campaign_steps_s, per_test_errors
+from bushing_ros.errors import BadInput
+from bushing_ros.model.pipkin_rogers import (
+    BushingModel,
+    BushingState,
+    PronySeries,
+    ViscoelasticTerm,
+    paper_model,
+)
+
+
+def _params(model):
+    out = {}
+    for term in model.terms:
+        r = term.relaxation
+        out[term.basis_name] = (r.g_inf, np.array(r.g), np.array(r.tau))
+    return out
+
+
+def test_unit_mode_column_equals_the_core_integrator():
+    camp = build_campaign(paper_model(), fast_history_specs(), sample_rate_hz=20.0, rest_s=5)
+    dt = campaign_steps_s(camp)
+    for name, tau in (("d", 0.1), ("d3", 38.0)):
+        unit = BushingModel((ViscoelasticTerm(name, PronySeries(0.0, (1.0,), (tau,))),))
+        ref = BushingState(unit).simulate_dt(dt, camp.d)
+        col = unit_mode_response(name, tau, dt, camp.d)
+        np.testing.assert_allclose(col, ref, rtol=1e-12, atol=1e-15 * np.max(np.abs(ref)))
+
+
+def test_round_trip_gives_table2_back_and_chooses_two_modes():
+    truth = paper_model()
+    camp = build_campaign(truth, table1_specs(), sample_rate_hz=10.0, rest_s=300.0)
+    fit = calibrate_direct([camp])
+    assert fit.modes == {"d": 2, "d3": 2}
+    got, want = _params(fit.model), _params(truth)
+    for name in ("d", "d3"):
+        assert got[name][0] == pytest.approx(want[name][0], rel=1e-3)
+        np.testing.assert_allclose(got[name][1], want[name][1], rtol=1e-3)
+        np.testing.assert_allclose(got[name][2], want[name][2], rtol=5e-3)
+    assert len(fit.tests_used) == 30
+    assert fit.forward_time_s > 0 and fit.forward_evals > 0
+
+
+def test_noise_parameters_within_reported_uncertainties():
+    truth = paper_model()
+    specs = table1_specs(amplitudes_m=(4e-3, 6e-3, 8e-3), rise_times_s=(8.0, 2.0, 0.5))
+    camp = build_campaign(truth, specs, sample_rate_hz=10.0, rest_s=300.0, noise_n=0.5, seed=3)
+    fit = calibrate_direct([camp], modes=2)
+    got, want = _params(fit.model), _params(truth)
+    for name in ("d", "d3"):
+        s = fit.sigma[name]
+        assert abs(got[name][0] - want[name][0]) < 4 * s["g_inf"]
+        assert np.all(np.abs(got[name][1] - want[name][1]) < 4 * np.array(s["g"]))
+        assert np.all(np.abs(got[name][2] - want[name][2]) < 4 * np.array(s["tau"]))
+        assert np.all(np.isfinite(s["tau"])) and np.all(np.array(s["tau"]) > 0)
+    # The d^3 branch carries most of the force and is well determined; the slow d mode
+    # (0.2 N at 4 mm, tau close to the d^3 slow mode) is not, and its sigma says so.
+    assert np.all(np.array(fit.sigma["d3"]["tau"]) < 0.05 * want["d3"][2])
+
+
+def test_fast_mode_paper_method_misses_it_direct_method_recovers_it():
+    truth = paper_model(c1=(1.6222, 0.0586, 0.1860, 0.4), tau1=(33.9885, 2.8163, 0.1))
+    specs = table1_specs(amplitudes_m=(4e-3, 6e-3, 8e-3)) + fast_history_specs()
+    camp = build_campaign(truth, specs, sample_rate_hz=20.0, rest_s=300.0)
+    fast_ids = {"tri_fast", "sine_2hz"}
+
+    paper = calibrate_paper([camp])
+    assert min(paper.model.terms[0].relaxation.tau) > 0.3     # no mode near 0.1 s
+    paper_err = {e.id: e.error_pct for e in per_test_errors(paper.model, [camp])}
+
+    direct = calibrate_direct([camp])
+    assert direct.modes["d"] == 3
+    r = direct.model.terms[0].relaxation
+    assert min(r.tau) == pytest.approx(0.1, rel=1e-3)
+    assert r.g[int(np.argmin(r.tau))] == pytest.approx(0.4e3, rel=1e-3)
+    direct_err = {e.id: e.error_pct for e in per_test_errors(direct.model, [camp])}
+    for tid in fast_ids:
+        assert paper_err[tid] > 0.3                 # the paper's model misses the fast mode
+        assert direct_err[tid] < 0.01               # the direct fit does not
+        assert paper_err[tid] > 30 * direct_err[tid]
+
+
+def test_too_little_data_is_bad_input():
+    camp = build_campaign(paper_model(), fast_history_specs()[:1], sample_rate_hz=20.0,
+                          rest_s=1.0)
+    with pytest.raises(BadInput, match="no test"):
+        calibrate_direct([camp], ids={"nothing"})
+    with pytest.raises(BadInput, match="too little data"):
+        calibrate_direct([camp], modes=40, search_rows=10**9)
