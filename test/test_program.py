@@ -270,3 +270,13 @@ def test_rig_config_file_fields():
     with pytest.raises(BadInput, match="limits.force"):
         rig_config_from_dict({"limits": {"force": "-1 N"}}, "rig.yaml")
     assert RigConfig().actuator is None and RigConfig().load_cell.ideal
+
+
+def test_offline_blocks_equal_one_vectorised_pass():
+    tl = render(load_program("config/programs/smoke.yaml"))
+    model = paper_model()
+    dt = np.r_[0.0, np.diff(tl.t_ns) * 1e-9]
+    whole = BushingState(model).simulate_dt(dt, tl.d_command)
+    for block in (7, 100, 10_000):
+        r = CampaignRunner(tl).run_offline(model, block=block)
+        assert np.array_equal(r.f_measured, whole)

@@ -176,7 +176,7 @@ class CampaignRunner:
         return out
 
     # ------------------------------------------------------------------ offline
-    def run_offline(self, model, block: int = 1 << 16):
+    def run_offline(self, model, block: int = 1 << 15):
         """Run the whole campaign through the model core; vectorised, bit-identical to the
         sample-by-sample `step_dt` path (a force limit makes it go block by block)."""
         from ..model.pipkin_rogers import BushingState
@@ -191,7 +191,8 @@ class CampaignRunner:
         limit = self.rig.force_limit_N
         i = 0
         while i < n:
-            j = n if limit is None else min(n, i + block)
+            # blocks even without a limit: the per-block arrays stay in cache (~3x faster)
+            j = min(n, i + block)
             saved = _snapshot(state)
             f = state.simulate_dt(dt[i:j], self.d_actual[i:j])
             meas = self._load_cell.measure(f, self._noise[i:j])
