@@ -1,0 +1,102 @@
+"""`bushing validate`: a parameter file against measured logs, by the paper's Eq. 20.
+
+Ramp-hold matrices come out in the layout of the paper's Table 3, other histories as a list.
+Tests that were in the fit (from --fit-tests, or the `calibration.tests_used` a calibrated
+file records) are marked, and the held-out error pools only the others, so in-sample and
+held-out figures are never mixed in one number.
+"""
+
+from pathlib import Path
+
+from ..errors import BadInput
+
+HELP = "Eq. 20 errors of a parameter file against measured logs (per test, overall, held-out)"
+
+
+def add_arguments(p):
+    p.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="campaign MCAP or CSV files")
+    p.add_argument("--params", type=Path, required=True, help="bushing parameter file")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--fit-tests", default=None,
+                   help="ids of the tests used in the fit (comma-separated)")
+    g.add_argument("--params-meta", action="store_true",
+                   help="take the fitted tests from the file's calibration.tests_used "
+                        "(the default when the file has it)")
+    p.add_argument("--window", type=float, default=60.0, metavar="S",
+                   help="window of ramp-hold tests after their start (default 60 s, Table 3); "
+                        "other tests use their whole record")
+
+
+def fit_tests_of(params_path):
+    from ..model.params import read_ros_params_yaml
+
+    flat = read_ros_params_yaml(params_path)
+    used = flat.get("calibration.tests_used")
+    if used is None:
+        return None
+    if isinstance(used, str):
+        used = [used]
+    if not isinstance(used, (list, tuple)):
+        raise BadInput(f"{params_path}: parameter 'calibration.tests_used' must be a list of ids")
+    return [str(x) for x in used]
+
+
+def run(args) -> dict:
+    from ..calibration.paper_method import ramp_hold_tests
+    from ..calibration.validation import model_forces, per_test_errors, pooled_error
+    from ..logs import read_logs
+    from ..model.params import load_model
+
+    model = load_model(args.params)
+    if args.fit_tests is not None:
+        fit = [x.strip() for x in args.fit_tests.split(",") if x.strip()]
+    else:
+        fit = fit_tests_of(args.params)
+        if args.params_meta and fit is None:
+            raise BadInput(f"{args.params}: --params-meta, but the file has no "
+                           "'calibration.tests_used'")
+    campaign = read_logs(args.logs)
+    if not campaign.tests:
+        raise BadInput(f"{', '.join(map(str, args.logs))}: no tests found in the log")
+    forces = [model_forces(model, campaign)]
+    errs = per_test_errors(model, [campaign], fit_ids=fit or (), ramp_hold_window_s=args.window,
+                           forces=forces)
+    all_ids = {e.id for e in errs}
+    overall = pooled_error(model, [campaign], None, forces, args.window)
+    held = None
+    if fit is not None:
+        rest = all_ids - set(fit)
+        held = pooled_error(model, [campaign], rest, forces, args.window) if rest else None
+    table, others = {}, []
+    timing = {rt.test.id: rt for rt in ramp_hold_tests([campaign])} if any(
+        e.kind == "ramp_hold" for e in errs) else {}
+    for e in errs:
+        rt = timing.get(e.id)
+        if rt is not None:
+            key_t = rt.nominal_rise_time_s or rt.rise_time_s
+            table.setdefault(f"{rt.amplitude_m * 1e3:.4g}", {})[f"{key_t:.4g}"] = e.error_pct
+        else:
+            others.append(e)
+    _print(table, others, overall, held, fit)
+    return {"overall_error_pct": overall, "heldout_error_pct": held,
+            "tests": [{"id": e.id, "kind": e.kind, "error_pct": e.error_pct, "in_fit": e.in_fit}
+                      for e in errs],
+            "table3_pct": table, "params": str(args.params),
+            "fit_tests_known": fit is not None}
+
+
+def _print(table, others, overall, held, fit):
+    if table:
+        cols = sorted({float(c) for row in table.values() for c in row})
+        print("Eq. 20 error (%), ramp-hold tests, 0..window after start")
+        print("d (mm) \\ T* (s) " + "".join(f"{c:>9.4g}" for c in cols))
+        for d in sorted(table, key=float):
+            row = table[d]
+            print(f"{d:>16}" + "".join(
+                f"{row[k]:>9.3g}" if (k := f'{c:.4g}') in row else f"{'-':>9}" for c in cols))
+    for e in others:
+        print(f"{e.id:<24} {e.kind:<12} {e.error_pct:9.4g} %"
+              + ("  (in fit)" if e.in_fit else ""))
+    print(f"overall {overall:.4g} %" + (f"; held-out {held:.4g} %" if held is not None else
+                                         "; held-out: none" if fit is not None else
+                                         "; fit tests unknown"))
