@@ -1,0 +1,231 @@
+"""The calibration report: PNG figures and a report.md that ties them to the tables.
+
+Figures follow the paper: force vs time per amplitude with the model over it (Fig. 5/8/9), the
+extrapolation fits at a few t-hat (Fig. 3), R(d, t) (Fig. 6), G_n data with the Prony fit
+(Fig. 7), residuals vs time per test, and the Table 3 errors as a heat map. Numerics stay in
+bushing_ros.calibration; this module only draws and writes.
+"""
+
+import datetime
+from pathlib import Path
+
+import numpy as np
+
+from ..calibration.paper_method import PaperCalibration, ramp_hold_tests
+from ..calibration.validation import model_forces
+from .figures import heat_map, new_figure, save, thin
+
+MAX_AMPLITUDE_FIGURES = 8
+UNIT_LABEL = {"d": "N/mm", "d2": "N/mm²", "d3": "N/mm³", "d5": "N/mm⁵", "d7": "N/mm⁷"}
+
+
+def _mm_scale(name):
+    from ..model.basis import BASES
+
+    return BASES[name].unit_scale(1000.0)
+
+
+def write_calibration_report(out_dir, args, campaigns, res, model, summary, errs):
+    """Write every figure and report.md into out_dir; returns the report.md path."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    forces = [model_forces(model, c) for c in campaigns]
+    figs = []                                       # (file name, caption)
+    rh = ramp_hold_tests(campaigns, set(summary["tests_used"]))
+    figs += _force_figures(out, campaigns, forces, rh)
+    if isinstance(res, PaperCalibration):
+        figs.append(_extrapolation_figure(out, res))
+        figs.append(_relaxation_figure(out, model, res.amplitudes_m, res.that_grid_s, res.R))
+        figs.append(_g_figure(out, model, res.that_grid_s, res.G, res.basis))
+    else:
+        amps = sorted({round(rt.amplitude_m, 6) for rt in rh}) or [model.calibrated_range_m]
+        figs.append(_relaxation_figure(out, model, np.array(amps), np.arange(601) * 0.1, None))
+        figs.append(_g_figure(out, model, np.arange(601) * 0.1, None,
+                              [t.basis_name for t in model.terms]))
+    figs.append(_residual_figure(out, campaigns, forces, summary["tests_used"]))
+    if summary.get("table3_pct"):
+        figs.append(_table3_figure(out, summary["table3_pct"]))
+    path = out / "report.md"
+    path.write_text(_markdown(args, res, model, summary, errs, figs), encoding="utf-8")
+    return path
+
+
+def _force_figures(out, campaigns, forces, rh):
+    by_amp = {}
+    for rt in rh:
+        by_amp.setdefault(round(rt.amplitude_m * 1e3, 3), []).append(rt)
+    figs = []
+    for amp in sorted(by_amp)[:MAX_AMPLITUDE_FIGURES]:
+        fig, ax = new_figure(f"Force vs time, d = {amp:g} mm: measured (solid), model (dashed)",
+                             "time since test start (s)", "axial force (N)")
+        for rt in sorted(by_amp[amp], key=lambda r: -r.rise_time_s):
+            camp = campaigns[rt.campaign]
+            sl = camp.slice_of(rt.test)
+            t = (camp.t_ns[sl] - camp.t_ns[sl][0]) * 1e-9
+            tt, fm, fp = thin(t, camp.f[sl], forces[rt.campaign][sl])
+            line, = ax.plot(tt, fm, lw=1.2, label=f"T* = {rt.rise_time_s:.3g} s")
+            ax.plot(tt, fp, "--", lw=1.0, color=line.get_color())
+        ax.legend(fontsize=8)
+        name = "force_d" + f"{amp:g}".replace(".", "p") + "mm.png"
+        save(fig, out / name)
+        figs.append((name, f"Force vs time for d = {amp:g} mm at every rise time, measured and "
+                           "model (paper Fig. 5/8/9)"))
+    return figs
+
+
+def _extrapolation_figure(out, res):
+    g = res.groups[-1]
+    T = np.array([x.rise_time_s for x in g.tests])
+    Tc = np.linspace(0.0, T.max() * 1.05, 200)
+    fig, ax = new_figure(f"Extrapolation to T* = 0 (Eq. 9-11), d = {g.amplitude_m * 1e3:.3g} mm",
+                         "rise time T* (s)", "force at T* + t̂ (N)")
+    for that in (0.0, 1.0, 10.0, 60.0):
+        k = int(np.argmin(np.abs(res.that_grid_s - that)))
+        if abs(res.that_grid_s[k] - that) > 1e-6 and that != 0.0:
+            continue
+        c1, c2, tau = g.fit.C1[k], g.fit.C2[k], g.fit.tau[k]
+        x = np.maximum(Tc / tau, 1e-12)
+        line, = ax.plot(T, g.forces[:, k], "o", label=f"t̂ = {res.that_grid_s[k]:g} s")
+        ax.plot(Tc, c1 + c2 * (-np.expm1(-x)) / x, "-", color=line.get_color(), lw=1)
+        ax.plot([0.0], [c1 + c2], "*", ms=12, color=line.get_color())
+    ax.legend(fontsize=8, title="data (o), fit (line), R = C1 + C2 (*)")
+    name = "fig3_extrapolation.png"
+    save(fig, out / name)
+    return name, "Eq. 9-11 fits at a few t̂ for the largest amplitude (paper Fig. 3)"
+
+
+def _relaxation_figure(out, model, amps, t, R):
+    fig, ax = new_figure("Force relaxation function R(d, t)" +
+                         (": extrapolated (points), model (lines)" if R is not None else
+                          " of the fitted model"), "time t (s)", "R(d, t) (N)")
+    for i, a in enumerate(amps):
+        line, = ax.plot(t, model.relaxation_function(a, t), lw=1.2, label=f"d = {a * 1e3:.3g} mm")
+        if R is not None:
+            tt, rr = thin(t, R[i], max_points=60)
+            ax.plot(tt, rr, "o", ms=3, color=line.get_color())
+    ax.legend(fontsize=8)
+    name = "fig6_relaxation.png"
+    save(fig, out / name)
+    return name, "R(d, t) at the tested amplitudes (paper Fig. 6)"
+
+
+def _g_figure(out, model, t, G, basis):
+    import matplotlib.pyplot as plt
+
+    n = len(model.terms)
+    fig, axes = plt.subplots(n, 1, figsize=(8, 2.6 * n + 0.6), dpi=100, squeeze=False)
+    fig.suptitle("Coefficients G_n(t) of R(d, t): Eq. 15 data (points), Prony fit (line)"
+                 if G is not None else "Coefficients G_n(t) of the fitted model")
+    for i, term in enumerate(model.terms):
+        ax = axes[i, 0]
+        s = _mm_scale(term.basis_name)
+        ax.plot(t, term.relaxation(t) / s, lw=1.2, label="Prony series (Eq. 16)")
+        if G is not None:
+            tt, gg = thin(t, G[i], max_points=120)
+            ax.plot(tt, gg / s, "o", ms=3, label="G_n(t_a) (Eq. 15)")
+        ax.set_ylabel(f"G[{term.basis_name}] ({UNIT_LABEL.get(term.basis_name, '')})")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[-1, 0].set_xlabel("time t (s)")
+    name = "fig7_coefficients.png"
+    save(fig, out / name)
+    return name, "G_n data and the Prony fit (paper Fig. 7)"
+
+
+def _residual_figure(out, campaigns, forces, used):
+    fig, ax = new_figure("Residual model − measured per test", "time since test start (s)",
+                         "force residual (N)")
+    used = set(used)
+    for ci, camp in enumerate(campaigns):
+        for test in camp.tests:
+            sl = camp.slice_of(test)
+            t = (camp.t_ns[sl] - camp.t_ns[sl][0]) * 1e-9
+            tt, rr = thin(t, forces[ci][sl] - camp.f[sl], max_points=1500)
+            ax.plot(tt, rr, lw=0.8, ls="-" if test.id in used else ":",
+                    label=test.id if len(camp.tests) <= 12 else None)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+    ax.text(0.01, 0.01, "solid: tests in the fit, dotted: held out", transform=ax.transAxes,
+            fontsize=8)
+    name = "residuals.png"
+    save(fig, out / name)
+    return name, "Residuals vs time for every test"
+
+
+def _table3_figure(out, table):
+    rows = sorted(table, key=float)
+    cols = sorted({c for r in table.values() for c in r}, key=float)
+    m = np.array([[table[r].get(c, np.nan) for c in cols] for r in rows])
+    name = "table3_heatmap.png"
+    heat_map(out / name, "Eq. 20 relative error per test (Table 3 layout)", m,
+             [f"{r} mm" for r in rows], [f"{c} s" for c in cols], "rise time T*",
+             "amplitude d")
+    return name, "Table 3: Eq. 20 error of the model per ramp-hold test, 0..60 s after start"
+
+
+def _markdown(args, res, model, summary, errs, figs):
+    L = ["# Calibration report", ""]
+    L += [f"- Date: {datetime.datetime.now(datetime.UTC).strftime('%Y-%m-%d %H:%M UTC')}",
+          f"- Data source: {', '.join(str(p) for p in args.logs)}",
+          f"- Tests used ({len(summary['tests_used'])}): {', '.join(summary['tests_used'])}",
+          f"- Method: `{args.method}`; basis {args.basis}; modes {summary.get('modes')}; "
+          f"window {args.window if args.window else 'default'}; t̂ grid {args.that_grid}; "
+          f"weights {args.weights}",
+          f"- Parameter file: `{summary['params']}`; fit time {summary['fit_time_s']:.3g} s", ""]
+    L += ["## Parameters (Table 2 layout; mm, N, s)", ""]
+    nmax = max(len(t.relaxation.tau) for t in model.terms)
+    L.append("| basis | C_1 (g_inf) | " + " | ".join(f"C_{k + 2}" for k in range(nmax)) + " | "
+             + " | ".join(f"tau_{k + 2} (s)" for k in range(nmax)) + " |")
+    L.append("|---" * (2 + 2 * nmax) + "|")
+    unc = summary.get("uncertainty", {})
+    for term in model.terms:
+        r, s, u = term.relaxation, _mm_scale(term.basis_name), unc.get(term.basis_name, {})
+        gs = [f"{g / s:.5g}" for g in r.g] + [""] * (nmax - len(r.g))
+        ts = [f"{x:.5g}" for x in r.tau] + [""] * (nmax - len(r.tau))
+        L.append(f"| {term.basis_name} | {r.g_inf / s:.5g} | " + " | ".join(gs) + " | "
+                 + " | ".join(ts) + " |")
+        if u:
+            def fmt(v, sc=1.0):
+                return "" if v is None or not np.isfinite(v) else f"±{v / sc:.2g}"
+            L.append(f"| ±1σ | {fmt(u.get('g_inf'), s)} | "
+                     + " | ".join([fmt(v, s) for v in u.get("g", [])]
+                                  + [""] * (nmax - len(u.get("g", [])))) + " | "
+                     + " | ".join([fmt(v) for v in u.get("tau", [])]
+                                  + [""] * (nmax - len(u.get("tau", [])))) + " |")
+    L.append("")
+    if summary.get("E_pct"):
+        L += ["## Fit of the Prony series (Eq. 17)", ""]
+        L += [f"- E[{b}] = {e:.4g} %" for b, e in summary["E_pct"].items()] + [""]
+    if summary.get("table3_pct"):
+        t3 = summary["table3_pct"]
+        cols = sorted({c for r in t3.values() for c in r}, key=float)
+        L += ["## Relative errors, Eq. 20 (Table 3 layout, %)", "",
+              "| d (mm) \\ T* (s) | " + " | ".join(cols) + " |", "|---" * (len(cols) + 1) + "|"]
+        for d in sorted(t3, key=float):
+            L.append(f"| {d} | " + " | ".join(f"{t3[d][c]:.3g}" if c in t3[d] else "-"
+                                             for c in cols) + " |")
+        L.append("")
+    others = [e for e in errs if e.kind != "ramp_hold"]
+    if others:
+        L += ["## Other tests (Eq. 20, whole test)", "", "| test | kind | error (%) | in fit |",
+              "|---|---|---|---|"]
+        L += [f"| {e.id} | {e.kind} | {e.error_pct:.4g} | {'yes' if e.in_fit else 'no'} |"
+              for e in others] + [""]
+    notes = summary.get("rise_time_notes") or []
+    L += ["## Rise times", "",
+          ("Measured from the recorded displacement; where they differ from the program's "
+           "nominal values:" if notes else
+           "Measured from the recorded displacement; all agree with the nominal values "
+           "(within 1 %).")]
+    L += [f"- {n}" for n in notes] + [""]
+    if summary.get("skipped"):
+        L += ["## Tests not used", ""] + [f"- {s}" for s in summary["skipped"]] + [""]
+    if summary.get("candidates"):
+        L += ["## Mode choice (BIC, lower is better)", "", "| modes | BIC | weighted rms |",
+              "|---|---|---|"]
+        L += [f"| {c['modes']} | {c['bic']:.6g} | {c['rms_weighted']:.3g} |"
+              for c in summary["candidates"]] + [""]
+    L += ["## Figures", ""]
+    for name, caption in figs:
+        L += [f"### {caption}", "", f"![{caption}]({name})", ""]
+    return "\n".join(L)

@@ -1,0 +1,50 @@
+"""Small matplotlib helpers shared by the reports: Agg backend, one figure -> one PNG."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+MAX_POINTS = 4000
+
+
+def new_figure(title, xlabel, ylabel, size=(8, 5)):
+    fig, ax = plt.subplots(figsize=size, dpi=100)
+    ax.set_title(title)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    return fig, ax
+
+
+def thin(x, *ys, max_points=MAX_POINTS):
+    """Every k-th point so that a long record plots fast (keeps the last point)."""
+    n = len(x)
+    if n <= max_points:
+        return (x, *ys)
+    idx = np.unique(np.concatenate((np.arange(0, n, int(np.ceil(n / max_points))), [n - 1])))
+    return (np.asarray(x)[idx], *(np.asarray(y)[idx] for y in ys))
+
+
+def save(fig, path):
+    fig.tight_layout()
+    fig.savefig(path, format="png")
+    plt.close(fig)
+    return path
+
+
+def heat_map(path, title, matrix, row_labels, col_labels, xlabel, ylabel, unit="%"):
+    fig, ax = new_figure(title, xlabel, ylabel, size=(8, 4.5))
+    ax.grid(False)
+    m = np.ma.masked_invalid(np.asarray(matrix, dtype=float))
+    im = ax.imshow(m, cmap="viridis", aspect="auto")
+    ax.set_xticks(range(len(col_labels)), col_labels)
+    ax.set_yticks(range(len(row_labels)), row_labels)
+    for i in range(m.shape[0]):
+        for j in range(m.shape[1]):
+            if not np.ma.is_masked(m[i, j]):
+                ax.text(j, i, f"{m[i, j]:.3g}", ha="center", va="center", color="w", fontsize=8)
+    fig.colorbar(im, ax=ax, label=f"relative error ({unit})")
+    return save(fig, path)
