@@ -100,7 +100,7 @@ def test_report_pngs_valid_and_not_blank(e2e):
     rc, out, err, report, log = e2e
     summary = json.loads(out.strip().splitlines()[-1])
     assert {p.rsplit("/", 1)[-1] for p in summary["figures"]} == {
-        "dynamic_stiffness.png", "hysteresis_loops.png"}
+        "dynamic_stiffness.png", "amplitude_dependence.png", "hysteresis_loops.png"}
     for path in summary["figures"]:
         with open(path, "rb") as fh:
             assert fh.read(8) == b"\x89PNG\r\n\x1a\n"

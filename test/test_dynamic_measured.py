@@ -67,6 +67,14 @@ def test_recovered_within_reported_uncertainty(model, campaign):
     assert 0.5 < rms < 2.0
     pre = [est for rec, est in results if rec.meta["offset_m"] > 0]
     assert all(e.k_abs_u / e.k_abs < 2e-3 for e in pre)
+    # and near what white noise alone allows: sigma sqrt(2/N) per cycle over |F1| (a fit that
+    # is nearly collinear, e.g. a parabola beside cos(wt) over one cycle, inflates it ~25x)
+    for rec, est in results:
+        per_cycle = 1.0 / (est.frequency_hz * measured.sample_period_s(rec))
+        ideal = NOISE_N * np.sqrt(2.0 / per_cycle) / (est.k_abs * est.amplitude_m)
+        ideal /= np.sqrt(est.cycles_used)
+        assert 0.3 < est.delta_u / ideal < 3.0, (rec.id, est.delta_u / ideal)
+        assert 0.3 < est.k_abs_u / est.k_abs / ideal < 3.0, rec.id
 
 
 def test_sine_found_without_metadata(model, campaign):

@@ -24,27 +24,41 @@ def dft_first_harmonic(x, samples_per_cycle: int):
     return 2.0 * np.dot(x, phase) / x.size
 
 
-def fit_first_harmonic(t, x, omega: float, drift_order: int = 2, harmonics: int = 5):
-    """X1 from a least-squares fit over one window: polynomial drift + harmonics 1..H of w.
-
-    The drift terms take up slow relaxation transients (a start-up exponential, a force offset
-    drifting); the higher harmonics are in the basis because, unlike the mean, they are not
-    orthogonal to the drift polynomials and would otherwise leak into the first harmonic.
-    """
-    t = np.asarray(t, dtype=float)
-    x = np.asarray(x, dtype=float)
+def _design(t, omega, drift_order, harmonics):
     tc = t - 0.5 * (t[0] + t[-1])
     span = max(abs(tc[0]), abs(tc[-1]), 1e-300)
-    n_free = t.size - (drift_order + 1)
-    h = min(harmonics, (n_free - 1) // 2)
+    h = min(harmonics, (t.size - (drift_order + 1) - 1) // 2)
     if h < 1:
         raise ValueError(f"{t.size} samples are too few for a first-harmonic fit")
     cols = [(tc / span) ** p for p in range(drift_order + 1)]
     for k in range(1, h + 1):
         cols += [np.cos(k * omega * t), np.sin(k * omega * t)]
-    coef, *_ = np.linalg.lstsq(np.column_stack(cols), x, rcond=None)
+    return np.column_stack(cols)
+
+
+def fit_first_harmonic(t, x, omega: float, drift_order: int = 0, harmonics: int = 5):
+    """X1 from a least-squares fit over one window: polynomial drift + harmonics 1..H of w.
+
+    The higher harmonics are in the basis because, unlike the mean, they are not orthogonal to
+    drift polynomials and would otherwise leak into the first harmonic. Over a single cycle
+    keep drift_order <= 1: a parabola looks like cos(wt) there, and fitting both inflates the
+    variance of the loss component ~25 fold (drift is taken out over many cycles instead,
+    `fit_drift`).
+    """
+    t = np.asarray(t, dtype=float)
+    coef, *_ = np.linalg.lstsq(_design(t, omega, drift_order, harmonics),
+                               np.asarray(x, dtype=float), rcond=None)
     a, b = coef[drift_order + 1], coef[drift_order + 2]
     return complex(a, -b)
+
+
+def fit_drift(t, x, omega: float, drift_order: int = 3, harmonics: int = 5):
+    """The slow polynomial part of x over a window of several cycles (relaxation transients,
+    a drifting force offset), fitted together with the harmonics of w."""
+    t = np.asarray(t, dtype=float)
+    a = _design(t, omega, drift_order, harmonics)
+    coef, *_ = np.linalg.lstsq(a, np.asarray(x, dtype=float), rcond=None)
+    return a[:, :drift_order + 1] @ coef[:drift_order + 1]
 
 
 @dataclass
@@ -113,13 +127,22 @@ def estimate_stiffness(t, d, f, frequency_hz: float, t_start: float, cycles: int
         raise BadInput(f"{name}: {len(windows)} steady cycle(s) at {frequency_hz:g} Hz after "
                        f"skipping {skip_cycles} start-up cycle(s); at least 2 are needed")
     omega = 2.0 * np.pi * frequency_hz
-    ks, amps, means = [], [], []
     for w in windows:
         if w.stop - w.start < 8:
             raise BadInput(f"{name}: {w.stop - w.start} samples per cycle at {frequency_hz:g} "
                            f"Hz; at least 8 are needed for a first-harmonic fit")
-        d1 = fit_first_harmonic(t[w], d[w], omega)
-        f1 = fit_first_harmonic(t[w], f[w], omega)
+    # Slow drift (the relaxation left from the ramp to d0, start-up transients of slow modes)
+    # out over all steady cycles at once, a cubic at most; then each cycle on its own (mean
+    # and harmonics only: nearly orthogonal, so no variance is lost to drift terms).
+    whole = slice(windows[0].start, windows[-1].stop)
+    order = min(3, len(windows) - 1)
+    d_steady = d[whole] - fit_drift(t[whole], d[whole], omega, order)
+    f_steady = f[whole] - fit_drift(t[whole], f[whole], omega, order)
+    ks, amps, means = [], [], []
+    for w in windows:
+        loc = slice(w.start - whole.start, w.stop - whole.start)
+        d1 = fit_first_harmonic(t[w], d_steady[loc], omega)
+        f1 = fit_first_harmonic(t[w], f_steady[loc], omega)
         if d1 == 0:
             raise BadInput(f"{name}: no displacement oscillation at {frequency_hz:g} Hz")
         ks.append(f1 / d1)

@@ -130,6 +130,54 @@ def model_curve(model, frequencies_hz, amplitude_m, offset_m):
     return f, np.array([measured.predict(model, x, amplitude_m, offset_m) for x in f])
 
 
+def plot_amplitude_dependence(rows, path, model) -> Path:
+    """|K*| and delta vs amplitude at up to 3 of the measured frequencies, a panel column per
+    preload: the model's amplitude dependence (cubic hardening; friction's fall of stiffness
+    where that member is on), measured points over it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    offsets = sorted({_key(r["offset_mm"], 3) for r in rows})
+    freqs = sorted({_key(r["frequency_hz"]) for r in rows})
+    if len(freqs) > 3:
+        freqs = [freqs[0], freqs[len(freqs) // 2], freqs[-1]]
+    amps = [r["amplitude_mm"] for r in rows]
+    a_grid = np.geomspace(min(amps) / 3.0, max(amps) * 2.0, 16) * 1e-3
+    fig, axes = plt.subplots(2, len(offsets), figsize=(4.5 * len(offsets), 6.5), squeeze=False)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for j, off in enumerate(offsets):
+        ax_k, ax_d = axes[0, j], axes[1, j]
+        for i, fr in enumerate(freqs):
+            c = colours[i % len(colours)]
+            k = np.array([measured.predict(model, fr, a, off * 1e-3) for a in a_grid])
+            ax_k.plot(a_grid * 1e3, np.abs(k) * 1e-3, color=c, lw=1.2, label=f"{fr:g} Hz")
+            ax_d.plot(a_grid * 1e3, np.degrees(np.angle(k)), color=c, lw=1.2)
+            pts = [r for r in rows if _key(r["offset_mm"], 3) == off
+                   and _key(r["frequency_hz"]) == fr]
+            if pts:
+                ax_k.errorbar([r["amplitude_mm"] for r in pts],
+                              [r["K_abs_N_per_mm"] for r in pts],
+                              yerr=[2 * r["K_abs_u_N_per_mm"] for r in pts], fmt="o", ms=4,
+                              color=c, capsize=3)
+                ax_d.errorbar([r["amplitude_mm"] for r in pts], [r["delta_deg"] for r in pts],
+                              yerr=[2 * r["delta_u_deg"] for r in pts], fmt="o", ms=4,
+                              color=c, capsize=3)
+        ax_k.set_title(f"d0 = {off:g} mm", fontsize=10)
+        ax_d.set_xlabel("amplitude (mm)")
+        for ax in (ax_k, ax_d):
+            ax.set_xscale("log")
+            ax.grid(True, which="both", alpha=0.3)
+        ax_k.legend(fontsize=8)
+    axes[0, 0].set_ylabel("|K*| (N/mm)")
+    axes[1, 0].set_ylabel("loss angle δ (deg)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
 def plot_hysteresis_loops(loops, path) -> Path:
     """Force vs displacement over the steady cycles of a few tests, measured over model.
 
@@ -187,6 +235,9 @@ def write_dynamic_report(out_dir, rows, loops, model=None, params=None) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figures = [str(plot_frequency_response(rows, out / "dynamic_stiffness.png", model))]
+    if model is not None:
+        figures.append(str(plot_amplitude_dependence(rows, out / "amplitude_dependence.png",
+                                                     model)))
     if loops:
         figures.append(str(plot_hysteresis_loops(loops, out / "hysteresis_loops.png")))
     sheet = write_datasheet_csv(rows, out / DATASHEET_CSV)
