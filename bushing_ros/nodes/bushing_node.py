@@ -86,7 +86,7 @@ def _import_ros():
 
 def make_node_class():
     """The Node subclass, built after rclpy is imported (the module imports without ROS)."""
-    from ..model.params import model_from_flat, read_ros_params_yaml
+    from ..model.params import ParamsError, model_from_flat, read_ros_params_yaml
     from ..model.pipkin_rogers import BushingState
     from ..paths import default_params
 
@@ -183,6 +183,14 @@ def make_node_class():
             if flat:
                 self.model_source = params_source or "node parameters"
                 return model_from_flat(flat, source=self.model_source)
+            if params_source and any(k.startswith(MODEL_PREFIXES)
+                                     for k in _flat_of_file(params_source)):
+                # The file has a model, but under a node name that did not match this node's
+                # (e.g. after a namespace remap): running Table 2 instead would be a silent lie.
+                raise ParamsError(
+                    f"{params_source}: no 'model.*' parameters reached node "
+                    f"'{self.get_fully_qualified_name()}': the file's node key must match it "
+                    "(or use '/**')")
             path = default_params()
             self.model_source = str(path)
             return model_from_flat(read_ros_params_yaml(path), source=self.model_source)
@@ -279,6 +287,16 @@ def make_node_class():
             return ", ".join(f"{k}={v}" for k, v in self.counts.items())
 
     return BushingNode
+
+
+def _flat_of_file(path) -> dict:
+    from ..errors import BadInput
+    from ..model.params import read_ros_params_yaml
+
+    try:
+        return read_ros_params_yaml(path)
+    except BadInput:
+        return {}
 
 
 class SettingError(ValueError):
