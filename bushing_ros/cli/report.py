@@ -1,0 +1,37 @@
+"""`bushing report`: a campaign against a model, as figures and report.md (no fitting)."""
+
+from pathlib import Path
+
+from ..errors import BadInput
+
+HELP = "test report of logs against a parameter file: figures (PNG) and report.md"
+
+
+def add_arguments(p):
+    p.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="campaign MCAP or CSV files")
+    p.add_argument("--params", type=Path, default=None,
+                   help="bushing parameter file (default: the paper's Table 2)")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
+                   help="directory for the figures and report.md")
+
+
+def run(args) -> dict:
+    from ..calibration.validation import model_forces, per_test_errors, pooled_error
+    from ..logs import read_logs
+    from ..model.params import load_model
+    from ..paths import default_params
+    from ..report.test_report import write_test_report
+
+    params = args.params or default_params()
+    model = load_model(params)
+    campaign = read_logs(args.logs)
+    if not campaign.tests:
+        raise BadInput(f"{', '.join(map(str, args.logs))}: no tests found in the log")
+    forces = model_forces(model, campaign)
+    errors = per_test_errors(model, [campaign], forces=[forces])
+    overall = pooled_error(model, [campaign], None, [forces])
+    out = write_test_report(args.output, campaign, forces, errors, overall, params, args.logs)
+    print(f"report of {len(campaign.tests)} tests against {params}: overall Eq. 20 error "
+          f"{overall:.4g} %; wrote {out['report']} and {len(out['figures'])} figures")
+    return {"output": str(args.output), "tests": len(campaign.tests),
+            "overall_error_pct": overall, **out}

@@ -1,0 +1,133 @@
+"""A test report of a campaign against a model: what a test engineer files after a rig campaign.
+
+Figures (PNG): the whole campaign, force against time per kind of test with the model over the
+measurement, force-displacement loops of the cyclic tests, and the Eq. 20 error of every test;
+`report.md` ties them together with the per-test table. Numbers come from the callers
+(`calibration.validation`); this module only draws and writes.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from .figures import new_figure, plt, save, thin
+
+MAX_PANELS = 12
+
+
+def _overview(out, campaign, fm):
+    t = (campaign.t_ns - campaign.t_ns[0]) * 1e-9
+    fig, (ax_d, ax_f) = plt.subplots(2, 1, figsize=(11, 6), dpi=100, sharex=True)
+    td, dd = thin(t, campaign.d * 1e3, max_points=20000)
+    ax_d.plot(td, dd, lw=0.6, color="tab:blue")
+    ax_d.set_ylabel("displacement (mm)")
+    ax_d.set_title(f"Campaign {Path(campaign.source).name or 'log'}: displacement and force")
+    tf, ff, mf = thin(t, campaign.f, fm, max_points=20000)
+    ax_f.plot(tf, ff, lw=0.6, color="k", label="measured")
+    ax_f.plot(tf, mf, lw=0.6, color="tab:red", alpha=0.8, label="model")
+    ax_f.set_ylabel("force (N)")
+    ax_f.set_xlabel("time since campaign start (s)")
+    ax_f.legend(loc="upper right")
+    for ax in (ax_d, ax_f):
+        ax.grid(True, alpha=0.3)
+    return save(fig, out / "campaign_overview.png")
+
+
+def _kind_figure(out, campaign, fm, kind, tests):
+    shown = tests[:MAX_PANELS]
+    cols = min(3, len(shown))
+    rows = int(np.ceil(len(shown) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.8 * rows), dpi=100,
+                             squeeze=False)
+    for ax in axes.flat[len(shown):]:
+        ax.set_visible(False)
+    for ax, test in zip(axes.flat, shown):
+        sl = campaign.slice_of(test)
+        t = (campaign.t_ns[sl] - campaign.t_ns[sl][0]) * 1e-9
+        tt, ff, mm = thin(t, campaign.f[sl], fm[sl])
+        ax.plot(tt, ff, color="k", lw=0.8, label="measured")
+        ax.plot(tt, mm, color="tab:red", lw=0.8, ls="--", label="model")
+        ax.set_title(test.id, fontsize=9)
+        ax.set_xlabel("time in test (s)", fontsize=8)
+        ax.set_ylabel("force (N)", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(True, alpha=0.3)
+    axes.flat[0].legend(fontsize=7)
+    more = f" (first {MAX_PANELS} of {len(tests)})" if len(tests) > MAX_PANELS else ""
+    fig.suptitle(f"{kind} tests: force vs time, measured and model{more}")
+    return save(fig, out / f"force_{kind}.png")
+
+
+def _loops(out, campaign, fm, tests):
+    shown = tests[:MAX_PANELS]
+    if not shown:
+        return None
+    cols = min(3, len(shown))
+    rows = int(np.ceil(len(shown) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), dpi=100,
+                             squeeze=False)
+    for ax in axes.flat[len(shown):]:
+        ax.set_visible(False)
+    for ax, test in zip(axes.flat, shown):
+        sl = campaign.slice_of(test)
+        dd, ff, mm = thin(campaign.d[sl] * 1e3, campaign.f[sl], fm[sl])
+        ax.plot(dd, ff, color="k", lw=0.7, label="measured")
+        ax.plot(dd, mm, color="tab:red", lw=0.7, ls="--", label="model")
+        ax.set_title(test.id, fontsize=9)
+        ax.set_xlabel("displacement (mm)", fontsize=8)
+        ax.set_ylabel("force (N)", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(True, alpha=0.3)
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle("Force-displacement loops of the cyclic tests, measured and model")
+    return save(fig, out / "hysteresis_loops.png")
+
+
+def _error_bars(out, errors):
+    fig, ax = new_figure("Eq. 20 relative error per test", "test", "relative error (%)",
+                         size=(max(8, 0.3 * len(errors)), 4.5))
+    ids = [e.id for e in errors]
+    vals = [e.error_pct for e in errors]
+    ax.bar(range(len(ids)), vals, color="tab:blue")
+    ax.set_xticks(range(len(ids)), ids, rotation=90, fontsize=7)
+    return save(fig, out / "errors_per_test.png")
+
+
+def write_test_report(out_dir, campaign, forces, errors, overall_pct, params, logs) -> dict:
+    """Figures and report.md for `campaign` against model forces `forces` (continuous record)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    figs = [_overview(out, campaign, forces)]
+    kinds = {}
+    for test in campaign.tests:
+        kinds.setdefault(test.kind, []).append(test)
+    for kind, tests in kinds.items():
+        figs.append(_kind_figure(out, campaign, forces, kind, tests))
+    loop = _loops(out, campaign, forces,
+                  [t for t in campaign.tests if t.kind in ("triangle", "sine")])
+    if loop is not None:
+        figs.append(loop)
+    if errors:
+        figs.append(_error_bars(out, errors))
+    lines = [
+        "# Campaign test report",
+        "",
+        f"- logs: {', '.join(str(p) for p in logs)}",
+        f"- model: `{params}`",
+        f"- tests: {len(campaign.tests)}; samples: {len(campaign.t_ns)}",
+        f"- overall Eq. 20 error: {overall_pct:.4g} %" if overall_pct is not None else
+        "- overall Eq. 20 error: n/a",
+        "",
+        "Eq. 20: ||F_model - F_measured||_2 / ||F_measured||_2 over the test's window "
+        "(ramp-holds: 0..60 s after the start, as the paper's Table 3; other tests: the whole "
+        "test). The model is run over the whole record, rests included.",
+        "",
+        "| test | kind | error (%) |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {e.id} | {e.kind} | {e.error_pct:.4g} |" for e in errors]
+    lines += ["", "## Figures", ""]
+    lines += [f"![{Path(f).stem}]({Path(f).name})" for f in figs]
+    md = out / "report.md"
+    md.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return {"report": str(md), "figures": [str(f) for f in figs]}
