@@ -1,0 +1,329 @@
+"""`rig_emulator`: plays a campaign program through a running `bushing_node` over DDS.
+
+A thin shell around `rig.runner.CampaignRunner`: the runner says what to send (stamped actual
+and commanded positions) and turns the node's answers into load-cell readings; this module
+only moves them over DDS and hands them to the MCAP writer. In simulated time (the default)
+it keeps a bounded window of samples in flight, as fast as the node answers, and publishes
+`/clock`; with `--realtime` it paces the samples on the wall clock (HIL style).
+Answers are paired with samples by stamp; with reliable QoS and a window no deeper than the
+node's history nothing is lost or reordered.
+"""
+
+import argparse
+import math
+import signal
+import sys
+import time
+from collections import OrderedDict
+
+EXIT_BAD_INPUT = 2
+EXIT_NO_ANSWER = 3
+RECORD_BLOCK = 1024          # samples buffered before they go to the MCAP writer (bulk path)
+SPIN_SLICE_S = 0.05
+
+DESCRIPTION = """\
+Play a campaign program through a running bushing_node over DDS and record it as MCAP.
+Publishes `displacement` (and `displacement_command` with an actuator model) and `/clock`,
+subscribes `force`. ROS arguments (remaps, e.g. -r displacement:=/rig/d) follow --ros-args.
+Exit status: 0 done or interrupted (SIGINT/SIGTERM; the file is finished cleanly),
+2 bad input (program, rig file, output path), 3 no force answer from bushing_node in time."""
+
+
+def build_parser():
+    from ..paths import config_path
+
+    p = argparse.ArgumentParser(prog="rig_emulator", description=DESCRIPTION,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--program", default=str(config_path("programs", "campaign.yaml")),
+                   help="campaign program YAML (default: config/programs/campaign.yaml)")
+    p.add_argument("-o", "--output", required=True, help="MCAP file to write")
+    p.add_argument("--rig", default=None, help="rig settings YAML (default: ideal rig)")
+    p.add_argument("--rate", type=float, default=None, metavar="HZ",
+                   help="override the program's sample rate")
+    p.add_argument("--seed", type=int, default=0, help="seed of the load-cell noise")
+    p.add_argument("--window", type=int, default=32,
+                   help="samples in flight at most (<= bushing_node qos_depth) [32]")
+    p.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                   help="seconds to wait for bushing_node / for a force answer [10]")
+    p.add_argument("--realtime", action="store_true",
+                   help="pace samples on the wall clock instead of simulated time")
+    p.add_argument("--joint-name", default="axial", help="JointState joint name [axial]")
+    p.add_argument("--bushing-node", default="bushing_node",
+                   help="name of the node whose ~/reset starts a fresh specimen [bushing_node]")
+    p.add_argument("--no-reset", action="store_true",
+                   help="do not call the node's ~/reset before the campaign")
+    p.add_argument("--executor", choices=("single_threaded", "events"),
+                   default="single_threaded", help="rclpy executor [single_threaded]")
+    return p
+
+
+def split_ros_args(argv):
+    """(user args, ROS args) from an argv without the program name."""
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        return argv[:i], argv[i:]
+    return argv, []
+
+
+class NoAnswer(RuntimeError):
+    """bushing_node did not answer in time (exit 3)."""
+
+
+class Stop:
+    """SIGINT/SIGTERM set a flag checked between spin slices (see bushing_node.main)."""
+
+    def __init__(self):
+        self.name = None
+
+    def install(self):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handler)
+
+    def _handler(self, signum, frame):
+        self.name = signal.Signals(signum).name
+
+
+def make_rig_node(runner, writer, opts, stop):
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.node import Node
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_srvs.srv import Trigger
+
+    class RigEmulator(Node):
+        """The rig side: sends the runner's samples, pairs the answers by stamp."""
+
+        def __init__(self):
+            super().__init__("rig_emulator")
+            qos = QoSProfile(depth=max(100, 2 * opts.window), history=HistoryPolicy.KEEP_LAST,
+                             reliability=ReliabilityPolicy.RELIABLE)
+            self.d_pub = self.create_publisher(JointState, "displacement", qos)
+            self.command = runner.rig.actuator is not None
+            self.cmd_pub = (self.create_publisher(JointState, "displacement_command", qos)
+                            if self.command else None)
+            self.clock_pub = (None if opts.realtime
+                              else self.create_publisher(Clock, "/clock", qos))
+            self.force_sub = self.create_subscription(WrenchStamped, "force", self._on_force,
+                                                      qos)
+            self.reset_client = self.create_client(Trigger, f"/{opts.bushing_node}/reset"
+                                                   if not opts.bushing_node.startswith("/")
+                                                   else f"{opts.bushing_node}/reset")
+            self.in_flight = OrderedDict()   # stamp_ns -> Sample
+            self.unmatched = 0
+            self.n_recorded = 0
+            self.last_answer = time.monotonic()
+            self._buf = ([], [], [], [])     # t_ns, d_actual, force measured, d_command
+            self._msg = JointState()
+            self._msg.name = [opts.joint_name]
+            self._msg.position = [0.0]
+            self._clock = Clock()
+
+        def send(self, sample):
+            msg = self._msg
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(sample.t_ns, 1_000_000_000)
+            if self.clock_pub is not None:
+                self._clock.clock = msg.header.stamp
+                self.clock_pub.publish(self._clock)
+            if self.cmd_pub is not None:
+                msg.position[0] = sample.d_command
+                self.cmd_pub.publish(msg)
+            msg.position[0] = sample.d_actual
+            if not self.in_flight:
+                self.last_answer = time.monotonic()  # the timeout runs from the oldest send
+            self.in_flight[sample.t_ns] = sample
+            self.d_pub.publish(msg)
+
+        def _on_force(self, msg):
+            s = msg.header.stamp
+            sample = self.in_flight.pop(s.sec * 1_000_000_000 + s.nanosec, None)
+            if sample is None:
+                self.unmatched += 1   # not ours (another rig, a stale answer): ignored
+                return
+            self.last_answer = time.monotonic()
+            measured = runner.record(sample, msg.wrench.force.x)
+            self.n_recorded += 1
+            t, d, f, c = self._buf
+            t.append(sample.t_ns)
+            d.append(sample.d_actual)
+            f.append(measured)
+            c.append(sample.d_command)
+            if len(t) >= RECORD_BLOCK:
+                self.flush_records()
+
+        def flush_records(self):
+            t, d, f, c = self._buf
+            if t:
+                writer.write_arrays(t, d, f, d_command=c if self.command else None)
+                self._buf = ([], [], [], [])
+            for w in runner.finished_windows():
+                writer.write_test(w)
+
+        def connected(self):
+            return (self.d_pub.get_subscription_count() >= 1
+                    and self.force_sub.get_publisher_count() >= 1)
+
+    return RigEmulator()
+
+
+def run(opts, ros_args, stop) -> dict:
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from ..cli.progress import Progress
+    from ..logs.mcap_io import CampaignWriter
+    from ..rig.config import RigConfig, load_rig_config
+    from ..rig.program import load_program
+    from ..rig.runner import CampaignRunner
+
+    if opts.window < 1:
+        raise _bad("--window", f"must be >= 1, got {opts.window}")
+    if not (opts.timeout > 0 and math.isfinite(opts.timeout)):
+        raise _bad("--timeout", f"must be a positive number of seconds, got {opts.timeout}")
+    program = load_program(opts.program, sample_rate_hz=opts.rate)
+    rig = load_rig_config(opts.rig) if opts.rig else RigConfig()
+    runner = CampaignRunner(program, rig, seed=opts.seed)
+    with rclpy.init(args=["rig_emulator", *ros_args],
+                    signal_handler_options=SignalHandlerOptions.NO):
+        stop.install()
+        writer = CampaignWriter(opts.output, command=rig.actuator is not None,
+                                joint_name=opts.joint_name)
+        try:
+            writer.write_campaign(runner.campaign_meta(writer="rig_emulator",
+                                                       realtime=opts.realtime,
+                                                       window=opts.window))
+            node = make_rig_node(runner, writer, opts, stop)
+            executor = _executor(opts.executor)
+            executor.add_node(node)
+            try:
+                summary = _play(node, executor, runner, opts, stop, Progress)
+            finally:
+                node.flush_records()
+                executor.shutdown()
+                node.destroy_node()
+        finally:
+            writer.close()
+    summary["output"] = opts.output
+    return summary
+
+
+def _executor(kind):
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    from rclpy.executors import SingleThreadedExecutor
+
+    return SingleThreadedExecutor()
+
+
+def _play(node, executor, runner, opts, stop, progress_cls):
+    import rclpy
+
+    def spin_until(pred, timeout):
+        end = time.monotonic() + timeout
+        while not pred() and not stop.name and rclpy.ok():
+            if time.monotonic() > end:
+                return False
+            executor.spin_once(timeout_sec=SPIN_SLICE_S)
+        return pred()
+
+    if not spin_until(node.connected, opts.timeout) and not stop.name:
+        raise NoAnswer(f"no bushing_node subscribed to '{node.d_pub.topic_name}' and "
+                       f"publishing '{node.force_sub.topic_name}' within {opts.timeout:g} s "
+                       "(is bushing_node running in this ROS_DOMAIN_ID?)")
+    if not opts.no_reset and not stop.name:
+        if not spin_until(node.reset_client.service_is_ready, opts.timeout):
+            raise NoAnswer(f"service '{node.reset_client.srv_name}' not available within "
+                           f"{opts.timeout:g} s (use --bushing-node NAME or --no-reset)")
+        from std_srvs.srv import Trigger
+
+        future = node.reset_client.call_async(Trigger.Request())
+        if not spin_until(future.done, opts.timeout) and not stop.name:
+            raise NoAnswer(f"service '{node.reset_client.srv_name}' did not answer")
+    samples = iter(runner)
+    pending = None
+    t_start = time.monotonic()
+    t0_ns = int(runner.t_ns[0]) if len(runner) else 0
+    sent = 0
+    with progress_cls(len(runner), f"campaign {runner.program.name}") as progress:
+        done_before = 0
+        while not stop.name and rclpy.ok():
+            while len(node.in_flight) < opts.window:
+                if pending is None:
+                    pending = next(samples, None)
+                    if pending is None:
+                        break
+                if opts.realtime:
+                    due = t_start + (pending.t_ns - t0_ns) * 1e-9
+                    if time.monotonic() < due:
+                        break
+                node.send(pending)
+                sent += 1
+                pending = None
+            if pending is None and not node.in_flight and runner.done:
+                break
+            if opts.realtime and pending is not None and len(node.in_flight) < opts.window:
+                wait = t_start + (pending.t_ns - t0_ns) * 1e-9 - time.monotonic()
+                executor.spin_once(timeout_sec=max(0.0, min(wait, SPIN_SLICE_S)))
+            else:
+                executor.spin_once(timeout_sec=SPIN_SLICE_S)
+            if node.in_flight and time.monotonic() - node.last_answer > opts.timeout:
+                oldest = next(iter(node.in_flight))
+                raise NoAnswer(f"no force answer on '{node.force_sub.topic_name}' for the "
+                               f"sample stamped {oldest} ns within {opts.timeout:g} s "
+                               "(bushing_node gone or stalled?)")
+            n_done = node.n_recorded
+            if n_done - done_before >= 256:
+                progress(n_done - done_before)
+                done_before = n_done
+        if stop.name and node.in_flight:
+            # Interrupted: take the answers already on their way, then finish the file.
+            spin_until(lambda: not node.in_flight, min(1.0, opts.timeout))
+    wall = time.monotonic() - t_start
+    recorded = int(runner.recorded.sum())
+    return {"samples": recorded, "sent": sent, "planned": len(runner),
+            "tests": len([w for w in runner.windows
+                          if runner.recorded[w.start_index:w.end_index + 1].all()]),
+            "aborted": [w.id for w in runner.windows if w.aborted],
+            "interrupted": stop.name, "wall_s": wall,
+            "samples_per_s": recorded / wall if wall > 0 else 0.0,
+            "unmatched_answers": node.unmatched}
+
+
+def _bad(option, rule):
+    from ..errors import BadInput
+
+    return BadInput(f"option '{option}': {rule}")
+
+
+def main(args=None) -> int:
+    # `args` is an argv like sys.argv: program name first.
+    argv = list(sys.argv if args is None else args)[1:]
+    user, ros_args = split_ros_args(argv)
+    opts = build_parser().parse_args(user)   # --help prints usage and exits 0, no ROS
+    from ..errors import BadInput
+
+    stop = Stop()
+    try:
+        summary = run(opts, ros_args, stop)
+    except BadInput as exc:
+        print(f"rig_emulator: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except NoAnswer as exc:
+        print(f"rig_emulator: error: {exc}; partial log finished in {opts.output}",
+              file=sys.stderr)
+        return EXIT_NO_ANSWER
+    except KeyboardInterrupt:
+        return 0
+    print(f"rig_emulator: {summary['samples']} of {summary['planned']} samples, "
+          f"{summary['tests']} tests recorded in {summary['wall_s']:.2f} s "
+          f"({summary['samples_per_s']:.0f} samples/s) -> {summary['output']}"
+          + (f"; interrupted by {summary['interrupted']}" if summary["interrupted"] else "")
+          + (f"; aborted: {', '.join(summary['aborted'])}" if summary["aborted"] else ""),
+          file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
