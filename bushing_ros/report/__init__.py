@@ -1,1 +1,1 @@
-"""Reports: matplotlib figures (Agg backend, PNG), CSV tables and markdown, one module per report."""
+"""Reports: matplotlib figures (Agg backend, PNG), CSV tables and markdown, one per report."""
