@@ -19,6 +19,7 @@ from collections import OrderedDict
 EXIT_BAD_INPUT = 2
 EXIT_NO_ANSWER = 3
 RECORD_BLOCK = 1024          # samples buffered before they go to the MCAP writer (bulk path)
+FLUSH_INTERVAL_S = 1.0       # wall time between flushes: what SIGKILL can lose at most
 SPIN_SLICE_S = 0.05
 
 DESCRIPTION = """\
@@ -49,7 +50,8 @@ def build_parser():
                    help="pace samples on the wall clock instead of simulated time")
     p.add_argument("--joint-name", default="axial", help="JointState joint name [axial]")
     p.add_argument("--bushing-node", default="bushing_node",
-                   help="name of the node whose ~/reset starts a fresh specimen [bushing_node]")
+                   help="node whose ~/reset starts a fresh specimen; relative names resolve "
+                   "in the rig's namespace [bushing_node]")
     p.add_argument("--no-reset", action="store_true",
                    help="do not call the node's ~/reset before the campaign")
     p.add_argument("--executor", choices=("single_threaded", "events"),
@@ -106,9 +108,8 @@ def make_rig_node(runner, writer, opts, stop):
                               else self.create_publisher(Clock, "/clock", qos))
             self.force_sub = self.create_subscription(WrenchStamped, "force", self._on_force,
                                                       qos)
-            self.reset_client = self.create_client(Trigger, f"/{opts.bushing_node}/reset"
-                                                   if not opts.bushing_node.startswith("/")
-                                                   else f"{opts.bushing_node}/reset")
+            # Relative: with both nodes under one namespace (-r __ns:=/x) it still finds it.
+            self.reset_client = self.create_client(Trigger, f"{opts.bushing_node}/reset")
             self.in_flight = OrderedDict()   # stamp_ns -> Sample
             self.unmatched = 0
             self.n_recorded = 0
@@ -196,7 +197,7 @@ def run(opts, ros_args, stop) -> dict:
             executor = _executor(opts.executor)
             executor.add_node(node)
             try:
-                summary = _play(node, executor, runner, opts, stop, Progress)
+                summary = _play(node, executor, runner, writer, opts, stop, Progress)
             finally:
                 node.flush_records()
                 executor.shutdown()
@@ -217,7 +218,7 @@ def _executor(kind):
     return SingleThreadedExecutor()
 
 
-def _play(node, executor, runner, opts, stop, progress_cls):
+def _play(node, executor, runner, writer, opts, stop, progress_cls):
     import rclpy
 
     def spin_until(pred, timeout):
@@ -246,6 +247,7 @@ def _play(node, executor, runner, opts, stop, progress_cls):
     t_start = time.monotonic()
     t0_ns = int(runner.t_ns[0]) if len(runner) else 0
     sent = 0
+    last_flush = t_start
     with progress_cls(len(runner), f"campaign {runner.program.name}") as progress:
         done_before = 0
         while not stop.name and rclpy.ok():
@@ -273,6 +275,11 @@ def _play(node, executor, runner, opts, stop, progress_cls):
                 raise NoAnswer(f"no force answer on '{node.force_sub.topic_name}' for the "
                                f"sample stamped {oldest} ns within {opts.timeout:g} s "
                                "(bushing_node gone or stalled?)")
+            now = time.monotonic()
+            if now - last_flush > FLUSH_INTERVAL_S:
+                node.flush_records()
+                writer.flush()
+                last_flush = now
             n_done = node.n_recorded
             if n_done - done_before >= 256:
                 progress(n_done - done_before)
