@@ -1,0 +1,220 @@
+"""`bushing demo` (`make demo`): the whole job on this machine, end to end.
+
+1. starts `bushing_node` (Table 2, or a bushing with a hidden effect) as a real ROS process;
+2. `rig_emulator` plays the campaign through it over DDS in simulated time and records MCAP;
+3. checks the log against the contract and the recorded forces against the offline core;
+4. calibrates the paper's model from the log, validates it, and diagnoses what it misses.
+
+Every ROS process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, UDPv4 transport and a
+ROS_DOMAIN_ID of this run's own (taken from the environment, else drawn at random).
+"""
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import BadInput
+
+HELP = "run bushing_node + rig_emulator on a campaign, record it, calibrate and diagnose"
+
+HIDDEN_DEFAULT_PROGRAM = "campaign.yaml"
+HIDDEN_DEFAULT_RATE_HZ = 20.0
+
+
+def add_arguments(p):
+    p.add_argument("--program", default=None,
+                   help="campaign program (default: config/programs/paper_table1.yaml; with "
+                        "--hidden-effect: campaign.yaml, Table 1 + validation)")
+    p.add_argument("--rate", type=float, default=None, metavar="HZ",
+                   help="sample rate override (default: the program's; 20 Hz with "
+                        "--hidden-effect)")
+    p.add_argument("--hidden-effect", default=None, metavar="NAME",
+                   help="run a bushing with one catalogue effect (config/examples/NAME.yaml) "
+                        "and let diagnose find it, e.g. friction")
+    p.add_argument("--params", default=None,
+                   help="bushing parameter file for the node (overrides --hidden-effect)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="output directory (default out/demo)")
+    p.add_argument("--window", type=int, default=32, help="rig samples in flight [32]")
+    p.add_argument("--skip-diagnose", action="store_true", help="stop after calibration")
+
+
+def _ros_env():
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
+    env.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 100)))
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    return env
+
+
+def _stop(proc, timeout=10.0):
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=5)
+    return proc.returncode
+
+
+def _say(step, text):
+    print(f"[{step}] {text}", flush=True)
+
+
+def run(args) -> dict:
+    from ..paths import config_path, default_params
+
+    hidden = args.hidden_effect
+    if args.params:
+        params = Path(args.params)
+    elif hidden:
+        params = config_path("examples", f"{hidden}.yaml")
+        if not params.is_file():
+            known = sorted(p.stem for p in config_path("examples").glob("*.yaml"))
+            raise BadInput(f"--hidden-effect {hidden!r}: no config/examples/{hidden}.yaml "
+                           f"(known: {', '.join(known)})")
+    else:
+        params = default_params()
+    program = Path(args.program) if args.program else config_path(
+        "programs", HIDDEN_DEFAULT_PROGRAM if hidden else "paper_table1.yaml")
+    rate = args.rate if args.rate else (HIDDEN_DEFAULT_RATE_HZ if hidden else None)
+    out = Path(args.out or ("out/demo-" + hidden if hidden else "out/demo"))
+    out.mkdir(parents=True, exist_ok=True)
+    log = out / "campaign.mcap"
+
+    from ..model.params import load_model
+    from ..rig.program import load_program
+
+    model = load_model(params)          # bad files fail here, before any process starts
+    prog = load_program(program, sample_rate_hz=rate)
+    env = _ros_env()
+    print(f"bushing demo: bushing_node ({params}) + rig_emulator playing {prog.name} "
+          f"({len(prog.tests)} tests at {prog.sample_rate_hz:g} Hz) in ROS_DOMAIN_ID "
+          f"{env['ROS_DOMAIN_ID']}, localhost only", flush=True)
+
+    summary = {"params": str(params), "program": str(program), "output": str(log),
+               "domain_id": int(env["ROS_DOMAIN_ID"])}
+    node = subprocess.Popen(
+        [sys.executable, "-m", "bushing_ros.nodes.bushing_node", "--ros-args",
+         "--params-file", str(params), "-p", f"qos_depth:={max(64, 2 * args.window)}"],
+        env=env, start_new_session=True)
+    try:
+        _say("1/4", f"bushing_node started (pid {node.pid})")
+        rig_cmd = [sys.executable, "-m", "bushing_ros.nodes.rig_emulator",
+                   "--program", str(program), "-o", str(log), "--window", str(args.window),
+                   "--timeout", "30"]
+        if rate:
+            rig_cmd += ["--rate", f"{rate:g}"]
+        _say("2/4", "rig_emulator plays the campaign through the node over DDS")
+        t0 = time.monotonic()
+        rig = subprocess.Popen(rig_cmd, env=env, start_new_session=True)
+        try:
+            rc = rig.wait()
+        except KeyboardInterrupt:
+            _stop(rig)
+            raise
+        wall = time.monotonic() - t0
+        if rc != 0:
+            raise BadInput(f"rig_emulator exited with status {rc}; see its message above")
+    finally:
+        node_rc = _stop(node)
+    summary.update(rig_wall_s=wall, node_exit=node_rc)
+    _say("2/4", f"recorded {log} in {wall:.1f} s; bushing_node exited {node_rc}")
+
+    summary.update(_check_log(log, prog, model))
+    summary["samples_per_s"] = summary["samples"] / wall if wall > 0 else None
+    summary.update(_calibrate_and_validate(log, out))
+    if not args.skip_diagnose:
+        summary.update(_diagnose(log, out))
+    print(f"\nbushing demo: done. Outputs in {out}/", flush=True)
+    return summary
+
+
+def _check_log(log, prog, model) -> dict:
+    from ..logs.mcap_io import read_campaign
+    from ..rig.runner import CampaignRunner
+
+    contract = _contract_check(log)
+    campaign = read_campaign(log)
+    offline = CampaignRunner(prog).run_offline(model).to_campaign()
+    n = len(campaign.t_ns)
+    same = (n == len(offline.t_ns) and np.array_equal(campaign.t_ns, offline.t_ns)
+            and np.array_equal(campaign.f, offline.f))
+    diff = float(np.max(np.abs(campaign.f - offline.f))) if n == len(offline.t_ns) else None
+    _say("3/4", f"{n} samples, {len(campaign.tests)} tests; contract check: {contract}; "
+         f"forces equal the offline core bit for bit: {'yes' if same else 'NO'}"
+         + (f" (max |diff| {diff:.3g} N)" if diff is not None else ""))
+    _print_table1(campaign)
+    return {"samples": n, "tests": len(campaign.tests), "contract": contract,
+            "bit_identical_to_offline": bool(same), "max_abs_diff_N": diff}
+
+
+def _contract_check(log) -> str:
+    from ..paths import share_dir
+
+    tool = share_dir().parent / "shared" / "tools" / "check_log_contract.py"
+    if not tool.is_file():
+        return "skipped (../shared/tools/check_log_contract.py not found)"
+    res = subprocess.run([sys.executable, str(tool), str(log), "--require-test-records"],
+                         capture_output=True, text=True, timeout=600)
+    return "ok" if res.returncode == 0 else "FAILED: " + res.stdout.strip().splitlines()[-1]
+
+
+def _print_table1(campaign):
+    from ..calibration.paper_method import ramp_hold_tests
+
+    rh = ramp_hold_tests([campaign])
+    if not rh:
+        return
+    peaks, finals = {}, {}
+    for r in rh:
+        test = r.test
+        key = (round(r.amplitude_m * 1e3, 6), r.nominal_rise_time_s or r.rise_time_s)
+        peaks[key] = float(np.max(np.abs(test.f)))
+        finals[key] = float(test.f[-1])
+    amps = sorted({k[0] for k in peaks})
+    rises = sorted({k[1] for k in peaks}, reverse=True)
+    print("      peak force / force at the end of the hold (N), Table 1 layout", flush=True)
+    print("      d (mm) \\ T* (s) " + "".join(f"{r:>16g}" for r in rises))
+    for a in amps:
+        cells = "".join(f"{peaks[(a, r)]:>8.1f}/{finals[(a, r)]:<7.1f}" if (a, r) in peaks
+                        else f"{'-':>16}" for r in rises)
+        print(f"      {a:>16g} {cells}", flush=True)
+
+
+def _calibrate_and_validate(log, out) -> dict:
+    from . import main as bushing
+
+    params = out / "params_paper.yaml"
+    _say("4/4", "bushing calibrate --method paper (the paper's extrapolation, Eq. 7-17)")
+    rc = bushing(["calibrate", str(log), "-o", str(params), "--method", "paper",
+                  "--report", str(out / "calibration_report")])
+    if rc != 0:
+        return {"calibrated_params": None}
+    _say("4/4", "bushing validate (Eq. 20 per test)")
+    bushing(["validate", "--params", str(params), str(log)])
+    return {"calibrated_params": str(params),
+            "calibration_report": str(out / "calibration_report" / "report.md")}
+
+
+def _diagnose(log, out) -> dict:
+    from . import SUBCOMMANDS, _modules
+    from . import main as bushing
+
+    if "diagnose" not in _modules() or "diagnose" not in SUBCOMMANDS:
+        print("      (bushing diagnose is not available in this build)")
+        return {}
+    _say("4/4", "bushing diagnose: what does the paper's model get wrong here?")
+    extended = out / "params_extended.yaml"
+    rc = bushing(["diagnose", str(log), "-o", str(extended), "--report",
+                  str(out / "diagnosis_report")])
+    return {"diagnosis_exit": rc, "extended_params": str(extended),
+            "diagnosis_report": str(out / "diagnosis_report")}
