@@ -34,7 +34,6 @@ import os
 import struct
 
 import numpy as np
-from mcap.exceptions import McapError
 from mcap.records import Channel, Footer, Metadata, Schema
 from mcap.records import Message as McapMessage
 from mcap.stream_reader import StreamReader
@@ -43,6 +42,8 @@ from mcap.writer import Writer as McapWriter
 from mcap_ros2._dynamic import serialize_dynamic
 
 from ..errors import BadInput
+from . import cdr_fast
+from .mcap_records import ChunkWriter, Scanner, scan_file
 from .msgdefs import full_text, type_hash
 from .records import Campaign, TestRecord
 
@@ -78,33 +79,40 @@ def _stamp(t_ns: int) -> dict:
 
 
 class _Template:
-    """A CDR encoding with slots (stamp, one float64) that numpy fills for many messages."""
+    """A CDR encoding with slots (stamp, one float64 unless has_value is False) that numpy
+    fills for many messages."""
 
     SENTINEL = 1.2345678901234567e-300
 
-    def __init__(self, encode, make):
+    def __init__(self, encode, make, has_value: bool = True):
         base = encode(make(0, self.SENTINEL))
         self.size = len(base)
-        probe = struct.pack("<d", self.SENTINEL)
-        self.value_at = base.find(probe)
-        if self.value_at < 0 or base.find(probe, self.value_at + 1) >= 0 or base[:2] != b"\0\1":
-            raise RuntimeError("unexpected CDR layout")
+        self.value_at = None
+        if has_value:
+            probe = struct.pack("<d", self.SENTINEL)
+            self.value_at = base.find(probe)
+            if self.value_at < 0 or base.find(probe, self.value_at + 1) >= 0:
+                raise RuntimeError("unexpected CDR layout")
+        if base[:2] != b"\0\1":
+            raise RuntimeError("unexpected CDR encapsulation")
         self.base = np.frombuffer(base, dtype=np.uint8)
-        # header.stamp is the first field: sec at 4, nanosec at 8 (after the encapsulation)
+        # the stamp is the first field: sec at 4, nanosec at 8 (after the encapsulation)
         check = encode(make(0x01020304 * 1_000_000_000 + 0x0A0B0C0D, self.SENTINEL))
         if check[4:12] != struct.pack("<iI", 0x01020304, 0x0A0B0C0D):
             raise RuntimeError("unexpected CDR stamp layout")
 
-    def fill(self, t_ns: np.ndarray, values: np.ndarray) -> np.ndarray:
+    def fill(self, t_ns: np.ndarray, values: np.ndarray | None = None) -> np.ndarray:
         n = len(t_ns)
-        out = np.tile(self.base, (n, 1))
+        out = np.empty((n, self.size), dtype=np.uint8)
+        out[:] = self.base
         t_ns = np.asarray(t_ns, dtype=np.int64)
         if n and (t_ns.min() < 0 or t_ns.max() >= 2**31 * 1_000_000_000):
             raise ValueError("stamps must fit builtin_interfaces/Time (0 <= sec < 2^31)")
         out[:, 4:8] = (t_ns // 1_000_000_000).astype("<i4").view(np.uint8).reshape(n, 4)
         out[:, 8:12] = (t_ns % 1_000_000_000).astype("<u4").view(np.uint8).reshape(n, 4)
-        v = np.asarray(values, dtype="<f8").view(np.uint8).reshape(n, 8)
-        out[:, self.value_at:self.value_at + 8] = v
+        if self.value_at is not None:
+            v = np.asarray(values, dtype="<f8").view(np.uint8).reshape(n, 8)
+            out[:, self.value_at:self.value_at + 8] = v
         return out
 
 
@@ -140,7 +148,7 @@ class CampaignWriter:
                  extra_force_topics=(), displacement_topic: str = "/displacement",
                  force_topic: str = "/force", command_topic: str = "/displacement_command",
                  joint_name: str = "axial", frame_id: str = "", chunk_size: int = CHUNK_SIZE,
-                 qos_depth: int = 1000):
+                 qos_depth: int = 1000, engine: str = "fast"):
         self.path = str(path)
         self.joint_name = joint_name
         self.frame_id = frame_id
@@ -148,8 +156,13 @@ class CampaignWriter:
             self._file = _DirectFile(self.path)
         except OSError as exc:
             raise BadInput(f"{self.path}: cannot write MCAP file ({exc.strerror})") from None
-        self._mcap = McapWriter(self._file, chunk_size=chunk_size,
-                                compression=CompressionType.ZSTD)
+        if engine == "fast":
+            self._mcap = ChunkWriter(self._file, chunk_size=chunk_size, compression="zstd")
+        elif engine == "mcap":  # the mcap library's writer: same bytes, slower (reference)
+            self._mcap = McapWriter(self._file, chunk_size=chunk_size,
+                                    compression=CompressionType.ZSTD)
+        else:
+            raise ValueError(f"unknown engine {engine!r}")
         self._mcap.start(profile="ros2", library=LIBRARY)
         self._encoders, self._schemas, self._channels, self._templates = {}, {}, {}, {}
         qos = qos_yaml(qos_depth)
@@ -201,10 +214,9 @@ class CampaignWriter:
         tpl = self._templates.get(topic)
         if tpl is None:
             type_name = self._channels[topic][1]
-            if type_name == CLOCK:
-                raise ValueError("no bulk template for /clock")
             tpl = self._templates[topic] = _Template(
-                self._encoders[type_name], lambda t, v: self._message(type_name, t, v))
+                self._encoders[type_name], lambda t, v: self._message(type_name, t, v),
+                has_value=type_name != CLOCK)
         return tpl
 
     # ------------------------------------------------------------------ per sample
@@ -246,27 +258,30 @@ class CampaignWriter:
         """Many samples at once, in time order: per sample /clock, /displacement,
         /displacement_command, /force, then the extra force topics."""
         t_ns = np.asarray(t_ns, dtype=np.int64)
-        series = [(self.displacement_topic, np.asarray(d, dtype=float))]
+        series = []
+        if self.clock_topic is not None:
+            series.append((self.clock_topic, None))
+        series.append((self.displacement_topic, np.asarray(d, dtype=float)))
         if self.command_topic is not None and d_command is not None:
             series.append((self.command_topic, np.asarray(d_command, dtype=float)))
         series.append((self.force_topic, np.asarray(f, dtype=float)))
         for topic, arr in (extra_forces or {}).items():
             series.append((topic, np.asarray(arr, dtype=float)))
-        add = self._mcap.add_message
+        ids = [self._channels[topic][0] for topic, _ in series]
+        columns = getattr(self._mcap, "add_columns", None)
         for i0 in range(0, len(t_ns), block):
             ts = t_ns[i0:i0 + block]
-            cols = []
-            if self.clock_topic is not None:
-                clock_id = self._channels[self.clock_topic][0]
-                cols.append((clock_id, [self.encode(self.clock_topic, t, 0.0)
-                                        for t in ts.tolist()]))
-            for topic, arr in series:
-                rows = self._template(topic).fill(ts, arr[i0:i0 + block])
-                cols.append((self._channels[topic][0], [r.tobytes() for r in rows]))
-            for j, t in enumerate(ts.tolist()):
-                for cid, datas in cols:
-                    add(channel_id=cid, log_time=t, publish_time=t, data=datas[j])
-            self.messages_written += len(ts) * len(cols)
+            datas = [self._template(topic).fill(ts, None if arr is None else arr[i0:i0 + block])
+                     for topic, arr in series]
+            if columns is not None:
+                columns(ids, ts, datas)
+            else:  # mcap's own Writer, message by message
+                add = self._mcap.add_message
+                rows = [[r.tobytes() for r in dat] for dat in datas]
+                for j, t in enumerate(ts.tolist()):
+                    for cid, r in zip(ids, rows):
+                        add(channel_id=cid, log_time=t, publish_time=t, data=r[j])
+            self.messages_written += len(ts) * len(series)
             if progress is not None:
                 progress(len(ts))
 
@@ -301,11 +316,11 @@ class CampaignWriter:
 
 def write_campaign_file(path, campaign: Campaign, windows=None, command: bool = False,
                         extra_forces=None, meta=None, clock: bool = False,
-                        progress=None) -> int:
+                        progress=None, engine: str = "fast") -> int:
     """Write a whole Campaign (continuous arrays + test records) in one go; returns samples."""
     extra_forces = extra_forces or {}
     with CampaignWriter(path, command=command, clock=clock,
-                        extra_force_topics=tuple(extra_forces)) as w:
+                        extra_force_topics=tuple(extra_forces), engine=engine) as w:
         w.write_campaign(meta if meta is not None else campaign.meta)
         d_command = getattr(campaign, "d_command", None)
         w.write_arrays(campaign.t_ns, campaign.d, campaign.f, d_command=d_command,
@@ -386,24 +401,175 @@ def _parse_value(v: str):
     return v
 
 
+def _first_by_stamp(ts, vs):
+    """Stamps sorted, each once, with the value of its first occurrence in file order."""
+    ts = np.asarray(ts, dtype=np.int64)
+    vs = np.asarray(vs, dtype=float)
+    if len(ts) < 2 or np.all(ts[1:] > ts[:-1]):  # the usual case: already so
+        return ts, vs
+    t, i = np.unique(ts, return_index=True)
+    return t, vs[i]
+
+
 def _pair(ts_a, va, ts_b, vb):
     """Samples present on both topics, by stamp (first occurrence of a repeated stamp)."""
-    ta, ia = np.unique(np.asarray(ts_a, dtype=np.int64), return_index=True)
-    tb, ib = np.unique(np.asarray(ts_b, dtype=np.int64), return_index=True)
+    ta, va = _first_by_stamp(ts_a, va)
+    tb, vb = _first_by_stamp(ts_b, vb)
+    if np.array_equal(ta, tb):
+        return ta, va, vb
     t, ja, jb = np.intersect1d(ta, tb, assume_unique=True, return_indices=True)
-    return t, np.asarray(va, dtype=float)[ia[ja]], np.asarray(vb, dtype=float)[ib[jb]]
+    return t, va[ja], vb[jb]
+
+
+class _Collected:
+    """What a pass over a log yields, whichever engine made it."""
+
+    def __init__(self, keys):
+        self.parts = {k: ([], []) for k in keys}
+        self.topics = {}          # channel id -> topic
+        self.tests_meta, self.campaign_meta = [], {}
+        self.complete, self.error, self.n_messages = False, "", 0
+
+    def metadata(self, name, meta):
+        if name == TEST_RECORD:
+            self.tests_meta.append(dict(meta))
+        elif name == CAMPAIGN_RECORD:
+            self.campaign_meta = dict(meta)
+
+    def arrays(self, key):
+        ts, vs = self.parts[key]
+        if not ts:
+            return np.empty(0, dtype=np.int64), np.empty(0)
+        if isinstance(ts[0], np.ndarray):
+            return np.concatenate(ts), np.concatenate(vs)
+        return np.asarray(ts, dtype=np.int64), np.asarray(vs, dtype=float)
+
+
+def _check_channel(path, topic, encoding, schema, want):
+    """The type a wanted topic must have; BadInput if it has another."""
+    need = JOINT_STATE if want in ("d", "c") else WRENCH_STAMPED
+    name = schema.name if schema is not None else "<no schema>"
+    if name.replace("/msg/", "/") != need.replace("/msg/", "/") or encoding != "cdr":
+        raise BadInput(f"{path}: topic {topic} has type {name} ({encoding}), "
+                       f"expected {need} (cdr)")
+    return need
+
+
+class _FastScanner(Scanner):
+    def __init__(self, path, wanted, joint_name, out: _Collected):
+        self.path, self.wanted, self.joint, self.out = path, wanted, joint_name, out
+        self.schemas, self.decoders = {}, {}
+
+    def schema(self, rec):
+        self.schemas.setdefault(rec.id, rec)
+
+    def channel(self, rec):
+        if rec.id in self.out.topics:
+            return  # the summary repeats the channels
+        self.out.topics[rec.id] = rec.topic
+        want = self.wanted.get(rec.topic)
+        if want is None:
+            return
+        sc = self.schemas.get(rec.schema_id)
+        need = _check_channel(self.path, rec.topic, rec.message_encoding, sc, want)
+        joint = self.joint
+        layout = (lambda b: cdr_fast.joint_layout(b, joint)) if need == JOINT_STATE \
+            else cdr_fast.wrench_layout
+        slow = _LazySlow(sc.name, sc.data, joint)
+        self.decoders[rec.id] = (want, layout, slow)
+
+    def metadata(self, name, meta):
+        self.out.metadata(name, meta)
+
+    def wants(self, channel_id):
+        return channel_id in self.decoders
+
+    def messages(self, channel_id, buf, offsets):
+        key, layout, slow = self.decoders[channel_id]
+        stamps, values = cdr_fast.decode_batch(buf, offsets, layout, slow)
+        ts, vs = self.out.parts[key]
+        ts.append(stamps)
+        vs.append(values)
+        self.out.n_messages += len(stamps)
+
+
+class _LazySlow:
+    """mcap_ros2's decoder for a channel, built only if a message needs it."""
+
+    def __init__(self, type_name, schema_data, joint):
+        self.args, self.fn = (type_name, schema_data, joint), None
+
+    def __call__(self, data):
+        if self.fn is None:
+            name, text, joint = self.args
+            self.fn = cdr_fast.mcap_ros2_decoders(name, text.decode("utf-8"), joint)
+        return self.fn(data)
+
+
+def _collect_fast(path, fh, size, wanted, joint_name) -> _Collected:
+    out = _Collected(wanted.values())
+    scanner = _FastScanner(path, wanted, joint_name, out)
+    out.complete, out.error = scan_file(fh, size, scanner, min(RECORD_SIZE_LIMIT, size))
+    return out
+
+
+def _collect_mcap(path, fh, size, wanted, joint_name) -> _Collected:
+    """The mcap library's StreamReader, record by record (the reference path, and the
+    path before cdr_fast: kept for benchmarks and equivalence tests)."""
+    out = _Collected(wanted.values())
+    schemas, channels = {}, {}
+    reader = StreamReader(fh, record_size_limit=min(RECORD_SIZE_LIMIT, size))
+    try:
+        for rec in reader.records:
+            if isinstance(rec, McapMessage):
+                ch = channels.get(rec.channel_id)
+                key = ch[1] if ch else None
+                if key is None:
+                    continue
+                stamp, value = ch[2](rec.data)
+                ts, vs = out.parts[key]
+                ts.append(stamp)
+                vs.append(value)
+                out.n_messages += 1
+            elif isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                out.topics.setdefault(rec.id, rec.topic)
+                want = wanted.get(rec.topic)
+                if want is None:
+                    channels[rec.id] = (rec.topic, None, None)
+                    continue
+                need = _check_channel(path, rec.topic, rec.message_encoding,
+                                      schemas.get(rec.schema_id), want)
+                dec = (lambda b: _cdr_joint_position(b, joint_name)) if need == JOINT_STATE \
+                    else _cdr_wrench_force_x
+                channels[rec.id] = (rec.topic, want, dec)
+            elif isinstance(rec, Metadata):
+                out.metadata(rec.name, rec.metadata)
+            elif isinstance(rec, Footer):
+                out.complete = True
+    except BadInput:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a damaged tail: keep what was read
+        out.error = type(exc).__name__
+    return out
 
 
 def read_campaign(path, displacement_topic: str = "/displacement", force_topic: str = "/force",
                   command_topic: str = "/displacement_command", joint_name: str = "axial",
-                  extra_force_topics=()) -> Campaign:
-    """A campaign log -> Campaign (tests from the records, else found from the signal)."""
+                  extra_force_topics=(), engine: str = "fast") -> Campaign:
+    """A campaign log -> Campaign (tests from the records, else found from the signal).
+    engine "mcap" reads it with the mcap library's StreamReader instead (slower; same
+    result)."""
     path = str(path)
     try:
         size = os.path.getsize(path)
         fh = open(path, "rb")
     except OSError as exc:
         raise BadInput(f"{path}: cannot read log ({exc.strerror})") from None
+    wanted = {displacement_topic: "d", force_topic: "f", command_topic: "c"}
+    for t in extra_force_topics:
+        wanted[t] = "x:" + t
     with fh:
         head = fh.read(len(MAGIC))
         if size == 0:
@@ -411,83 +577,42 @@ def read_campaign(path, displacement_topic: str = "/displacement", force_topic: 
         if head != MAGIC:
             raise BadInput(f"{path}: not an MCAP file (bad magic bytes)")
         fh.seek(0)
-        schemas, channels = {}, {}
-        wanted = {displacement_topic: "d", force_topic: "f", command_topic: "c"}
-        for t in extra_force_topics:
-            wanted[t] = "x:" + t
-        data = {k: ([], []) for k in wanted.values()}
-        tests_meta, campaign_meta = [], {}
-        complete, error, n_messages = False, "", 0
-        reader = StreamReader(fh, record_size_limit=min(RECORD_SIZE_LIMIT, size))
-        try:
-            for rec in reader.records:
-                if isinstance(rec, McapMessage):
-                    ch = channels.get(rec.channel_id)
-                    key = wanted.get(ch[0]) if ch else None
-                    if key is None:
-                        continue
-                    stamp, value = ch[2](rec.data)
-                    ts, vs = data[key]
-                    ts.append(stamp)
-                    vs.append(value)
-                    n_messages += 1
-                elif isinstance(rec, Schema):
-                    schemas[rec.id] = rec
-                elif isinstance(rec, Channel):
-                    channels[rec.id] = _channel_decoder(path, rec, schemas, wanted, joint_name)
-                elif isinstance(rec, Metadata):
-                    if rec.name == TEST_RECORD:
-                        tests_meta.append(dict(rec.metadata))
-                    elif rec.name == CAMPAIGN_RECORD:
-                        campaign_meta = dict(rec.metadata)
-                elif isinstance(rec, Footer):
-                    complete = True
-        except BadInput:
-            raise
-        except (McapError, EOFError, struct.error, ValueError, IndexError, OSError,
-                MemoryError, Exception) as exc:  # a damaged tail: keep what was read
-            error = type(exc).__name__
-    dts, dvs = data["d"]
-    fts, fvs = data["f"]
-    if not dts and not fts:
+        collect = {"fast": _collect_fast, "mcap": _collect_mcap}.get(engine)
+        if collect is None:
+            raise ValueError(f"unknown engine {engine!r}")
+        got = collect(path, fh, size, wanted, joint_name)
+    error = got.error
+    dts, dvs = got.arrays("d")
+    fts, fvs = got.arrays("f")
+    if not len(dts) and not len(fts):
         if error:
-            raise BadInput(f"{path}: truncated or damaged MCAP file ({error}) with no "
-                           f"complete messages on {displacement_topic} / {force_topic}")
-        topics = sorted({c[0] for c in channels.values()})
+            raise BadInput(f"{path}: truncated or damaged MCAP file ({error.split(':')[0]}) "
+                           f"with no complete messages on {displacement_topic} / "
+                           f"{force_topic}")
+        topics = sorted(set(got.topics.values()))
         raise BadInput(f"{path}: no messages on {displacement_topic} and {force_topic} "
                        f"(topics in the file: {', '.join(topics) or 'none'})")
-    if not dts or not fts:
-        missing = displacement_topic if not dts else force_topic
+    if not len(dts) or not len(fts):
+        missing = displacement_topic if not len(dts) else force_topic
         raise BadInput(f"{path}: no messages on {missing}")
     t_ns, d, f = _pair(dts, dvs, fts, fvs)
     if len(t_ns) == 0:
         raise BadInput(f"{path}: no {force_topic} stamp matches a {displacement_topic} stamp")
     recovered = ""
-    if not complete:
-        recovered = (f"recovered {len(t_ns)} samples ({n_messages} messages) up to "
+    if not got.complete:
+        recovered = (f"recovered {len(t_ns)} samples ({got.n_messages} messages) up to "
                      f"t = {t_ns[-1] * 1e-9:.3f} s from an unfinished file"
                      + (f" ({error} at the damaged tail)" if error else ""))
-    cts, cvs = data["c"]
-    d_command = None
-    if cts:
-        tc, ic = np.unique(np.asarray(cts, dtype=np.int64), return_index=True)
-        pos = np.searchsorted(tc, t_ns)
-        ok = (pos < len(tc)) & (tc[np.minimum(pos, len(tc) - 1)] == t_ns)
-        d_command = np.full(len(t_ns), np.nan)
-        d_command[ok] = np.asarray(cvs, dtype=float)[ic[pos[ok]]]
+    d_command = _on_stamps(*got.arrays("c"), t_ns)
     extra = {}
     for topic in extra_force_topics:
-        ets, evs = data["x:" + topic]
-        if ets:
-            te, ie = np.unique(np.asarray(ets, dtype=np.int64), return_index=True)
-            pos = np.clip(np.searchsorted(te, t_ns), 0, len(te) - 1)
-            vals = np.asarray(evs, dtype=float)[ie[pos]]
-            vals[te[pos] != t_ns] = np.nan
+        vals = _on_stamps(*got.arrays("x:" + topic), t_ns)
+        if vals is not None:
             extra[topic] = vals
-    campaign = Campaign(t_ns=t_ns, d=d, f=f, tests=[], meta=campaign_meta, source=path,
+    campaign = Campaign(t_ns=t_ns, d=d, f=f, tests=[], meta=got.campaign_meta, source=path,
                         recovered=recovered, d_command=d_command, extra_forces=extra)
-    if tests_meta:
-        campaign.tests = _tests_from_records(campaign, tests_meta, d_command, path)
+    if got.tests_meta:
+        campaign.tests = _tests_from_records(campaign, got.tests_meta, d_command, path)
     else:
         from .segment import find_tests
 
@@ -495,19 +620,17 @@ def read_campaign(path, displacement_topic: str = "/displacement", force_topic: 
     return campaign
 
 
-def _channel_decoder(path, ch: Channel, schemas, wanted, joint_name):
-    want = wanted.get(ch.topic)
-    if want is None:
-        return (ch.topic, None, None)
-    sc = schemas.get(ch.schema_id)
-    need = JOINT_STATE if want in ("d", "c") else WRENCH_STAMPED
-    name = sc.name if sc else "<no schema>"
-    if name.replace("/msg/", "/") != need.replace("/msg/", "/") or ch.message_encoding != "cdr":
-        raise BadInput(f"{path}: topic {ch.topic} has type {name} ({ch.message_encoding}), "
-                       f"expected {need} (cdr)")
-    if need == JOINT_STATE:
-        return (ch.topic, need, lambda b: _cdr_joint_position(b, joint_name))
-    return (ch.topic, need, _cdr_wrench_force_x)
+def _on_stamps(ts, vs, t_ns):
+    """A topic's values at the stamps t_ns (NaN where it has none); None if it is empty."""
+    if not len(ts):
+        return None
+    tc, vc = _first_by_stamp(ts, vs)
+    if np.array_equal(tc, t_ns):
+        return vc
+    pos = np.clip(np.searchsorted(tc, t_ns), 0, len(tc) - 1)
+    out = vc[pos]
+    out[tc[pos] != t_ns] = np.nan
+    return out
 
 
 def _tests_from_records(campaign: Campaign, records, d_command, path):

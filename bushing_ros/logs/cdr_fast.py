@@ -1,0 +1,178 @@
+"""The two CDR fields the campaign reader needs, decoded for many messages at once.
+
+A batch is the message records of one channel in one MCAP chunk. The first message left is
+parsed field by field (`joint_layout` / `wrench_layout`); every message of the same length
+whose structural bytes (encapsulation, frame_id length, names, array lengths) equal that one's
+has the same layout, so its stamp and value are read with numpy at fixed offsets. The rest
+take another round with their own first message as the reference; after a few rounds what is
+left (logs whose names, lengths or frame ids vary from message to message) is decoded one by
+one with mcap_ros2's dynamic decoder, the reference decoder, from the channel's schema.
+"""
+
+import struct
+
+import numpy as np
+
+from .mcap_records import MESSAGE_HEAD
+
+ROUNDS = 6
+
+
+def _align(o: int, n: int) -> int:
+    """Offset o in the buffer aligned to n bytes relative to the CDR body (after 4 bytes)."""
+    return 4 + ((o - 4 + n - 1) & ~(n - 1))
+
+
+def _endian(data) -> str | None:
+    """'<' or '>' for plain CDR (what ROS 2 writes), None for anything else."""
+    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):
+        return None
+    return "<" if data[1] == 1 else ">"
+
+
+def joint_layout(data, joint: str):
+    """(structural byte ranges, offset of the value or None for NaN, endianness) of one
+    JointState's CDR bytes; the value is position[names.index(joint)], else position[0]."""
+    e = _endian(data)
+    if e is None:
+        return None
+    o = 12
+    n = struct.unpack_from(e + "I", data, o)[0]
+    o += 4 + n
+    o = _align(o, 4)
+    count = struct.unpack_from(e + "I", data, o)[0]
+    if count > len(data):
+        return None
+    o += 4
+    names = []
+    for _ in range(count):
+        o = _align(o, 4)
+        n = struct.unpack_from(e + "I", data, o)[0]
+        if n == 0 or o + 4 + n > len(data):
+            return None
+        names.append(bytes(data[o + 4:o + 3 + n]))
+        o += 4 + n
+    o = _align(o, 4)
+    npos = struct.unpack_from(e + "I", data, o)[0]
+    o += 4
+    fixed = [(0, 4), (12, o)]
+    if npos == 0:
+        return fixed, None, e
+    o = _align(o, 8)
+    key = joint.encode()
+    k = names.index(key) if key in names else 0
+    if k >= npos:
+        k = 0
+    at = o + 8 * k
+    if at + 8 > len(data):
+        return None
+    return fixed, at, e
+
+
+def wrench_layout(data):
+    """Same for WrenchStamped: the value is wrench.force.x."""
+    e = _endian(data)
+    if e is None:
+        return None
+    n = struct.unpack_from(e + "I", data, 12)[0]
+    at = _align(16 + n, 8)
+    if at + 8 > len(data):
+        return None
+    return [(0, 4), (12, 16)], at, e
+
+
+def _rows(buf, starts, size):
+    """The (m, size) bytes at `starts`: a strided view when they are evenly spaced (as in
+    every chunk our writer makes), else a gathered copy."""
+    m = len(starts)
+    if m > 1:
+        step = int(starts[1] - starts[0])
+        if step >= size and np.all(np.diff(starts) == step) and \
+                int(starts[0]) + step * (m - 1) + size <= len(buf):
+            return np.lib.stride_tricks.as_strided(buf[int(starts[0]):], shape=(m, size),
+                                                   strides=(step, 1), writeable=False)
+    return buf[starts[:, None] + np.arange(size)]
+
+
+def decode_batch(buf: np.ndarray, offsets: np.ndarray, layout_of, slow_decode):
+    """(stamps int64 ns, values float64) of the message records at `offsets` in `buf`, in
+    that order. layout_of(data) -> layout or None; slow_decode(bytes) -> (stamp, value)."""
+    n = len(offsets)
+    stamps = np.empty(n, dtype=np.int64)
+    values = np.empty(n, dtype=float)
+    if n == 0:
+        return stamps, values
+    offsets = np.asarray(offsets, dtype=np.int64)
+    lengths = buf[(offsets + 1)[:, None] + np.arange(8)].view("<u8").ravel().astype(
+        np.int64) - 22
+    starts = offsets + MESSAGE_HEAD
+    left = np.arange(n)
+    slow = []
+    for _ in range(ROUNDS):
+        if len(left) == 0:
+            break
+        ref = int(left[0])
+        size = int(lengths[ref])
+        ref_data = buf[starts[ref]:starts[ref] + size]
+        try:
+            layout = layout_of(ref_data)
+        except struct.error:
+            layout = None
+        if layout is None:
+            slow.append(ref)
+            left = left[1:]
+            continue
+        fixed, at, e = layout
+        sel = lengths[left] == size
+        same = left if sel.all() else left[sel]
+        rows = _rows(buf, starts[same], size)
+        ok = None
+        for a, b in fixed:
+            if b > a:
+                eq = (rows[:, a:b] == ref_data[a:b]).all(axis=1)
+                ok = eq if ok is None else ok & eq
+        if ok is None or ok.all():
+            hit, hit_rows = same, rows
+        else:
+            hit, hit_rows = same[ok], rows[ok]
+        stamp = np.ascontiguousarray(hit_rows[:, 4:12]).view(e + "u4")  # (sec, nanosec)
+        stamps[hit] = stamp[:, 0].view(e + "i4").astype(np.int64) * 1_000_000_000 + \
+            stamp[:, 1].astype(np.int64)
+        if at is None:
+            values[hit] = np.nan
+        else:
+            values[hit] = np.ascontiguousarray(hit_rows[:, at:at + 8]).view(e + "f8").ravel()
+        if len(hit) == len(left):
+            left = left[:0]
+        else:
+            done = np.zeros(len(left), dtype=bool)
+            done[np.flatnonzero(sel)[ok] if ok is not None else np.flatnonzero(sel)] = True
+            left = left[~done]
+    for i in sorted(slow + left.tolist()):
+        stamps[i], values[i] = slow_decode(buf[starts[i]:starts[i] + lengths[i]].tobytes())
+    return stamps, values
+
+
+def mcap_ros2_decoders(type_name: str, schema_text: str, joint: str):
+    """slow_decode for one channel: mcap_ros2's dynamic decoder plus our field choice."""
+    from mcap_ros2._dynamic import generate_dynamic
+
+    decode = generate_dynamic(type_name, schema_text)[type_name]
+
+    def stamp_ns(header):
+        return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+    if type_name.endswith("JointState"):
+        def joint_position(data: bytes):
+            m = decode(data)
+            names, pos = list(m.name), list(m.position)
+            if not pos:
+                return stamp_ns(m.header), float("nan")
+            k = names.index(joint) if joint in names else 0
+            return stamp_ns(m.header), float(pos[k if k < len(pos) else 0])
+        return joint_position
+
+    def force_x(data: bytes):
+        m = decode(data)
+        return stamp_ns(m.header), float(m.wrench.force.x)
+    return force_x
