@@ -7,8 +7,7 @@ The shape ranges come from the data (shortest rise time, longest hold), not from
 
 from dataclasses import dataclass
 
-import numpy as np
-
+from . import columns
 from .fit import Structure
 
 MM = 1e-3
@@ -40,6 +39,10 @@ class Candidate:
     def report(self, fit, structure_before: Structure) -> dict:
         raise NotImplementedError
 
+    def admissible(self, params: dict) -> bool:
+        """Physically possible fitted values (a candidate that needs others is rejected)."""
+        return True
+
 
 class _ExtraMode(Candidate):
     def extend(self, s):
@@ -53,6 +56,11 @@ class _ExtraMode(Candidate):
         a = fit.amplitudes
         return {"tau_s": fit.shapes[f"tau[{k}]"],
                 "g_d_N_per_m": a[f"d.g@tau[{k}]"], "g_d3_N_per_m3": a[f"d3.g@tau[{k}]"]}
+
+    def admissible(self, p):
+        # the mode must relax (R decreasing in time) over the tested range
+        d = 8 * MM
+        return p["g_d_N_per_m"] * d + p["g_d3_N_per_m3"] * d ** 3 > 0.0
 
 
 class FastRelaxation(_ExtraMode):
@@ -102,54 +110,62 @@ class Asymmetry(_ExtraElastic):
 
 class AmplitudeDependentRelaxation(Candidate):
     name = "amplitude_dependent_relaxation"
-    adds = "a shift factor a(d) = exp(-beta (d / 8 mm)^2) on every relaxation time"
+    adds = "a shift factor log10 a(d) = -c (d / 8 mm)^2 on every relaxation time"
 
     def extend(self, s):
         return s.extended(shift=True)
 
     def starts(self, s, sc):
-        return [{"shift_beta": b} for b in (-0.8, 0.5, 1.2)]
+        return [{"shift_c": c} for c in (-0.4, 0.2, 0.5)]
 
     def bounds(self, s, sc):
-        return {"shift_beta": (-3.0, 3.0)}
+        return {"shift_c": (-1.5, 1.5)}
 
     def report(self, fit, before):
-        return {"shift_beta": fit.shapes["shift_beta"]}
+        return {"c": fit.shapes["shift_c"], "d_ref_m": columns.D_REF_M}
 
 
 class Friction(Candidate):
     name = "friction"
-    adds = "a rate-independent friction element (spring + slider, Jenkins/Berg type)"
+    adds = "a rate-independent friction element (Dahl) in parallel"
 
     def extend(self, s):
         return s.extended(friction=True)
 
     def starts(self, s, sc):
-        return [{"friction_yield_m": y * MM} for y in (0.05, 0.2, 0.6)]
+        return [{"friction_slip_m": y * MM} for y in (0.03, 0.1, 0.3)]
 
     def bounds(self, s, sc):
-        return {"friction_yield_m": (0.005 * MM, 3.0 * MM)}
+        return {"friction_slip_m": (0.003 * MM, 2.0 * MM)}
 
     def report(self, fit, before):
         return {"force_N": fit.amplitudes["friction.force_N"],
-                "yield_m": fit.shapes["friction_yield_m"]}
+                "slip_m": fit.shapes["friction_slip_m"]}
+
+    def admissible(self, params):
+        return params["force_N"] > 0.0   # a slider dissipates
 
 
 class Mullins(Candidate):
     name = "mullins"
-    adds = "softening below the largest past displacement: factor 1 - eta (1 - |d| / d_max)"
+    adds = "softening below the largest past displacement: 1 - s erf((d_max - |d|) / width)"
 
     def extend(self, s):
         return s.extended(mullins=True)
 
     def starts(self, s, sc):
-        return [{"mullins_eta": e} for e in (0.1, 0.3)]
+        return [{"mullins_softening": e, "mullins_width_m": w * MM}
+                for e in (0.05, 0.15) for w in (0.5, 2.0)]
 
     def bounds(self, s, sc):
-        return {"mullins_eta": (-0.5, 0.9)}
+        return {"mullins_softening": (-0.5, 0.95), "mullins_width_m": (0.02 * MM, 20 * MM)}
 
     def report(self, fit, before):
-        return {"eta": fit.shapes["mullins_eta"]}
+        return {"softening": fit.shapes["mullins_softening"],
+                "width_m": fit.shapes["mullins_width_m"]}
+
+    def admissible(self, params):
+        return params["softening"] > 0.0   # Mullins softens, it never stiffens
 
 
 class SensorDrift(Candidate):
@@ -201,5 +217,3 @@ def baseline_bounds(scales: DataScales) -> dict:
     lo, hi = 0.5 * scales.dt, 20.0 * scales.record_s
     return {f"tau[{i}]": (lo, hi) for i in range(4)}
 
-
-assert np  # numpy is used by callers through this module's ranges

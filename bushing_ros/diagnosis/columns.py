@@ -5,42 +5,47 @@ Every member of the family the diagnosis fits is linear in its amplitudes once i
 displacement, the Mullins softening): force = X(shape) @ amplitudes. This module builds the
 columns of X; `fit.py` solves for the amplitudes (variable projection) and searches the shapes.
 
+The forms are those of the model family (docs/model_family.md), so a fitted member is written
+to a params file that `bushing_node` runs as it was fitted; the code is this module's own
+(vectorised), and the tests hold it to the core's `BushingState`.
 - hereditary column of basis f with time constant tau: h(t) = int exp(-(t-s)/tau) df(d(s)),
-  exact for piecewise-linear d (the same kernels as the core), optionally in a material time
-  whose clock runs 1/a(d) times faster (amplitude-dependent relaxation, a Schapery-type shift);
+  exact for piecewise-linear d, optionally in reduced time dpsi = dt / a(d) (Schapery-type
+  shift, amplitude-dependent relaxation);
 - elastic column f(d);
-- friction column: a Jenkins element (spring in series with a slider), normalised to +-1,
-  which is rate independent: the loop width it adds does not shrink at slow rates;
-- Mullins softening multiplies the material columns by 1 - eta (1 - |d| / max_past |d|);
+- friction column: a Dahl element normalised to +-1, rate independent: the loop width it adds
+  does not shrink at slow rates;
+- Mullins softening multiplies the material columns by 1 - softening erf((d_max - |d|)/width);
 - drift columns 1 and t (an instrument offset and a linear drift).
 """
 
 import numpy as np
 from scipy.signal import lfilter
+from scipy.special import erf
 
 from ..model.basis import get_basis
 from ..model.exact_kernels import decay
 
-D_REF_M = 8e-3          # reference displacement of the shift factor (the paper's largest d)
+D_REF_M = 8e-3          # d_ref of the shift factor: the paper's largest d
 _BLOCK = 48             # block length of the time-varying first-order scan
 
 
-def shift_factor(d, beta: float):
-    """a(d) = exp(-beta (d / D_REF)^2): relaxation times become tau a(d) (beta > 0: faster)."""
-    return np.exp(-beta * (np.asarray(d, dtype=float) / D_REF_M) ** 2)
+def inverse_shift(d, c: float):
+    """1 / a(d) of the family's shift factor, log10 a(d) = -c (d / D_REF)^2."""
+    return np.exp(np.log(10.0) * c * (np.asarray(d, dtype=float) / D_REF_M) ** 2)
 
 
 def hereditary_column(basis_name: str, tau: float, dt: float, d, d0: float = 0.0,
-                      beta: float | None = None):
+                      shift_c: float | None = None):
     """h_k over the record (m, s): the state of one Prony mode of basis f driven by d.
 
     The specimen is at rest at d0 = 0 before the first sample, so the first sample is a step.
-    With `beta` the step's kernel argument is dt / (tau a(d_mid)) (material time).
+    With `shift_c` each step lasts dpsi = int dt / a(d) in reduced time (Simpson on the linear
+    step, as the family's `ShiftFactor.reduced_step`).
     """
     basis = get_basis(basis_name)
     d = np.asarray(d, dtype=float)
     dprev = np.concatenate(([d0], d[:-1]))
-    if beta is None or beta == 0.0:
+    if shift_c is None or shift_c == 0.0:
         x = dt / tau
         w = [float(c) for c in basis.increment_coefficients(np.asarray(x))]
         a = float(decay(x))
@@ -48,7 +53,9 @@ def hereditary_column(basis_name: str, tau: float, dt: float, d, d0: float = 0.0
         inc[0] = basis.value(d[0]) - basis.value(d0)   # the initial step
         h = lfilter([1.0], [1.0, -a], inc)
         return h
-    x = dt / (tau * shift_factor(0.5 * (dprev + d), beta))
+    dpsi = dt * (inverse_shift(dprev, shift_c) + 4.0 * inverse_shift(0.5 * (dprev + d), shift_c)
+                 + inverse_shift(d, shift_c)) / 6.0
+    x = dpsi / tau
     w = basis.increment_coefficients(x)
     inc = basis.increment(dprev, d, w)
     inc[0] = basis.value(d[0]) - basis.value(d0)
@@ -77,27 +84,22 @@ def scan(a, u):
     return out
 
 
-def friction_column(d, yield_m: float):
-    """Normalised Jenkins element: z_i = clip(z_{i-1} + (d_i - d_{i-1}) / yield, -1, 1)."""
+def friction_column(d, slip_m: float):
+    """Dahl element normalised to +-1: z1 = s + (z0 - s) exp(-|dd| / slip), s = sgn(dd)."""
     d = np.asarray(d, dtype=float)
-    steps = (np.diff(d, prepend=0.0) / yield_m).tolist()
-    out = np.empty(len(steps))
+    steps = np.diff(d, prepend=0.0)
+    sgn = np.sign(steps).tolist()
+    dec = np.exp(-np.abs(steps) / slip_m).tolist()
+    out = np.empty(len(d))
     z = 0.0
-    for i, s in enumerate(steps):
-        z += s
-        if z > 1.0:
-            z = 1.0
-        elif z < -1.0:
-            z = -1.0
+    for i, (s, e) in enumerate(zip(sgn, dec)):
+        if s != 0.0:
+            z = s + (z - s) * e
         out[i] = z
     return out
 
 
-def mullins_softness(d):
-    """1 - |d| / max_past |d| (0 on virgin loading, up to 1 far below the largest past |d|)."""
+def mullins_softness(d, width_m: float):
+    """erf((d_max - |d|) / width), d_max = largest |d| so far (the family's Mullins factor)."""
     ad = np.abs(np.asarray(d, dtype=float))
-    peak = np.maximum.accumulate(ad)
-    out = np.zeros_like(ad)
-    loaded = peak > 1e-5
-    out[loaded] = 1.0 - ad[loaded] / peak[loaded]
-    return out
+    return erf((np.maximum.accumulate(ad) - ad) / width_m)

@@ -33,16 +33,16 @@ class Structure:
     def shape_names(self) -> list:
         names = [f"tau[{i}]" for i in range(len(self.modes))]
         if self.shift:
-            names.append("shift_beta")
+            names.append("shift_c")
         if self.friction:
-            names.append("friction_yield_m")
+            names.append("friction_slip_m")
         if self.mullins:
-            names.append("mullins_eta")
+            names += ["mullins_softening", "mullins_width_m"]
         return names
 
 
 # Shape parameters are searched in these coordinates (log for scale parameters).
-_LOG_SHAPES = ("tau", "friction_yield_m")
+_LOG_SHAPES = ("tau", "friction_slip_m", "mullins_width_m")
 
 
 def _is_log(name):
@@ -91,7 +91,7 @@ class Fit:
 
 def design(structure: Structure, shapes: dict, rec: Record):
     """Columns (n x p) and their names for the given shape parameters."""
-    beta = shapes.get("shift_beta") if structure.shift else None
+    shift_c = shapes.get("shift_c") if structure.shift else None
     cols, names = [], []
     for b in structure.elastic:
         cols.append(rec.cached(("f", b), lambda b=b: columns.get_basis(b).value(rec.d)))
@@ -99,15 +99,16 @@ def design(structure: Structure, shapes: dict, rec: Record):
     for gi, group in enumerate(structure.modes):
         tau = shapes[f"tau[{gi}]"]
         for b in group:
-            cols.append(rec.cached(("h", b, tau, beta), lambda b=b, tau=tau: (
-                columns.hereditary_column(b, tau, rec.dt, rec.d, beta=beta))))
+            cols.append(rec.cached(("h", b, tau, shift_c), lambda b=b, tau=tau: (
+                columns.hereditary_column(b, tau, rec.dt, rec.d, shift_c=shift_c))))
             names.append(f"{b}.g@tau[{gi}]")
     if structure.mullins:
-        soft = 1.0 - shapes["mullins_eta"] * rec.cached(
-            ("m",), lambda: columns.mullins_softness(rec.d))
+        w = shapes["mullins_width_m"]
+        soft = 1.0 - shapes["mullins_softening"] * rec.cached(
+            ("m", w), lambda: columns.mullins_softness(rec.d, w))
         cols = [c * soft for c in cols]
     if structure.friction:
-        y = shapes["friction_yield_m"]
+        y = shapes["friction_slip_m"]
         cols.append(rec.cached(("fr", y), lambda: columns.friction_column(rec.d, y)))
         names.append("friction.force_N")
     if structure.drift:

@@ -2,9 +2,9 @@
 
 Truth = the paper's Table-2 bushing plus zero, one or two effects of the discrepancy catalogue
 (or backlash in the fixture, which is outside it), each at a magnitude drawn from a realistic
-range with a seed; the load cell adds white noise. The viscoelastic part runs through the core
-(`BushingState`); the effects are written here sample by sample, independently of the
-vectorised columns the diagnosis fits with (`columns.py`), so a test compares two codes.
+range with a seed; the load cell adds white noise. The truth runs through the core model family
+(`BushingState` with the members switched on), not through the vectorised columns the
+diagnosis fits with (`columns.py`), so a diagnosis test compares two codes.
 """
 
 from dataclasses import dataclass, field
@@ -12,10 +12,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..logs.records import Campaign, TestRecord
-from ..model.basis import get_basis
-from ..model.exact_kernels import decay
-from ..model.pipkin_rogers import (BushingModel, BushingState, PronySeries, ViscoelasticTerm,
-                                   paper_model)
+from ..model.extensions import (
+    DahlFriction,
+    MullinsSoftening,
+    SensorDrift,
+    ShiftFactor,
+    with_member,
+)
+from ..model.pipkin_rogers import (
+    BushingModel,
+    BushingState,
+    PronySeries,
+    ViscoelasticTerm,
+    paper_model,
+)
 from .columns import D_REF_M
 
 MM = 1e-3
@@ -87,7 +97,7 @@ def reduced_program(table1_hold_s=60.0, long_hold_s=300.0) -> list:
 def render(tests, rate_hz: float, lead_rest_s: float = 5.0):
     """Sample times (int ns) and commanded displacement (m), plus each test's sample range."""
     dt_ns = int(round(1e9 / rate_hz))
-    pieces_t, pieces_d, windows = [], [], []
+    pieces_d, windows = [], []
     n0 = 0
     t_start = lead_rest_s
     n_lead = int(round(lead_rest_s * rate_hz))
@@ -110,7 +120,6 @@ def render(tests, rate_hz: float, lead_rest_s: float = 5.0):
         t_start += spec.duration_s + spec.rest_s
     d = np.concatenate(pieces_d)
     t_ns = np.arange(len(d), dtype=np.int64) * dt_ns
-    del pieces_t
     return t_ns, d, windows
 
 
@@ -150,11 +159,11 @@ def draw_truth(effects, rng, noise_n=0.5) -> Truth:
             share = u(0.04, 0.10) * rng.choice([-1.0, 1.0])
             out[name] = {"g_inf_d2": share * g3 * (8 * MM) ** 3 / (8 * MM) ** 2}
         elif name == "amplitude_dependent_relaxation":
-            out[name] = {"shift_beta": u(0.8, 1.6)}
+            out[name] = {"c": u(0.35, 0.7), "d_ref_m": D_REF_M}
         elif name == "friction":
-            out[name] = {"force_N": u(8.0, 20.0), "yield_m": u(0.1, 0.3) * MM}
+            out[name] = {"force_N": u(8.0, 20.0), "slip_m": u(0.05, 0.15) * MM}
         elif name == "mullins":
-            out[name] = {"eta": u(0.15, 0.35)}
+            out[name] = {"softening": u(0.08, 0.2), "width_m": u(1.0, 3.0) * MM}
         elif name == "sensor_drift":
             out[name] = {"offset_N": u(2.0, 6.0) * rng.choice([-1.0, 1.0]),
                          "rate_N_per_s": u(2e-3, 5e-3) * rng.choice([-1.0, 1.0])}
@@ -166,46 +175,31 @@ def draw_truth(effects, rng, noise_n=0.5) -> Truth:
 
 
 def truth_model(truth: Truth) -> BushingModel:
-    """The viscoelastic part of the truth as a core model (extra modes and bases)."""
+    """The truth as a model of the family (extra modes and bases, members switched on)."""
     base = paper_model()
     terms = {t.basis_name: [t.relaxation.g_inf, list(t.relaxation.g), list(t.relaxation.tau)]
              for t in base.terms}
+    eff = truth.effects
     for name in ("fast_relaxation", "slow_relaxation"):
-        if name in truth.effects:
-            p = truth.effects[name]
+        if name in eff:
             for b in ("d", "d3"):
-                terms[b][1].append(p[f"g_{b}"])
-                terms[b][2].append(p["tau_s"])
-    if "elastic_nonlinearity" in truth.effects:
-        terms["d5"] = [truth.effects["elastic_nonlinearity"]["g_inf_d5"], [], []]
-    if "asymmetry" in truth.effects:
-        terms["d2"] = [truth.effects["asymmetry"]["g_inf_d2"], [], []]
-    return BushingModel(terms=tuple(ViscoelasticTerm(b, PronySeries(v[0], tuple(v[1]),
-                                                                    tuple(v[2])))
-                                    for b, v in terms.items()))
-
-
-def _shifted_viscoelastic(model: BushingModel, dt, d, beta):
-    """Step-by-step recursion in material time: each step's kernel uses tau a(d_mid)."""
-    out = np.zeros(len(d))
-    for term in model.terms:
-        basis = term.basis
-        r = term.relaxation
-        out += r.g_inf * basis.value(d)
-        for gk, tau in zip(r.g, r.tau):
-            h = 0.0
-            d0 = 0.0
-            for i, d1 in enumerate(d.tolist()):
-                if i == 0:
-                    h = basis.value(d1)
-                else:
-                    a_mid = np.exp(-beta * (0.5 * (d0 + d1) / D_REF_M) ** 2)
-                    x = dt / (tau * a_mid)
-                    w = [float(c) for c in basis.increment_coefficients(np.asarray(x))]
-                    h = float(decay(x)) * h + basis.increment(d0, d1, w)
-                out[i] += gk * h
-                d0 = d1
-    return out
+                terms[b][1].append(eff[name][f"g_{b}"])
+                terms[b][2].append(eff[name]["tau_s"])
+    if "elastic_nonlinearity" in eff:
+        terms["d5"] = [eff["elastic_nonlinearity"]["g_inf_d5"], [], []]
+    if "asymmetry" in eff:
+        terms["d2"] = [eff["asymmetry"]["g_inf_d2"], [], []]
+    model = BushingModel(terms=tuple(
+        ViscoelasticTerm(b, PronySeries(v[0], tuple(v[1]), tuple(v[2])))
+        for b, v in terms.items()))
+    members = {"amplitude_dependent_relaxation": lambda p: ShiftFactor(p["c"], p["d_ref_m"]),
+               "friction": lambda p: DahlFriction(p["force_N"], p["slip_m"]),
+               "mullins": lambda p: MullinsSoftening(p["softening"], p["width_m"]),
+               "sensor_drift": lambda p: SensorDrift(p["offset_N"], p["rate_N_per_s"])}
+    for name, make in members.items():
+        if name in eff:
+            model = with_member(model, name, make(eff[name]))
+    return model
 
 
 def _play(d, gap):
@@ -221,37 +215,11 @@ def _play(d, gap):
 
 def true_force(truth: Truth, t_ns, d_actuator):
     """Noise-free force (N) the load cell sees, and the displacement the specimen saw."""
-    dt = (int(t_ns[1]) - int(t_ns[0])) * 1e-9
-    t = (t_ns - t_ns[0]) * 1e-9
     eff = truth.effects
     d = _play(d_actuator, eff["backlash"]["gap_m"]) if "backlash" in eff else d_actuator
-    model = truth_model(truth)
-    if "amplitude_dependent_relaxation" in eff:
-        f = _shifted_viscoelastic(model, dt, d, eff["amplitude_dependent_relaxation"]
-                                  ["shift_beta"])
-    else:
-        f = BushingState(model).simulate_dt(np.full(len(d), dt), d)
-    if "mullins" in eff:
-        peak = 0.0
-        soft = np.empty(len(d))
-        for i, x in enumerate(np.abs(d).tolist()):
-            peak = max(peak, x)
-            soft[i] = 1.0 - eff["mullins"]["eta"] * ((1.0 - x / peak) if peak > 1e-5 else 0.0)
-        f = f * soft
-    if "friction" in eff:
-        fy, y = eff["friction"]["force_N"], eff["friction"]["yield_m"]
-        k = fy / y
-        z = 0.0
-        fr = np.empty(len(d))
-        prev = 0.0
-        for i, x in enumerate(d.tolist()):
-            z = min(max(z + k * (x - prev), -fy), fy)
-            fr[i] = z
-            prev = x
-        f = f + fr
-    if "sensor_drift" in eff:
-        f = f + eff["sensor_drift"]["offset_N"] + eff["sensor_drift"]["rate_N_per_s"] * t
-    return f, d
+    dt = np.diff(np.asarray(t_ns, dtype=np.int64), prepend=t_ns[0]) * 1e-9
+    dt[0] = 1.0   # the first sample only starts the history
+    return BushingState(truth_model(truth)).simulate_dt(dt, d), d
 
 
 def generate(effects=(), seed=0, rate_hz=20.0, tests=None, noise_n=0.5, truth=None):
@@ -268,5 +236,3 @@ def generate(effects=(), seed=0, rate_hz=20.0, tests=None, noise_n=0.5, truth=No
                     meta={"program": "diagnosis_reduced", "sample_rate_hz": rate_hz})
     return camp, truth
 
-
-assert get_basis("d5") and get_basis("d2")

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import candidates as cands
-from .fit import Record, fit
+from .fit import Record, evaluate, fit
 
 Z_MIN = 5.0
 MIN_EXCESS_SHARE = 0.25
@@ -80,11 +80,21 @@ def lag1(x) -> float:
     return float(x[1:] @ x[:-1] / den) if den > 0 else 0.0
 
 
-def _best_fit(structure, rec, mask, starts, bounds, base_shapes):
-    best = None
+def _best_fit(structure, rec, mask, starts, bounds, base_shapes, prescan=False):
+    """Fit from every start, or (prescan) only from the start whose unrefined fit is best."""
+    trials = []
     for st in starts:
         shapes = dict(base_shapes)
         shapes.update(st)
+        trials.append(shapes)
+    if prescan and len(trials) > 1:
+        def sse(shapes):
+            pred, _ = evaluate(structure, shapes, rec, mask)
+            r = (pred - rec.f)[mask]
+            return float(r @ r)
+        trials = [min(trials, key=sse)]
+    best = None
+    for shapes in trials:
         f = fit(structure, rec, mask, shapes, bounds)
         if best is None or f.sse_fit < best.sse_fit:
             best = f
@@ -110,8 +120,8 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
     named, tried = [], []
     for _round in range(MAX_ROUNDS):
         excess = cur_sse - noise_sse
-        if excess <= 0:
-            break
+        if excess <= 0 or np.sqrt(cur_sse / n_ho) <= AT_NOISE * sigma:
+            break   # nothing left above the noise for a candidate to explain
         steps = []
         for cand in candidate_list:
             if not cands.applicable(cand, current.structure):
@@ -120,7 +130,7 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
             b2 = dict(bounds)
             b2.update(cand.bounds(current.structure, scales))
             f2 = _best_fit(s2, rec, fit_mask, cand.starts(current.structure, scales), b2,
-                           current.shapes)
+                           current.shapes, prescan=True)
             sse2 = sse_ho(f2)
             gain = cur_sse - sse2
             diff = (f2.prediction - current.prediction)[ho_mask]
@@ -133,7 +143,8 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
                 progress(f"  {cand.name:32s} held-out SSE {sse2:12.1f}  z {z:8.1f}  "
                          f"share {gain / excess:6.2f}")
         tried += steps
-        ok = [s for s in steps if s.z >= Z_MIN and s.excess_share >= MIN_EXCESS_SHARE]
+        ok = [s for s in steps if s.z >= Z_MIN and s.excess_share >= MIN_EXCESS_SHARE
+              and cands.by_name(s.name).admissible(s.parameters)]
         if not ok:
             break
         best = max(ok, key=lambda s: s.excess_share)
