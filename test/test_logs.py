@@ -133,15 +133,16 @@ def test_round_trip_with_our_reader(smoke_log):
 
 
 def test_bulk_template_is_byte_identical_to_mcap_ros2(tmp_path):
-    w = CampaignWriter(tmp_path / "x.mcap", command=True)
+    w = CampaignWriter(tmp_path / "x.mcap", command=True, clock=True)
     rng = np.random.default_rng(1)
     t = np.sort(rng.integers(0, 2**31 * 10**9, 50)).astype(np.int64)
     v = rng.standard_normal(50) * 1e-3
-    for topic in ("/displacement", "/force"):
+    for topic in ("/displacement", "/displacement_command", "/force", "/clock"):
         tpl = w._template(topic)
         rows = tpl.fill(t, v)
         for i in range(50):
-            assert rows[i].tobytes() == w.encode(topic, int(t[i]), float(v[i]))
+            want = w.encode(topic, int(t[i]), 0.0 if topic == "/clock" else float(v[i]))
+            assert rows[i].tobytes() == want
     w.close()
     assert isinstance(tpl, _Template)
 
