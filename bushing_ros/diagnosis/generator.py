@@ -236,3 +236,10 @@ def generate(effects=(), seed=0, rate_hz=20.0, tests=None, noise_n=0.5, truth=No
                     meta={"program": "diagnosis_reduced", "sample_rate_hz": rate_hz})
     return camp, truth
 
+
+
+def write_mcap(campaign, path) -> int:
+    """Record a generated campaign as the rig does (same MCAP layout, via logs.mcap_io)."""
+    from ..logs.mcap_io import write_campaign_file
+
+    return write_campaign_file(path, campaign)

@@ -1,0 +1,84 @@
+"""`bushing diagnose`: what the paper's model gets wrong in measured logs, and why (issue 6).
+
+Logs only, no hints: the paper's model structure and every candidate of the discrepancy
+catalogue are fitted on the fit tests and scored on held-out tests; a candidate is named only
+when its held-out gain is significant against the noise estimated from the data.
+"""
+
+import time
+from pathlib import Path
+
+from ..errors import BadInput
+
+HELP = "name what the paper's model misses in measured logs, extend it, measure the gain"
+
+
+def add_arguments(p):
+    p.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="campaign MCAP or CSV files")
+    p.add_argument("-o", "--output", type=Path, default=None,
+                   help="extended params file to write (default: extended.yaml next to the "
+                        "first log)")
+    p.add_argument("--report", type=Path, default=None, metavar="DIR",
+                   help="write figures (PNG) and report.md into DIR")
+    p.add_argument("--fit", default=None, help="tests to fit: ids, kinds or log files "
+                   "(comma-separated); default: a split chosen and reported")
+    p.add_argument("--holdout", default=None, help="tests to hold out: ids, kinds or files")
+    p.add_argument("--max-rate", type=float, default=20.0, metavar="HZ",
+                   help="analyse at most this sample rate (every k-th sample; default 20)")
+    p.add_argument("--columns", default=None, help="CSV columns, e.g. time_s=t,force_N=F")
+    p.add_argument("--units", default=None, help="CSV units, e.g. displacement=mm,force=N")
+    p.add_argument("--encoding", default=None, help="CSV text encoding")
+    p.add_argument("--quiet", action="store_true", help="no per-candidate progress lines")
+
+
+def _items(text, paths, campaign):
+    if not text:
+        return None
+    out = []
+    for item in (x.strip() for x in text.split(",") if x.strip()):
+        hit = [t.id for t in campaign.tests if t.source and Path(t.source).name == Path(item).name]
+        out += hit if hit else [item]
+    return out
+
+
+def run(args) -> dict:
+    from ..diagnosis import diagnose
+    from ..logs import read_logs
+    from ..model.params import write_params_file
+
+    if args.max_rate <= 0:
+        raise BadInput(f"--max-rate: must be > 0 Hz, got {args.max_rate}")
+    t0 = time.perf_counter()
+    campaign = read_logs(args.logs, columns=args.columns, units=args.units,
+                         encoding=args.encoding)
+    csv_only = all(Path(p).suffix.lower() in (".csv", ".txt") for p in args.logs)
+    progress = None if (args.quiet or args.json) else print
+    diag = diagnose.run(campaign, _items(args.fit, args.logs, campaign),
+                        _items(args.holdout, args.logs, campaign), args.max_rate, progress)
+    s = diag.summary
+    if csv_only and "not applicable" not in s["method"]:
+        s["method"] += " (CSV input)"
+    out = args.output or Path(args.logs[0]).with_name("extended.yaml")
+    names = [e["name"] for e in s["effects"]]
+    write_params_file(diag.extended_model, out, units="mm",
+                      header=f"bushing diagnose: paper model + {', '.join(names)}\n"
+                             f"held-out error {s['baseline_error_pct']:.3f}% -> "
+                             f"{s['extended_error_pct']:.3f}% ({s['heldout_tests'].__len__()} "
+                             "held-out tests, Eq. 20)\nunits: mm, N, s")
+    s["extended_params"] = str(out)
+    if args.report:
+        from ..report.diagnosis_report import write_report
+        s["report"] = str(write_report(diag, args.report))
+    s["wall_time_s"] = time.perf_counter() - t0
+    print(f"split: {s['split']}")
+    print(f"method: {s['method']}")
+    print(f"noise: {s['noise_N']:.3g} N (from rests: {s['noise_from_rests_N']:.3g} N)")
+    print(f"{'held-out test':28s} {'paper %':>9s} {'extended %':>11s}")
+    for row in s["per_test"]:
+        print(f"{row['id']:28s} {row['paper_pct']:9.3f} {row['extended_pct']:11.3f}")
+    print(f"{'overall (Eq. 20)':28s} {s['baseline_error_pct']:9.3f} "
+          f"{s['extended_error_pct']:11.3f}   gain {s['gain_pct']:.1f}%")
+    for e in s["effects"]:
+        print(f"effect: {e['name']}: {e['evidence']}")
+    print(f"extended model: {out}")
+    return s

@@ -1,0 +1,130 @@
+"""Evidence from residuals: errors per test and phase, noise, force at rest, and the fitted
+model turned back into a family model (so it can be written as a params file)."""
+
+import numpy as np
+
+from ..model.extensions import (
+    DahlFriction,
+    MullinsSoftening,
+    SensorDrift,
+    ShiftFactor,
+    with_member,
+)
+from ..model.pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
+from .columns import D_REF_M
+
+WHERE = {  # design.md: where each entry shows
+    "fast_relaxation": "peaks after the fastest ramps",
+    "slow_relaxation": "force still falling late in the long holds",
+    "elastic_nonlinearity": "the long-time force versus d, largest at the ends of the d range",
+    "asymmetry": "the negative-displacement tests",
+    "amplitude_dependent_relaxation": "relaxation curves at different d that do not collapse",
+    "friction": "load-unload loops whose width does not shrink at slow rates",
+    "mullins": "tests repeated after larger ones, which read lower",
+    "sensor_drift": "non-zero force at rest between tests",
+}
+
+
+def relative_error_pct(pred, meas) -> float:
+    """Eq. 20: relative L2 error in %."""
+    den = float(np.sqrt(meas @ meas))
+    return 100.0 * float(np.sqrt((pred - meas) @ (pred - meas))) / den if den > 0 else 0.0
+
+
+def phases(d, dt, tol_m_per_s=1e-5):
+    """Per sample: 'rest' (d ~ 0, still), 'hold' (still), 'ramp' (|d| rising), 'unload'."""
+    v = np.gradient(d, dt)
+    out = np.full(len(d), "hold", dtype=object)
+    still = np.abs(v) < tol_m_per_s
+    out[still & (np.abs(d) < 1e-6)] = "rest"
+    moving = ~still
+    rising = moving & (v * np.sign(d) > 0)
+    out[rising] = "ramp"
+    out[moving & ~rising] = "unload"
+    return out
+
+
+def per_test_errors(rec, pred_a, pred_b, ids):
+    rows = []
+    for tid in ids:
+        sl = rec.windows[tid]
+        rows.append({"id": tid, "paper_pct": relative_error_pct(pred_a[sl], rec.f[sl]),
+                     "extended_pct": relative_error_pct(pred_b[sl], rec.f[sl])})
+    return rows
+
+
+def pooled_error_pct(rec, pred, ids) -> float:
+    sl = [rec.windows[t] for t in ids]
+    p = np.concatenate([pred[s] for s in sl])
+    m = np.concatenate([rec.f[s] for s in sl])
+    return relative_error_pct(p, m)
+
+
+def phase_rms(rec, residual):
+    ph = phases(rec.d, rec.dt)
+    return {name: float(np.sqrt(np.mean(residual[ph == name] ** 2)))
+            for name in ("ramp", "hold", "unload", "rest") if np.any(ph == name)}
+
+
+def force_at_rest(rec):
+    """Mean and spread of the measured force where d = 0 and still, late in each rest."""
+    ph = phases(rec.d, rec.dt)
+    rest = ph == "rest"
+    return (float(np.mean(rec.f[rest])), float(np.std(rec.f[rest]))) if rest.any() else (0., 0.)
+
+
+def noise_from_rests(rec) -> float:
+    ph = phases(rec.d, rec.dt)
+    f = rec.f[ph == "rest"]
+    if len(f) < 20:
+        return float("nan")
+    dd = np.diff(f, 2)
+    return float(1.4826 * np.median(np.abs(dd - np.median(dd))) / np.sqrt(6.0))
+
+
+def sentence(name, step, rec, baseline_pred, ho_ids) -> str:
+    """One sentence a test engineer can check against the plots."""
+    r = rec.f - baseline_pred
+    base = f"The paper model misses {WHERE.get(name, name)}"
+    if name == "sensor_drift":
+        m, _ = force_at_rest(rec)
+        base += f" (mean force at rest {m:+.2f} N where the model predicts ~0)"
+    elif name == "asymmetry":
+        neg = [s for _t, _k, s, meta in rec.segments if meta.get("amplitude_m", 0) < 0]
+        if neg:
+            rn = np.concatenate([r[s] for s in neg])
+            base += f" (negative tests: mean residual {np.mean(rn):+.1f} N)"
+    elif name == "fast_relaxation":
+        base += f" (extra mode tau = {step.parameters['tau_s']:.3g} s)"
+    elif name == "slow_relaxation":
+        base += f" (extra mode tau = {step.parameters['tau_s']:.3g} s)"
+    return (base + f"; adding {name} cuts the held-out SSE by {100 * step.excess_share:.0f}% of "
+            f"what lies above the noise ({step.z:.0f} noise standard errors).")
+
+
+def family_model(fit, calibrated_range_m=8e-3) -> BushingModel:
+    """The fitted structure and values as a model of the family (SI)."""
+    s, a, sh = fit.structure, fit.amplitudes, fit.shapes
+    per_basis = {b: [a[f"{b}.g_inf"], [], []] for b in s.elastic}
+    for gi, group in enumerate(s.modes):
+        for b in group:
+            per_basis.setdefault(b, [0.0, [], []])
+            per_basis[b][1].append(a[f"{b}.g@tau[{gi}]"])
+            per_basis[b][2].append(sh[f"tau[{gi}]"])
+    model = BushingModel(terms=tuple(ViscoelasticTerm(b, PronySeries(v[0], tuple(v[1]),
+                                                                     tuple(v[2])))
+                                     for b, v in per_basis.items()),
+                         calibrated_range_m=calibrated_range_m)
+    if s.shift:
+        model = with_member(model, "amplitude_dependent_relaxation",
+                            ShiftFactor(sh["shift_c"], D_REF_M))
+    if s.friction:
+        model = with_member(model, "friction", DahlFriction(a["friction.force_N"],
+                                                            sh["friction_slip_m"]))
+    if s.mullins:
+        model = with_member(model, "mullins", MullinsSoftening(sh["mullins_softening"],
+                                                               sh["mullins_width_m"]))
+    if s.drift:
+        model = with_member(model, "sensor_drift", SensorDrift(a["drift.offset_N"],
+                                                               a["drift.rate_N_per_s"]))
+    return model
