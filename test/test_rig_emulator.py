@@ -118,18 +118,21 @@ def _long_program(tmp_path):
     return path
 
 
-def test_sigint_mid_campaign_gives_complete_file(processes, tmp_path):
+@pytest.mark.parametrize("sig, executor", [(signal.SIGINT, "single_threaded"),
+                                           (signal.SIGTERM, "events")])
+def test_signal_mid_campaign_gives_complete_file(processes, tmp_path, sig, executor):
     out = tmp_path / "int.mcap"
-    start_node(processes, "/rig_b")
-    rig = processes.start(rig_cmd(_long_program(tmp_path), out, "/rig_b", "--realtime",
-                                  "--timeout", "30"))
+    ns = f"/rig_b_{executor}"
+    start_node(processes, ns)
+    rig = processes.start(rig_cmd(_long_program(tmp_path), out, ns, "--realtime",
+                                  "--timeout", "30", "--executor", executor))
     assert wait_for(lambda: out.exists() and out.stat().st_size > 2000, timeout=60)
     time.sleep(1.0)
-    rig.send_signal(signal.SIGINT)
-    _, err = rig.communicate(timeout=30)
+    rig.send_signal(sig)
+    _, err = rig.communicate(timeout=15)
     assert rig.returncode == 0, err
     assert "Traceback" not in err
-    assert "interrupted by SIGINT" in err
+    assert f"interrupted by {sig.name}" in err
     camp = read_campaign(out)
     assert camp.recovered == ""                      # finished cleanly: summary and footer
     n = len(camp.t_ns)

@@ -10,6 +10,7 @@ node's history nothing is lost or reordered.
 """
 
 import argparse
+import json
 import math
 import signal
 import sys
@@ -54,6 +55,8 @@ def build_parser():
                    "in the rig's namespace [bushing_node]")
     p.add_argument("--no-reset", action="store_true",
                    help="do not call the node's ~/reset before the campaign")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON summary object on stdout as the last output")
     p.add_argument("--executor", choices=("single_threaded", "events"),
                    default="single_threaded", help="rclpy executor [single_threaded]")
     return p
@@ -329,6 +332,8 @@ def main(args=None) -> int:
           + (f"; interrupted by {summary['interrupted']}" if summary["interrupted"] else "")
           + (f"; aborted: {', '.join(summary['aborted'])}" if summary["aborted"] else ""),
           file=sys.stderr)
+    if opts.json:
+        print(json.dumps(summary))
     return 0
 
 
