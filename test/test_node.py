@@ -262,6 +262,7 @@ def test_out_of_range_counted(fresh, model):
 def test_raw_input_stamped_with_sim_time(fresh, model):
     clock_ns = [5_000_000_000, 5_250_000_000]
     samples = []
+    assert fresh.spin_until(lambda: fresh.clock_pub.get_subscription_count() >= 1)
     for c, d in zip(clock_ns, (2e-3, 2.5e-3)):
         msg = Clock()
         msg.clock.sec, msg.clock.nanosec = divmod(c, 1_000_000_000)
