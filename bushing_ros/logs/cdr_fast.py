@@ -91,7 +91,7 @@ def _rows(buf, starts, size):
                 int(starts[0]) + step * (m - 1) + size <= len(buf):
             return np.lib.stride_tricks.as_strided(buf[int(starts[0]):], shape=(m, size),
                                                    strides=(step, 1), writeable=False)
-    return buf[starts[:, None] + np.arange(size)]
+    return np.lib.stride_tricks.sliding_window_view(buf, size)[starts]
 
 
 def decode_batch(buf: np.ndarray, offsets: np.ndarray, layout_of, slow_decode):
@@ -103,8 +103,8 @@ def decode_batch(buf: np.ndarray, offsets: np.ndarray, layout_of, slow_decode):
     if n == 0:
         return stamps, values
     offsets = np.asarray(offsets, dtype=np.int64)
-    lengths = buf[(offsets + 1)[:, None] + np.arange(8)].view("<u8").ravel().astype(
-        np.int64) - 22
+    lengths = np.lib.stride_tricks.sliding_window_view(buf, 8)[offsets + 1].view(
+        "<u8").ravel().astype(np.int64) - 22
     starts = offsets + MESSAGE_HEAD
     left = np.arange(n)
     slow = []

@@ -451,14 +451,14 @@ def _indexed_offsets(arr: np.ndarray, indexes: dict, scanner):
     walked record by record. None if the entries do not fit the data."""
     size = len(arr)
     per, all_offs, all_ends = {}, [], []
-    head = np.arange(11)
+    heads = np.lib.stride_tricks.sliding_window_view(arr, 11) if size >= 11 else None
     for cid, parts in indexes.items():
         offs = np.concatenate(parts) if len(parts) > 1 else parts[0]
         if len(offs) == 0:
             continue
         if offs.min() < 0 or offs.max() > size - MESSAGE_HEAD:
             return None
-        h = arr[offs[:, None] + head]
+        h = heads[offs]  # row gather of the 11-byte record heads
         if np.any(h[:, 0] != OP_MESSAGE) or np.any(h[:, 9:11].copy().view("<u2") != cid):
             return None
         lens = h[:, 1:9].copy().view("<u8").ravel()
