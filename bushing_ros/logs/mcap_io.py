@@ -25,6 +25,12 @@ API (stable; `nodes/rig_emulator.py` records through it sample by sample):
   `Campaign.recovered` ("" for a complete file).
 - CDR is encoded from the schema text by mcap_ros2's serialiser; the bulk path fills a
   template of that encoding with numpy (tested byte-identical to it).
+- Fast path (default, engine="fast"): mcap_records.ChunkWriter builds whole chunks with numpy
+  and writes the very bytes mcap's Writer would (tested); reading walks the records
+  ourselves, takes message offsets from the chunks' message indexes (checked against the
+  records) and decodes CDR at fixed offsets (cdr_fast), falling back to mcap_ros2's decoder
+  for messages of another layout. engine="mcap" does both with the mcap library instead
+  (slower, same results: the reference in tests and bench/bench_offline.py).
 - Bad files (missing, empty, not MCAP, truncated before any data, wrong schema, no such topic)
   raise BadInput with one line; reads are bounded (record size limit, file-size checks).
 """
@@ -43,7 +49,7 @@ from mcap_ros2._dynamic import serialize_dynamic
 
 from ..errors import BadInput
 from . import cdr_fast
-from .mcap_records import ChunkWriter, Scanner, scan_file
+from .mcap_records import CUT_AT_RECORD, ChunkWriter, Scanner, scan_file
 from .msgdefs import full_text, type_hash
 from .records import Campaign, TestRecord
 
@@ -602,7 +608,8 @@ def read_campaign(path, displacement_topic: str = "/displacement", force_topic: 
     if not got.complete:
         recovered = (f"recovered {len(t_ns)} samples ({got.n_messages} messages) up to "
                      f"t = {t_ns[-1] * 1e-9:.3f} s from an unfinished file"
-                     + (f" ({error} at the damaged tail)" if error else ""))
+                     + (f" ({error} at the damaged tail)"
+                        if error and error != CUT_AT_RECORD else ""))
     d_command = _on_stamps(*got.arrays("c"), t_ns)
     extra = {}
     for topic in extra_force_topics:

@@ -32,6 +32,7 @@ except ImportError:  # pragma: no cover
     lz4_frame = None
 
 MAGIC = b"\x89MCAP0\r\n"
+CUT_AT_RECORD = "file ends without a footer"  # scan_file's reason for a clean cut
 
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
 OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_ATTACHMENT = 0x06, 0x07, 0x08, 0x09
@@ -604,7 +605,7 @@ def scan_file(fh, size: int, scanner: Scanner, record_size_limit: int,
         while True:
             head = fh.read(9)
             if len(head) < 9:
-                reason = "file ends without a footer" if not head else "record cut short"
+                reason = CUT_AT_RECORD if not head else "record cut short"
                 break
             op, n = struct.unpack("<BQ", head)
             if n > record_size_limit or pos + 9 + n > size:
@@ -642,13 +643,13 @@ def scan_file(fh, size: int, scanner: Scanner, record_size_limit: int,
     except BadInput:
         raise
     except Exception as exc:  # noqa: BLE001 - a damaged record: keep what was read before it
-        reason = f"{type(exc).__name__}: {exc}"[:200]
+        reason = f"{type(exc).__name__}: {exc}".replace("\n", " ")[:200]
     for settle in (batch.flush, settle_loose):
         try:
             settle()
         except BadInput:
             raise
         except Exception as exc:  # noqa: BLE001
-            reason = reason or f"{type(exc).__name__}: {exc}"[:200]
+            reason = reason or f"{type(exc).__name__}: {exc}".replace("\n", " ")[:200]
             complete = False
     return complete, reason
