@@ -313,3 +313,28 @@ def test_flipped_byte_in_a_chunk_ends_the_read_there(tmp_path, smoke_run):
     assert c.recovered and 0 < len(c.t_ns) < len(smoke_run.t_ns)
     assert np.array_equal(c.f, smoke_run.f_measured[:len(c.t_ns)])
     assert c.t_ns[-1] < ci.message_start_time
+
+
+def test_big_endian_cdr_decoded_like_mcap_ros2():
+    """mcap_ros2's serialiser writes little-endian only: big-endian WrenchStamped by hand,
+    every field laid out per CDR, then both decoders on the same batch."""
+    import struct
+
+    text = full_text(WRENCH_STAMPED)
+    slow = cdr_fast.mcap_ros2_decoders(WRENCH_STAMPED, text, "axial")
+    records, offsets, want = bytearray(), [], []
+    for i in range(50):
+        frame = b"cell"[: i % 5] + b"\0"
+        body = struct.pack(">iI", 1000 + i, 7 * i) + struct.pack(">I", len(frame)) + frame
+        body += bytes((-len(body)) % 8)  # align the doubles to 8 within the CDR body
+        fx = (-1) ** i * 0.125 * i
+        body += struct.pack(">6d", fx, 1.0, 2.0, 3.0, 4.0, 5.0)
+        data = b"\x00\x00\x00\x00" + body
+        offsets.append(len(records))
+        records += b"\x05" + struct.pack("<QHIQQ", 22 + len(data), 1, 0, i, i) + data
+        want.append(slow(data))
+        assert want[-1] == ((1000 + i) * 10**9 + 7 * i, fx)
+    buf = np.frombuffer(bytes(records), dtype=np.uint8)
+    stamps, values = cdr_fast.decode_batch(buf, np.array(offsets), cdr_fast.wrench_layout,
+                                           slow)
+    assert list(zip(stamps.tolist(), values.tolist())) == want
