@@ -162,20 +162,40 @@ def test_sigkill_mid_campaign_gives_recoverable_file(processes, tmp_path):
 
 
 def test_missing_node_is_a_clear_error(processes, tmp_path):
+    # Settings as ROS parameters (the README's form), the program by its shipped name.
     out = tmp_path / "none.mcap"
-    rig = processes.start(rig_cmd(ROOT / "config" / "programs" / "smoke.yaml", out,
-                                  "/nobody_here", "--timeout", "2"))
+    rig = processes.start(RIG + ["--ros-args", "-r", "__ns:=/nobody_here",
+                                 "-p", "program:=smoke.yaml", "-p", f"output:={out}",
+                                 "-p", "timeout:=2"])
     _, err = rig.communicate(timeout=60)
     assert rig.returncode == 3, err
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "no bushing_node" in lines[0], err
+    assert str(out) in lines[0]
     assert "Traceback" not in err
+    assert read_campaign_or_none(out) is None   # header only: no samples, still an MCAP
+    with open(out, "rb") as f:
+        assert f.read(8) == b"\x89MCAP0\r\n"
+
+
+def read_campaign_or_none(path):
+    from bushing_ros.errors import BadInput
+
+    try:
+        return read_campaign(path)
+    except BadInput:
+        return None
 
 
 def test_bad_program_exit_2(processes, tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\nsample_rate: 10 Hz\ntests:\n  - {id: a, kind: ramp_hold}\n")
     rig = processes.start(rig_cmd(bad, tmp_path / "x.mcap", "/bad"))
+    bad_param = processes.start(rig_cmd(ROOT / "config" / "programs" / "smoke.yaml",
+                                        tmp_path / "y.mcap", "/bad2") + ["-p", "window:=wide"])
     _, err = rig.communicate(timeout=60)
     assert rig.returncode == 2, err
     assert str(bad) in err and len(err.strip().splitlines()) == 1, err
+    _, err = bad_param.communicate(timeout=60)
+    assert bad_param.returncode == 2, err
+    assert "'window'" in err and len(err.strip().splitlines()) == 1, err

@@ -28,7 +28,13 @@ Play a campaign program through a running bushing_node over DDS and record it as
 Publishes `displacement` (and `displacement_command` with an actuator model) and `/clock`,
 subscribes `force`. ROS arguments (remaps, e.g. -r displacement:=/rig/d) follow --ros-args.
 Exit status: 0 done or interrupted (SIGINT/SIGTERM; the file is finished cleanly),
-2 bad input (program, rig file, output path), 3 no force answer from bushing_node in time."""
+2 bad input (program, rig file, output path), 3 no force answer from bushing_node in time.
+Every option is also a ROS parameter of the node (`--ros-args -p program:=paper_table1.yaml
+-p output:=table1.mcap`, names with underscores: joint_name, no_reset, ...); -p wins."""
+
+# option name -> ROS parameter default when the CLI left it unset (ROS params need a type)
+PARAMETERS = ("program", "output", "rig", "rate", "seed", "window", "timeout", "realtime",
+              "joint_name", "bushing_node", "no_reset", "executor")
 
 
 def build_parser():
@@ -37,8 +43,9 @@ def build_parser():
     p = argparse.ArgumentParser(prog="rig_emulator", description=DESCRIPTION,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--program", default=str(config_path("programs", "campaign.yaml")),
-                   help="campaign program YAML (default: config/programs/campaign.yaml)")
-    p.add_argument("-o", "--output", required=True, help="MCAP file to write")
+                   help="campaign program YAML; a bare name is looked up in config/programs "
+                   "(default: campaign.yaml)")
+    p.add_argument("-o", "--output", default="", help="MCAP file to write (required)")
     p.add_argument("--rig", default=None, help="rig settings YAML (default: ideal rig)")
     p.add_argument("--rate", type=float, default=None, metavar="HZ",
                    help="override the program's sample rate")
@@ -88,7 +95,7 @@ class Stop:
         self.name = signal.Signals(signum).name
 
 
-def make_rig_node(runner, writer, opts, stop):
+def make_rig_node(opts):
     from geometry_msgs.msg import WrenchStamped
     from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -101,6 +108,23 @@ def make_rig_node(runner, writer, opts, stop):
 
         def __init__(self):
             super().__init__("rig_emulator")
+            # Settings: the command line gives the defaults, ROS parameters override them.
+            from rcl_interfaces.msg import ParameterDescriptor
+
+            values = {}
+            for name in PARAMETERS:
+                cli = getattr(opts, name)
+                default = {"rig": "", "rate": 0.0}.get(name, cli) if cli is None else cli
+                value = self.declare_parameter(name, default, ParameterDescriptor(
+                    dynamic_typing=True, read_only=True)).value
+                values[name] = _coerce(name, value, type(default))
+            values["rig"] = values["rig"] or None
+            values["rate"] = values["rate"] or None
+            self.opts = argparse.Namespace(**{**vars(opts), **values})
+
+        def start(self, runner, writer):
+            opts = self.opts
+            self.runner, self.writer = runner, writer
             qos = QoSProfile(depth=max(100, 2 * opts.window), history=HistoryPolicy.KEEP_LAST,
                              reliability=ReliabilityPolicy.RELIABLE)
             self.d_pub = self.create_publisher(JointState, "displacement", qos)
@@ -145,7 +169,7 @@ def make_rig_node(runner, writer, opts, stop):
                 self.unmatched += 1   # not ours (another rig, a stale answer): ignored
                 return
             self.last_answer = time.monotonic()
-            measured = runner.record(sample, msg.wrench.force.x)
+            measured = self.runner.record(sample, msg.wrench.force.x)
             self.n_recorded += 1
             t, d, f, c = self._buf
             t.append(sample.t_ns)
@@ -158,10 +182,10 @@ def make_rig_node(runner, writer, opts, stop):
         def flush_records(self):
             t, d, f, c = self._buf
             if t:
-                writer.write_arrays(t, d, f, d_command=c if self.command else None)
+                self.writer.write_arrays(t, d, f, d_command=c if self.command else None)
                 self._buf = ([], [], [], [])
-            for w in runner.finished_windows():
-                writer.write_test(w)
+            for w in self.runner.finished_windows():
+                self.writer.write_test(w)
 
         def connected(self):
             return (self.d_pub.get_subscription_count() >= 1
@@ -180,35 +204,72 @@ def run(opts, ros_args, stop) -> dict:
     from ..rig.program import load_program
     from ..rig.runner import CampaignRunner
 
-    if opts.window < 1:
-        raise _bad("--window", f"must be >= 1, got {opts.window}")
-    if not (opts.timeout > 0 and math.isfinite(opts.timeout)):
-        raise _bad("--timeout", f"must be a positive number of seconds, got {opts.timeout}")
-    program = load_program(opts.program, sample_rate_hz=opts.rate)
-    rig = load_rig_config(opts.rig) if opts.rig else RigConfig()
-    runner = CampaignRunner(program, rig, seed=opts.seed)
     with rclpy.init(args=["rig_emulator", *ros_args],
                     signal_handler_options=SignalHandlerOptions.NO):
         stop.install()
-        writer = CampaignWriter(opts.output, command=rig.actuator is not None,
-                                joint_name=opts.joint_name)
+        node = make_rig_node(opts)
         try:
-            writer.write_campaign(runner.campaign_meta(writer="rig_emulator",
-                                                       realtime=opts.realtime,
-                                                       window=opts.window))
-            node = make_rig_node(runner, writer, opts, stop)
-            executor = _executor(opts.executor)
-            executor.add_node(node)
+            opts = node.opts
+            if not opts.output:
+                raise _bad("-o/--output", "is required (or the ROS parameter 'output')")
+            if opts.window < 1:
+                raise _bad("--window", f"must be >= 1, got {opts.window}")
+            if not (opts.timeout > 0 and math.isfinite(opts.timeout)):
+                raise _bad("--timeout", f"must be a positive number of seconds, "
+                           f"got {opts.timeout}")
+            if opts.executor not in ("single_threaded", "events"):
+                raise _bad("--executor", f"must be single_threaded or events, "
+                           f"got {opts.executor!r}")
+            program = load_program(_program_path(opts.program), sample_rate_hz=opts.rate)
+            rig = load_rig_config(opts.rig) if opts.rig else RigConfig()
+            runner = CampaignRunner(program, rig, seed=opts.seed)
+            writer = CampaignWriter(opts.output, command=rig.actuator is not None,
+                                    joint_name=opts.joint_name)
             try:
-                summary = _play(node, executor, runner, writer, opts, stop, Progress)
+                writer.write_campaign(runner.campaign_meta(writer="rig_emulator",
+                                                           realtime=opts.realtime,
+                                                           window=opts.window))
+                node.start(runner, writer)
+                executor = _executor(opts.executor)
+                executor.add_node(node)
+                try:
+                    summary = _play(node, executor, runner, writer, opts, stop, Progress)
+                except NoAnswer as exc:
+                    raise NoAnswer(f"{exc}; partial log finished in {opts.output}") from None
+                finally:
+                    node.flush_records()
+                    executor.shutdown()
             finally:
-                node.flush_records()
-                executor.shutdown()
-                node.destroy_node()
+                writer.close()
         finally:
-            writer.close()
+            node.destroy_node()
     summary["output"] = opts.output
     return summary
+
+
+def _coerce(name, value, kind):
+    """A ROS parameter value as the option's type (ints pass as floats, not the reverse)."""
+    ok = (isinstance(value, kind) if kind is not float
+          else isinstance(value, (int, float)) and not isinstance(value, bool))
+    if kind is int and isinstance(value, bool):
+        ok = False
+    if not ok:
+        raise _bad(name, f"ROS parameter must be a {kind.__name__}, got {value!r}")
+    return kind(value)
+
+
+def _program_path(name):
+    """A program file, or a bare name of one shipped in config/programs."""
+    from pathlib import Path
+
+    from ..paths import config_path
+
+    path = Path(name)
+    if not path.exists() and not path.is_absolute() and len(path.parts) == 1:
+        shipped = config_path("programs", name)
+        if shipped.exists():
+            return shipped
+    return path
 
 
 def _executor(kind):
@@ -321,8 +382,7 @@ def main(args=None) -> int:
         print(f"rig_emulator: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except NoAnswer as exc:
-        print(f"rig_emulator: error: {exc}; partial log finished in {opts.output}",
-              file=sys.stderr)
+        print(f"rig_emulator: error: {exc}", file=sys.stderr)
         return EXIT_NO_ANSWER
     except KeyboardInterrupt:
         return 0
