@@ -12,6 +12,10 @@ export FASTDDS_BUILTIN_TRANSPORTS := UDPv4
 ROS_DOMAIN_ID ?= $(shell $(PYTHON) -c 'import random; print(random.randint(1, 100))')
 export ROS_DOMAIN_ID
 export PYTHONUNBUFFERED := 1
+# rmw_fastrtps adds a shared-memory transport in LOCALHOST mode whatever FASTDDS_BUILTIN_TRANSPORTS
+# says; a process killed hard can leave its segments in /dev/shm. Fast DDS's own tool removes
+# the ones no live process holds (it runs under python3 from PATH and needs psutil).
+SHM_CLEAN = PATH="$(CURDIR)/$(VENV)/bin:$$PATH" $(VENV)/bin/fastdds shm clean >/dev/null 2>&1 || true
 
 .PHONY: venv test lint demo demo-hidden bench clean
 
@@ -28,13 +32,14 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check bushing_ros test bench
 
 test: lint
-	$(PY) -m pytest test
+	@$(SHM_CLEAN)
+	$(PY) -m pytest test; rc=$$?; $(SHM_CLEAN); exit $$rc
 
 demo: $(STAMP)
-	$(PY) -m bushing_ros demo
+	$(PY) -m bushing_ros demo; rc=$$?; $(SHM_CLEAN); exit $$rc
 
 demo-hidden: $(STAMP)
-	$(PY) -m bushing_ros demo --hidden-effect friction
+	$(PY) -m bushing_ros demo --hidden-effect friction; rc=$$?; $(SHM_CLEAN); exit $$rc
 
 bench: $(STAMP)
 	$(PY) bench/run_all.py

@@ -24,7 +24,10 @@ from ..errors import BadInput
 HELP = "run bushing_node + rig_emulator on a campaign, record it, calibrate and diagnose"
 
 HIDDEN_DEFAULT_PROGRAM = "campaign.yaml"
-HIDDEN_DEFAULT_RATE_HZ = 20.0
+# Through DDS the rig plays ~2e3 samples/s on this 2-core machine: 20 Hz keeps Table 1 (12 600 s
+# of simulated time) to about two minutes. The model is exact for piecewise-linear input at any
+# rate, so the physics does not change; --rate 100 plays the programs' own rate.
+DEMO_RATE_HZ = 20.0
 
 
 def add_arguments(p):
@@ -32,8 +35,8 @@ def add_arguments(p):
                    help="campaign program (default: config/programs/paper_table1.yaml; with "
                         "--hidden-effect: campaign.yaml, Table 1 + validation)")
     p.add_argument("--rate", type=float, default=None, metavar="HZ",
-                   help="sample rate override (default: the program's; 20 Hz with "
-                        "--hidden-effect)")
+                   help=f"sample rate (default {DEMO_RATE_HZ:g} Hz, to finish in minutes; "
+                        "the programs' own rate is 100 Hz)")
     p.add_argument("--hidden-effect", default=None, metavar="NAME",
                    help="run a bushing with one catalogue effect (config/examples/NAME.yaml) "
                         "and let diagnose find it, e.g. friction")
@@ -85,7 +88,7 @@ def run(args) -> dict:
         params = default_params()
     program = Path(args.program) if args.program else config_path(
         "programs", HIDDEN_DEFAULT_PROGRAM if hidden else "paper_table1.yaml")
-    rate = args.rate if args.rate else (HIDDEN_DEFAULT_RATE_HZ if hidden else None)
+    rate = args.rate if args.rate else DEMO_RATE_HZ
     out = Path(args.out or ("out/demo-" + hidden if hidden else "out/demo"))
     out.mkdir(parents=True, exist_ok=True)
     log = out / "campaign.mcap"
