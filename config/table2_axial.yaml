@@ -5,7 +5,7 @@ bushing_node:
   ros__parameters:
     units:
       displacement: mm
-      force: N
+      force: "N"   # quoted: rcl reads a bare N as the boolean false
       time: s
     model:
       basis: [d, d3]

@@ -138,3 +138,16 @@ def test_ros_parser_reads_our_files(tmp_path, table2_params):
         assert list(value["model.d.tau"]) == [33.9885, 2.8163]
         assert value["model.d3.g_inf"] == 2.0179
         assert value["units.displacement"] == "mm"
+
+
+def test_force_unit_n_survives_rcl_yaml_booleans(tmp_path, table2_params):
+    """YAML 1.1 (rcl) reads a bare N as false: shipped and written files must quote it."""
+    pytest.importorskip("rclpy")
+    from rclpy.parameter import parameter_dict_from_yaml_file, parameter_value_to_python
+
+    from bushing_ros.paths import config_path
+
+    written = write_params_file(load_model(table2_params), tmp_path / "w.yaml")
+    for path in [table2_params, written, *sorted(config_path("examples").glob("*.yaml"))]:
+        params = parameter_dict_from_yaml_file(str(path), target_nodes=["/bushing_node"])
+        assert parameter_value_to_python(params["units.force"].value) == "N", path

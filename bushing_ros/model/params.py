@@ -278,6 +278,12 @@ _ParamsDumper.add_representer(
     dict, lambda d, v: d.represent_mapping("tag:yaml.org,2002:map", v, flow_style=False))
 _ParamsDumper.add_representer(
     list, lambda d, v: d.represent_sequence("tag:yaml.org,2002:seq", v, flow_style=True))
+# rcl's parser takes YAML 1.1 booleans in full, single letters too: `force: N` would read as
+# false there. Quote every string that some YAML reader could take for a boolean.
+_YAML11_BOOLS = {"y", "n", "yes", "no", "on", "off", "true", "false"}
+_ParamsDumper.add_representer(
+    str, lambda d, v: d.represent_scalar(
+        "tag:yaml.org,2002:str", v, style='"' if v.lower() in _YAML11_BOOLS else None))
 
 
 def _ros_safe(flat):

@@ -5,7 +5,7 @@ bushing_node:
   ros__parameters:
     units:
       displacement: mm
-      force: N
+      force: "N"
       time: s
     model:
       basis: [d, d3]
