@@ -15,6 +15,7 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/config/programs", glob("config/programs/*.yaml")),
         ("share/" + package_name + "/config/examples", glob("config/examples/*.yaml")),
+        ("share/" + package_name + "/config/rig", glob("config/rig/*.yaml")),
     ],
     package_data={"bushing_ros.logs": ["msg/*/*.msg", "msg/*/*.hash"]},
     install_requires=["setuptools"],

@@ -44,7 +44,17 @@ def add_arguments(p):
                    help="bushing parameter file for the node (overrides --hidden-effect)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output directory (default out/demo)")
+    p.add_argument("--rig", default=None,
+                   help="rig settings file (default: config/rig/loadcell_noise.yaml, an ideal "
+                        "actuator and a load cell with 0.5 N noise)")
     p.add_argument("--window", type=int, default=32, help="rig samples in flight [32]")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--offline", action="store_true",
+                      help="record with `bushing simulate` (same core, no DDS; the default "
+                           "with --hidden-effect)")
+    mode.add_argument("--dds", action="store_true",
+                      help="record through bushing_node + rig_emulator over DDS (the default "
+                           "without --hidden-effect)")
     p.add_argument("--skip-diagnose", action="store_true", help="stop after calibration")
 
 
@@ -88,32 +98,67 @@ def run(args) -> dict:
         params = default_params()
     program = Path(args.program) if args.program else config_path(
         "programs", HIDDEN_DEFAULT_PROGRAM if hidden else "paper_table1.yaml")
-    rate = args.rate if args.rate else DEMO_RATE_HZ
+    offline = args.offline or (hidden is not None and not args.dds)
+    # offline runs at the programs' own rate; DDS at DEMO_RATE_HZ unless told otherwise
+    rate = args.rate if args.rate else (None if offline else DEMO_RATE_HZ)
+    rig_file = Path(args.rig) if args.rig else config_path("rig", "loadcell_noise.yaml")
     out = Path(args.out or ("out/demo-" + hidden if hidden else "out/demo"))
     out.mkdir(parents=True, exist_ok=True)
     log = out / "campaign.mcap"
 
     from ..model.params import load_model
+    from ..rig.config import load_rig_config
     from ..rig.program import load_program
 
     model = load_model(params)          # bad files fail here, before any process starts
     prog = load_program(program, sample_rate_hz=rate)
+    rig_config = load_rig_config(rig_file)
     env = _ros_env()
-    print(f"bushing demo: bushing_node ({params}) + rig_emulator playing {prog.name} "
-          f"({len(prog.tests)} tests at {prog.sample_rate_hz:g} Hz) in ROS_DOMAIN_ID "
-          f"{env['ROS_DOMAIN_ID']}, localhost only", flush=True)
-
+    how = ("offline (bushing simulate)" if offline else
+           f"bushing_node + rig_emulator over DDS, ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, "
+           "localhost only")
+    print(f"bushing demo: {prog.name} ({len(prog.tests)} tests at {prog.sample_rate_hz:g} Hz) "
+          f"on the bushing of {params}, rig {rig_file.name}; {how}", flush=True)
     summary = {"params": str(params), "program": str(program), "output": str(log),
-               "domain_id": int(env["ROS_DOMAIN_ID"])}
+               "rig": str(rig_file), "mode": "offline" if offline else "dds"}
+    if offline:
+        summary.update(_record_offline(params, program, rate, rig_file, log))
+    else:
+        summary.update(_record_dds(params, program, rate, rig_file, log, env, args.window))
+    wall = summary["record_wall_s"]
+    summary.update(_check_log(log, prog, model, rig_config))
+    summary["samples_per_s"] = summary["samples"] / wall if wall > 0 else None
+    summary.update(_calibrate_and_validate(log, out))
+    if not args.skip_diagnose:
+        summary.update(_diagnose(log, out))
+    print(f"\nbushing demo: done. Outputs in {out}/", flush=True)
+    return summary
+
+
+def _record_offline(params, program, rate, rig_file, log) -> dict:
+    from . import main as bushing
+
+    _say("1/4", "bushing simulate: the campaign through the model core (no DDS)")
+    t0 = time.monotonic()
+    cmd = ["simulate", "--params", str(params), "--program", str(program), "-o", str(log),
+           "--rig", str(rig_file)]
+    if rate:
+        cmd += ["--rate", f"{rate:g}"]
+    if bushing(cmd) != 0:
+        raise BadInput("bushing simulate failed; see its message above")
+    return {"record_wall_s": time.monotonic() - t0}
+
+
+def _record_dds(params, program, rate, rig_file, log, env, window) -> dict:
     node = subprocess.Popen(
         [sys.executable, "-m", "bushing_ros.nodes.bushing_node", "--ros-args",
-         "--params-file", str(params), "-p", f"qos_depth:={max(64, 2 * args.window)}"],
+         "--params-file", str(params), "-p", f"qos_depth:={max(64, 2 * window)}"],
         env=env, start_new_session=True)
     try:
         _say("1/4", f"bushing_node started (pid {node.pid})")
         rig_cmd = [sys.executable, "-m", "bushing_ros.nodes.rig_emulator",
-                   "--program", str(program), "-o", str(log), "--window", str(args.window),
-                   "--timeout", "30"]
+                   "--program", str(program), "-o", str(log), "--window", str(window),
+                   "--rig", str(rig_file), "--timeout", "30"]
         if rate:
             rig_cmd += ["--rate", f"{rate:g}"]
         _say("2/4", "rig_emulator plays the campaign through the node over DDS")
@@ -129,25 +174,17 @@ def run(args) -> dict:
             raise BadInput(f"rig_emulator exited with status {rc}; see its message above")
     finally:
         node_rc = _stop(node)
-    summary.update(rig_wall_s=wall, node_exit=node_rc)
     _say("2/4", f"recorded {log} in {wall:.1f} s; bushing_node exited {node_rc}")
-
-    summary.update(_check_log(log, prog, model))
-    summary["samples_per_s"] = summary["samples"] / wall if wall > 0 else None
-    summary.update(_calibrate_and_validate(log, out))
-    if not args.skip_diagnose:
-        summary.update(_diagnose(log, out))
-    print(f"\nbushing demo: done. Outputs in {out}/", flush=True)
-    return summary
+    return {"record_wall_s": wall, "node_exit": node_rc, "domain_id": int(env["ROS_DOMAIN_ID"])}
 
 
-def _check_log(log, prog, model) -> dict:
+def _check_log(log, prog, model, rig_config) -> dict:
     from ..logs.mcap_io import read_campaign
     from ..rig.runner import CampaignRunner
 
     contract = _contract_check(log)
     campaign = read_campaign(log)
-    offline = CampaignRunner(prog).run_offline(model).to_campaign()
+    offline = CampaignRunner(prog, rig_config).run_offline(model).to_campaign()
     n = len(campaign.t_ns)
     same = (n == len(offline.t_ns) and np.array_equal(campaign.t_ns, offline.t_ns)
             and np.array_equal(campaign.f, offline.f))
