@@ -15,6 +15,10 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
+# The contract checker ships in ../shared beside the checkout (CI lays a copy there).
+_CHECKERS = (ROOT.parent / "shared" / "tools" / "check_log_contract.py",
+             Path("/work/shared/tools/check_log_contract.py"))
+CONTRACT_CHECKER = next((p for p in _CHECKERS if p.is_file()), _CHECKERS[0])
 
 # Set before anything imports rclpy, so that the test process itself obeys the network rule.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

@@ -31,7 +31,8 @@ from bushing_ros.rig.program import load_program
 from bushing_ros.rig.runner import simulate_campaign
 
 ROOT = Path(__file__).resolve().parent.parent
-CHECKER = Path("/work/shared/tools/check_log_contract.py")
+from conftest import CONTRACT_CHECKER as CHECKER  # noqa: E402
+
 SHARE = Path(sys.prefix) / "share"
 
 

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from conftest import CONTRACT_CHECKER
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -55,7 +56,7 @@ def test_simulate_forces_equal_the_core_sample_by_sample(tmp_path):
     # and the core's vectorised path over the whole timeline
     dt = np.r_[0.0, np.diff(tl.t_ns) * 1e-9]
     assert np.array_equal(f, BushingState(model).simulate_dt(dt, tl.d_command))
-    check = subprocess.run([sys.executable, "/work/shared/tools/check_log_contract.py",
+    check = subprocess.run([sys.executable, str(CONTRACT_CHECKER),
                             str(out_path), "--require-test-records"], capture_output=True,
                            text=True, timeout=60)
     assert check.returncode == 0, check.stdout
