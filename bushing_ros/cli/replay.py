@@ -26,7 +26,16 @@ def add_arguments(p):
     p.add_argument("--displacement-topic", default="/displacement")
     p.add_argument("--force-topic", default="/force")
     p.add_argument("--live", action="store_true",
-                   help="through a running bushing_node over DDS instead of offline")
+                   help="through a running bushing_node over DDS instead of offline (the "
+                   "node's own model is used: start it with the params under test)")
+    p.add_argument("--namespace", default="",
+                   help="--live: ROS namespace of the bushing_node's topics [/]")
+    p.add_argument("--bushing-node", default="bushing_node",
+                   help="--live: node whose ~/reset starts a fresh specimen [bushing_node]")
+    p.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                   help="--live: seconds to wait for the node / for an answer [10]")
+    p.add_argument("--window", type=int, default=32,
+                   help="--live: samples in flight at most (<= node qos_depth) [32]")
     p.add_argument("--columns", default=None, help="CSV columns, e.g. time=t,force=F")
     p.add_argument("--units", default=None, help="CSV units, e.g. mm/N/ms")
     p.add_argument("--encoding", default=None, help="CSV text encoding")
