@@ -113,7 +113,9 @@ def render(tests, rate_hz: float, lead_rest_s: float = 5.0):
         else:
             wt, wd = zip(*spec.waypoints)
             dd = np.interp(tt, wt, wd)
-        n_rest = int(round(spec.rest_s * rate_hz))
+        # the rig rests lead_in after the last test, whatever the test's own rest
+        rest_s = lead_rest_s if spec is tests[-1] else spec.rest_s
+        n_rest = int(round(rest_s * rate_hz))
         windows.append((spec, n0, n0 + n_test))
         pieces_d += [dd, np.zeros(n_rest)]
         n0 += n_test + n_rest
@@ -237,9 +239,41 @@ def generate(effects=(), seed=0, rate_hz=20.0, tests=None, noise_n=0.5, truth=No
     return camp, truth
 
 
-
 def write_mcap(campaign, path) -> int:
     """Record a generated campaign as the rig does (same MCAP layout, via logs.mcap_io)."""
     from ..logs.mcap_io import write_campaign_file
 
     return write_campaign_file(path, campaign)
+
+
+def program_yaml(tests, rate_hz: float, name: str = "diagnosis_reduced",
+                 lead_in_s: float = 5.0) -> str:
+    """The same tests as a rig program (bushing_ros/rig/program.py format), for rig_emulator.
+
+    Histories match the generator's: a ramp-hold's unload is the program's return_time, each
+    test's rest follows it. Sines start at d = 0 (offset 0), as the generator's do.
+    """
+    lines = [f"name: {name}", f"sample_rate: {rate_hz:g} Hz", f"lead_in: {lead_in_s:g} s",
+             "tests:"]
+    for spec in tests:
+        m = spec.meta
+        head = f"  - {{id: {spec.id}, kind: {spec.kind}, "
+        amp = f"amplitude: {m['amplitude_m'] / MM:.9g} mm"
+        if spec.kind == "ramp_hold":
+            body = (f"{amp}, rise_time: {m['rise_time_s']:g} s, hold: {m['hold_s']:g} s, "
+                    f"return_time: {m['unload_s']:g} s")
+        elif spec.kind == "triangle":
+            body = (f"{amp}, rate: {m['rate_m_per_s'] / MM:.9g} mm/s, "
+                    f"cycles: {m['cycles']}")
+        elif spec.kind == "sine":
+            body = f"{amp}, frequency: {m['frequency_hz']:g} Hz, cycles: {m['cycles']}"
+        else:
+            raise ValueError(f"{spec.id}: kind {spec.kind!r} has no program form here")
+        rest_s = spec.rest_s
+        if spec.kind != "ramp_hold":
+            # the rig always returns to zero over >= 1 sample after the window; the
+            # generator's window already ends at zero, so that sample comes out of the rest
+            body += f", return_time: {1.0 / rate_hz:.9g} s"
+            rest_s -= 1.0 / rate_hz
+        lines.append(head + body + f", rest: {rest_s:.9g} s}}")
+    return "\n".join(lines) + "\n"
