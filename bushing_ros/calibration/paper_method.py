@@ -14,7 +14,7 @@ recorded displacement (ramp_hold.py), not from the program's nominal rise time.
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, nnls
 
 from ..errors import BadInput
 from ..model.basis import BASES, PAPER_BASIS
@@ -25,6 +25,9 @@ from .validation import model_forces, relative_error, window_slice
 PAPER_THAT_GRID_S = np.round(np.arange(601) * 0.1, 10)   # t-hat = 0 .. 60 s by 0.1 s
 PAPER_WINDOW_S = 60.0                                     # Table 3: 0 .. 60 s after the start
 _GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
+EQ10_TAU_BELOW_SHORTEST_RISE = 2.0     # Eq. 10: tau >= shortest rise time / this
+PRONY_MIN_TAU_RATIO = 2.0              # Eq. 16: neighbouring tau's at least this far apart
+PRONY_CANCEL_FACTOR = 3.0              # Eq. 16: sum |C| above this x max |G| = cancelling terms
 
 
 def _phi(x):
@@ -54,6 +57,9 @@ def _projected_rss(u, y):
     suy = np.einsum("ij,ij->j", du, dy)
     syy = np.einsum("ij,ij->j", dy, dy)
     c2 = np.where(suu > 0, suy / np.where(suu > 0, suu, 1.0), 0.0)
+    # C2 >= 0: a faster ramp never reads lower at the same t-hat when the relaxation function
+    # decreases (the paper's premise). Noise that says otherwise is fitted by a constant.
+    c2 = np.maximum(c2, 0.0)
     c1 = ym - c2 * um
     return np.maximum(syy - c2 * suy, 0.0), c1, c2
 
@@ -88,7 +94,11 @@ def extrapolate_step_response(rise_times_s, forces, tau_bounds_s=None, grid=160,
         raise BadInput(f"Eq. 10 needs at least 3 distinct rise times, got {sorted(set(T))}")
     if y.shape[0] != T.size:
         raise BadInput("extrapolation: one force per rise time is needed")
-    lo, hi = tau_bounds_s or (T.min() / 100.0, T.max() * 100.0)
+    # tau well below the shortest rise time turns Eq. 11 into a hyperbolic extrapolation
+    # (R = C1 + C2 with C2 ~ 1/tau) that blows load-cell noise up without bound; the data cannot
+    # see such a mode anyway. tau far above the longest rise time is harmless: R tends to the
+    # straight-line extrapolation to T* = 0.
+    lo, hi = tau_bounds_s or (T.min() / EQ10_TAU_BELOW_SHORTEST_RISE, T.max() * 100.0)
     log_grid = np.linspace(np.log(lo), np.log(hi), grid)
     rss_grid = np.stack([_projected_rss(np.broadcast_to(_phi(T / np.exp(g))[:, None], y.shape),
                                         y)[0] for g in log_grid])
@@ -156,17 +166,34 @@ class PronyFit:
     sigma_tau: tuple
     converged: bool
     rms_residual: float
+    warnings: list = field(default_factory=list)   # cancelling terms, tau's at a bound
 
 
 def _prony_columns(t, tau):
     return np.column_stack([np.ones_like(t)] + [np.exp(-t / tk) for tk in tau])
 
 
-def fit_prony_series(t_s, G, n_terms=3, tau_bounds_s=None, starts=None) -> PronyFit:
+def _prony_coefficients(X, y):
+    """C_1 free, C_k >= 0 for the exponentials: NNLS with C_1 split into C_1+ - C_1-."""
+    A = np.column_stack([X[:, :1], -X[:, :1], X[:, 1:]])
+    x, _ = nnls(A, y, maxiter=50 * A.shape[1])
+    return np.concatenate([[x[0] - x[1]], x[2:]])
+
+
+def _taus_from_theta(theta, hi):
+    """theta = (log tau_fastest, log tau_2/tau_1, ...): ordered tau's, their ratios bounded."""
+    return np.minimum(np.exp(np.cumsum(theta)), hi)
+
+
+def fit_prony_series(t_s, G, n_terms=3, tau_bounds_s=None, starts=None,
+                     min_tau_ratio=PRONY_MIN_TAU_RATIO) -> PronyFit:
     """Eq. 16: G(t) ~ C_1 + sum_{k=2}^{n_terms} C_k exp(-t / tau_k), nonlinear least squares.
 
-    Variable projection: log tau by `least_squares` on the residual after the linear solve for
-    the C's, from several starts spread over the data's time scales; the best fit wins.
+    The paper's relaxation function decreases monotonically, so C_k >= 0 for the exponential
+    terms (NNLS inside the variable projection). The tau's are ordered, neighbours at least
+    `min_tau_ratio` apart, and bounded to the data's time scales (grid step .. 10 x span): two
+    nearly equal tau's with huge opposite C's fit noise, not relaxation. log tau's by
+    `least_squares` on the projected residual from several starts; the best fit wins.
     Uncertainties are from the Jacobian of the full residual (C's and log tau's) at the optimum.
     """
     t = np.asarray(t_s, dtype=float)
@@ -185,12 +212,17 @@ def fit_prony_series(t_s, G, n_terms=3, tau_bounds_s=None, starts=None) -> Prony
         return PronyFit(PronySeries(c * scale), s / np.sqrt(t.size) * scale, (), (), True,
                         float(np.sqrt(np.mean(r**2)) * scale))
     dt = float(np.min(np.diff(t))) if t.size > 1 else 1.0
-    lo, hi = tau_bounds_s or (max(dt, 1e-6) / 10.0, max(t.max(), dt) * 100.0)
+    lo, hi = tau_bounds_s or (max(dt, 1e-6), max(t.max(), dt) * 10.0)
+    log_r = np.log(float(min_tau_ratio))
+    if log_r * (n_exp - 1) >= np.log(hi / lo):
+        raise BadInput(f"Eq. 16: {n_exp} modes at least {min_tau_ratio} apart do not fit in "
+                       f"tau = {lo:.3g} .. {hi:.3g} s")
+    lb = np.array([np.log(lo)] + [log_r] * (n_exp - 1))
+    ub = np.array([np.log(hi) - log_r * (n_exp - 1)] + [np.log(hi / lo)] * (n_exp - 1))
 
     def resid(theta):
-        X = _prony_columns(t, np.exp(theta))
-        c, *_ = np.linalg.lstsq(X, y, rcond=None)
-        return X @ c - y
+        X = _prony_columns(t, _taus_from_theta(theta, hi))
+        return X @ _prony_coefficients(X, y) - y
 
     if starts is None:
         span = np.geomspace(max(lo * 10, dt), t.max(), 4 * n_exp)
@@ -199,15 +231,15 @@ def fit_prony_series(t_s, G, n_terms=3, tau_bounds_s=None, starts=None) -> Prony
                    for k in range(4)]
     best = None
     for s0 in starts:
-        x0 = np.clip(np.log(np.asarray(s0, dtype=float)), np.log(lo) + 1e-9, np.log(hi) - 1e-9)
-        sol = least_squares(resid, x0, bounds=(np.log(lo), np.log(hi)), x_scale=1.0,
+        lt = np.log(np.sort(np.asarray(s0, dtype=float)))
+        x0 = np.clip(np.concatenate([lt[:1], np.diff(lt)]), lb + 1e-9, ub - 1e-9)
+        sol = least_squares(resid, x0, bounds=(lb, ub), x_scale=1.0,
                             xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=2000)
         if best is None or sol.cost < best.cost:
             best = sol
-    order = np.argsort(-best.x)        # slowest mode first, as in Table 2
-    tau = np.exp(best.x[order])
+    tau = _taus_from_theta(best.x, hi)[::-1]        # slowest mode first, as in Table 2
     X = _prony_columns(t, tau)
-    c, *_ = np.linalg.lstsq(X, y, rcond=None)
+    c = _prony_coefficients(X, y)
     r = X @ c - y
     # Full Jacobian: d r / d c_k = X[:, k]; d r / d log tau_k = c_k exp(-t/tau_k) t / tau_k.
     J = np.column_stack([X] + [c[k + 1] * X[:, k + 1] * t / tau[k] for k in range(n_exp)])
@@ -218,11 +250,24 @@ def fit_prony_series(t_s, G, n_terms=3, tau_bounds_s=None, starts=None) -> Prony
         sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
     except np.linalg.LinAlgError:
         sd = np.full(J.shape[1], np.inf)
+    warnings = []
+    if np.sum(np.abs(c)) > PRONY_CANCEL_FACTOR * np.max(np.abs(y)):
+        warnings.append(f"terms cancel: sum |C| = {np.sum(np.abs(c)) * scale:.4g} against "
+                        f"max |G| = {scale:.4g}")
+    eps = 1e-6
+    if tau[-1] <= lo * (1 + eps) or tau[0] >= hi * (1 - eps):
+        warnings.append(f"a relaxation time is at its bound ({lo:.3g} .. {hi:.3g} s)")
+    if n_exp > 1 and np.min(tau[:-1] / tau[1:]) <= min_tau_ratio * (1 + eps):
+        warnings.append(f"two relaxation times are at the minimum ratio {min_tau_ratio:g}: "
+                        "fewer modes would do")
+    if np.any(c[1:] == 0.0):
+        warnings.append(f"{int(np.sum(c[1:] == 0.0))} mode(s) with C = 0 (NNLS): fewer modes "
+                        "would do")
     series = PronySeries(float(c[0] * scale), tuple(float(x * scale) for x in c[1:]),
                          tuple(float(x) for x in tau))
     return PronyFit(series, float(sd[0] * scale), tuple(float(x * scale) for x in sd[1:n_terms]),
                     tuple(float(tau[k] * sd[n_terms + k]) for k in range(n_exp)),
-                    bool(best.success), float(np.sqrt(np.mean(r**2)) * scale))
+                    bool(best.success), float(np.sqrt(np.mean(r**2)) * scale), warnings)
 
 
 def relative_fit_error(G_fit, G_data) -> float:
