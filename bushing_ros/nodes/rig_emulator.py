@@ -34,7 +34,7 @@ Every option is also a ROS parameter of the node (`--ros-args -p program:=paper_
 
 # option name -> ROS parameter default when the CLI left it unset (ROS params need a type)
 PARAMETERS = ("program", "output", "rig", "rate", "seed", "window", "timeout", "realtime",
-              "joint_name", "bushing_node", "no_reset", "executor")
+              "joint_name", "bushing_node", "no_reset", "executor", "clock")
 
 
 def build_parser():
@@ -56,6 +56,9 @@ def build_parser():
                    help="seconds to wait for bushing_node / for a force answer [10]")
     p.add_argument("--realtime", action="store_true",
                    help="pace samples on the wall clock instead of simulated time")
+    p.add_argument("--clock", action="store_true",
+                   help="also record /clock (one message per sample) in the MCAP; "
+                   "simulated time only")
     p.add_argument("--joint-name", default="axial", help="JointState joint name [axial]")
     p.add_argument("--bushing-node", default="bushing_node",
                    help="node whose ~/reset starts a fresh specimen; relative names resolve "
@@ -146,6 +149,7 @@ def make_rig_node(opts):
             self._msg.name = [opts.joint_name]
             self._msg.position = [0.0]
             self._clock = Clock()
+            self.progress = _NoProgress()
 
         def send(self, sample):
             msg = self._msg
@@ -171,6 +175,7 @@ def make_rig_node(opts):
             self.last_answer = time.monotonic()
             measured = self.runner.record(sample, msg.wrench.force.x)
             self.n_recorded += 1
+            self.progress.sample_done(sample)
             t, d, f, c = self._buf
             t.append(sample.t_ns)
             d.append(sample.d_actual)
@@ -183,6 +188,7 @@ def make_rig_node(opts):
             t, d, f, c = self._buf
             if t:
                 self.writer.write_arrays(t, d, f, d_command=c if self.command else None)
+            # (/clock, when recorded, is written by write_arrays: one per sample stamp)
                 self._buf = ([], [], [], [])
             for w in self.runner.finished_windows():
                 self.writer.write_test(w)
@@ -198,7 +204,6 @@ def run(opts, ros_args, stop) -> dict:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from ..cli.progress import Progress
     from ..logs.mcap_io import CampaignWriter
     from ..rig.config import RigConfig, load_rig_config
     from ..rig.program import load_program
@@ -220,20 +225,24 @@ def run(opts, ros_args, stop) -> dict:
             if opts.executor not in ("single_threaded", "events"):
                 raise _bad("--executor", f"must be single_threaded or events, "
                            f"got {opts.executor!r}")
+            if opts.clock and opts.realtime:
+                raise _bad("--clock", "/clock is only published in simulated time (not with "
+                           "--realtime)")
             program = load_program(_program_path(opts.program), sample_rate_hz=opts.rate)
             rig = load_rig_config(opts.rig) if opts.rig else RigConfig()
             runner = CampaignRunner(program, rig, seed=opts.seed)
             writer = CampaignWriter(opts.output, command=rig.actuator is not None,
-                                    joint_name=opts.joint_name)
+                                    clock=opts.clock, joint_name=opts.joint_name)
             try:
                 writer.write_campaign(runner.campaign_meta(writer="rig_emulator",
                                                            realtime=opts.realtime,
-                                                           window=opts.window))
+                                                           window=opts.window,
+                                                           clock_recorded=opts.clock))
                 node.start(runner, writer)
                 executor = _executor(opts.executor)
                 executor.add_node(node)
                 try:
-                    summary = _play(node, executor, runner, writer, opts, stop, Progress)
+                    summary = _play(node, executor, runner, writer, opts, stop)
                 except NoAnswer as exc:
                     raise NoAnswer(f"{exc}; partial log finished in {opts.output}") from None
                 finally:
@@ -282,7 +291,7 @@ def _executor(kind):
     return SingleThreadedExecutor()
 
 
-def _play(node, executor, runner, writer, opts, stop, progress_cls):
+def _play(node, executor, runner, writer, opts, stop):
     import rclpy
 
     def spin_until(pred, timeout):
@@ -312,8 +321,8 @@ def _play(node, executor, runner, writer, opts, stop, progress_cls):
     t0_ns = int(runner.t_ns[0]) if len(runner) else 0
     sent = 0
     last_flush = t_start
-    with progress_cls(len(runner), f"campaign {runner.program.name}") as progress:
-        done_before = 0
+    with _RigProgress(runner) as progress:
+        node.progress = progress
         while not stop.name and rclpy.ok():
             while len(node.in_flight) < opts.window:
                 if pending is None:
@@ -344,10 +353,6 @@ def _play(node, executor, runner, writer, opts, stop, progress_cls):
                 node.flush_records()
                 writer.flush()
                 last_flush = now
-            n_done = node.n_recorded
-            if n_done - done_before >= 256:
-                progress(n_done - done_before)
-                done_before = n_done
         if stop.name and node.in_flight:
             # Interrupted: take the answers already on their way, then finish the file.
             spin_until(lambda: not node.in_flight, min(1.0, opts.timeout))
@@ -360,6 +365,61 @@ def _play(node, executor, runner, writer, opts, stop, progress_cls):
             "interrupted": stop.name, "wall_s": wall,
             "samples_per_s": recorded / wall if wall > 0 else 0.0,
             "unmatched_answers": node.unmatched}
+
+
+class _NoProgress:
+    def sample_done(self, sample):
+        pass
+
+
+class _RigProgress:
+    """Two bars on a terminal: the campaign, and the test under way (samples/s in both).
+
+    Quiet (no tqdm at all) when `cli.progress.wanted()` says so: stderr not a TTY, or CI set.
+    """
+
+    def __init__(self, runner):
+        from ..cli.progress import wanted
+
+        self.runner = runner
+        self.campaign = self.test = None
+        self._test_index = None
+        self._tqdm = None
+        if wanted():
+            try:
+                from tqdm import tqdm
+            except ImportError:
+                return
+            self._tqdm = tqdm
+            self.campaign = tqdm(total=len(runner), desc=f"campaign {runner.program.name}",
+                                 unit="sample", unit_scale=True, file=sys.stderr, position=0,
+                                 leave=True, mininterval=0.2)
+
+    def sample_done(self, sample):
+        if self.campaign is None:
+            return
+        self.campaign.update(1)
+        k = sample.test_index
+        if k < 0:
+            return
+        if k != self._test_index:
+            if self.test is not None:
+                self.test.close()
+            self._test_index = k
+            w = self.runner.windows[k]
+            self.test = self._tqdm(total=w.end_index - w.start_index + 1,
+                                   desc=f"  test {w.id} ({k + 1}/{len(self.runner.windows)})",
+                                   unit="sample", unit_scale=True, file=sys.stderr,
+                                   position=1, leave=False, mininterval=0.2)
+        self.test.update(1)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        for bar in (self.test, self.campaign):
+            if bar is not None:
+                bar.close()
 
 
 def _bad(option, rule):
