@@ -327,6 +327,58 @@ def group_by_amplitude(tests, rel_tol=0.02):
     return groups
 
 
+def _rise_key(rt):
+    """A test's T* as the program named it (measured, to 1 %, when the log does not say)."""
+    t = rt.nominal_rise_time_s or rt.rise_time_s
+    return float(f"{t:.2g}") if rt.nominal_rise_time_s is None else round(t, 9)
+
+
+def select_matrix(rh_tests, min_rise_times=3):
+    """The paper's test matrix (Table 1) out of a campaign's ramp-holds: (groups, skipped).
+
+    - one sign: the paper's d_i > 0. Negative ramp-holds are left out (unless no positive
+      amplitude qualifies: then the negative ones form the matrix and the positive are left out);
+      Eq. 15 with odd basis functions would otherwise assume a symmetry the data may not have.
+    - each (d_i, T*) once, the first in the campaign: a later repeat (after larger tests, or a
+      long-hold test that starts like a matrix test) is another specimen state, and entering it
+      twice would weight that T* double in Eq. 10.
+    - only amplitudes with `min_rise_times` distinct rise times (Eq. 10 fits 3 constants).
+    skipped: [(test id, why)], in campaign order.
+    """
+    order = {id(rt): i for i, rt in enumerate(rh_tests)}
+    by_sign, why = {}, {}
+    for sign in (1.0, -1.0):
+        ok = []
+        for g in group_by_amplitude([rt for rt in rh_tests if sign * rt.amplitude_m > 0]):
+            first = {}
+            for rt in sorted(g.tests, key=lambda x: order[id(x)]):
+                key = _rise_key(rt)
+                if key in first:
+                    why[id(rt)] = (f"repeat of {first[key].test.id} (same d and T* "
+                                   f"{key:.4g} s, later in the campaign): the paper's matrix "
+                                   "takes each (d_i, T*) once, the first")
+                else:
+                    first[key] = rt
+            kept = list(first.values())
+            if len(kept) < min_rise_times:
+                for rt in kept:
+                    why[id(rt)] = (f"amplitude {g.amplitude_m * 1e3:.4g} mm has only "
+                                   f"{len(kept)} rise time(s), Eq. 10 needs {min_rise_times}")
+                continue
+            ok.append(AmplitudeGroup(float(np.mean([x.amplitude_m for x in kept])),
+                                     sorted(kept, key=lambda x: -x.rise_time_s)))
+        by_sign[sign] = ok
+    sign = 1.0 if by_sign[1.0] or not by_sign[-1.0] else -1.0
+    other = "negative" if sign > 0 else "positive"
+    for rt in rh_tests:
+        if sign * rt.amplitude_m < 0:
+            why[id(rt)] = (f"{other} amplitude {rt.amplitude_m * 1e3:.4g} mm: the paper's matrix "
+                           f"takes one sign (d_i {'> 0' if sign > 0 else '< 0: no positive one'}"
+                           "); --method direct and `bushing diagnose` (asymmetry) use it")
+    skipped = [(rt.test.id, why[id(rt)]) for rt in rh_tests if id(rt) in why]
+    return by_sign[sign], skipped
+
+
 def step_response_data(group, that_grid_s):
     """F(T*_j + t-hat) for each test of a group on the t-hat grid (linear interpolation)."""
     rows = []
@@ -388,16 +440,10 @@ def calibrate_paper(campaigns, basis=PAPER_BASIS, n_terms=3, that_grid_s=PAPER_T
                 rise_tol * rt.nominal_rise_time_s, 1e-6):
             notes.append(f"{rt.test.id}: measured rise time {rt.rise_time_s:.4g} s, "
                          f"nominal {rt.nominal_rise_time_s:.4g} s")
-    groups, skipped = [], []
-    for g in group_by_amplitude(rh):
-        n_rise = len(np.unique(np.round([x.rise_time_s for x in g.tests], 3)))
-        if n_rise < 3:
-            skipped += [(x.test.id, f"amplitude {g.amplitude_m * 1e3:.4g} mm has only {n_rise} "
-                         "rise time(s), Eq. 10 needs 3") for x in g.tests]
-            continue
+    groups, skipped = select_matrix(rh)
+    for g in groups:
         g.forces = step_response_data(g, that)
         g.fit = extrapolate_step_response([x.rise_time_s for x in g.tests], g.forces)
-        groups.append(g)
     if not groups:
         raise BadInput("--method paper: no amplitude has ramp-holds at 3 or more rise times "
                        "(Eq. 10 fits 3 constants)")

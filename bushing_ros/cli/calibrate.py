@@ -6,6 +6,7 @@ is a parameter file that `bushing_node --ros-args --params-file` runs unchanged.
 """
 
 import datetime
+import sys
 import time
 from pathlib import Path
 
@@ -13,6 +14,7 @@ import numpy as np
 
 from ..errors import BadInput
 
+SANITY_LIMIT_PCT = 10.0    # above this the model's own fit errors say it does not fit the data
 HELP = "calibrate a bushing model (paper's method or a direct fit) from measured logs"
 
 
@@ -138,6 +140,8 @@ def run(args) -> dict:
     errs = per_test_errors(model, campaigns, fit_ids=used)
     in_fit = [e.error_pct for e in errs if e.in_fit]
     summary.update(fit_time_s=fit_s, fit_error_pct_max=max(in_fit) if in_fit else None)
+    warnings = fit_warnings(args.method, res, summary)
+    summary["warnings"] = warnings
     sources = ", ".join(str(p) for p in args.logs)
     header = "\n".join([
         f"Calibrated by `bushing calibrate --method {args.method}` on "
@@ -157,4 +161,31 @@ def run(args) -> dict:
         summary["report"] = str(rep)
     print(f"calibrated ({args.method}) on {len(used)} tests in {fit_s:.2f} s: {errors_line}; "
           f"wrote {args.output}")
+    for w in warnings:
+        print(f"WARNING: {w}", file=sys.stderr)
     return summary
+
+
+def fit_warnings(method, res, summary, limit_pct=SANITY_LIMIT_PCT):
+    """What the user must hear about the written model: a fit that does not fit, and why not.
+
+    The file is still written (it was asked for); these go to stderr and the JSON."""
+    out = []
+    if method == "paper":
+        for name, pf in res.prony.items():
+            out += [f"Eq. 16, basis {name}: {w}" for w in pf.warnings]
+    own = {}
+    cells = [v for row in summary.get("table3_pct", {}).values() for v in row.values()]
+    if cells:
+        own["Table 3 (Eq. 20)"] = max(cells)
+    for name, e in (summary.get("E_pct") or {}).items():
+        own[f"E (Eq. 17) of {name}"] = e
+    if method != "paper" and summary.get("fit_error_pct_max") is not None:
+        own["in-fit Eq. 20"] = summary["fit_error_pct_max"]
+    bad = {k: v for k, v in own.items() if not v <= limit_pct}
+    if bad:
+        out.insert(0, "the paper's model does not fit these data: "
+                   + ", ".join(f"{k} up to {v:.3g} %" for k, v in bad.items())
+                   + f" (> {limit_pct:g} %); the file is written, but `bushing diagnose` "
+                   "names why (friction, Mullins, asymmetry, ...)")
+    return out

@@ -6,9 +6,11 @@ file records) are marked, and the held-out error pools only the others, so in-sa
 held-out figures are never mixed in one number.
 """
 
+import sys
 from pathlib import Path
 
 from ..errors import BadInput
+from .calibrate import SANITY_LIMIT_PCT
 
 HELP = "Eq. 20 errors of a parameter file against measured logs (per test, overall, held-out)"
 
@@ -72,17 +74,28 @@ def run(args) -> dict:
         e.kind == "ramp_hold" for e in errs) else {}
     for e in errs:
         rt = timing.get(e.id)
-        if rt is not None:
-            key_t = rt.nominal_rise_time_s or rt.rise_time_s
-            table.setdefault(f"{rt.amplitude_m * 1e3:.4g}", {})[f"{key_t:.4g}"] = e.error_pct
+        key_t = rt and (rt.nominal_rise_time_s or rt.rise_time_s)
+        row = rt and table.setdefault(f"{rt.amplitude_m * 1e3:.4g}", {})
+        # A repeat of a (d, T*) cell (later in the campaign) is listed, not written over the first.
+        if rt is not None and f"{key_t:.4g}" not in row:
+            row[f"{key_t:.4g}"] = e.error_pct
         else:
             others.append(e)
+    warnings = []
+    worst = max(errs, key=lambda e: e.error_pct, default=None)
+    if worst is not None and worst.error_pct > SANITY_LIMIT_PCT:
+        n_bad = sum(e.error_pct > SANITY_LIMIT_PCT for e in errs)
+        warnings.append(f"the model does not describe {n_bad} of {len(errs)} tests (Eq. 20 "
+                        f"> {SANITY_LIMIT_PCT:g} %, worst {worst.id} {worst.error_pct:.3g} %); "
+                        "`bushing diagnose` names why")
     _print(table, others, overall, held, fit)
+    for w in warnings:
+        print(f"WARNING: {w}", file=sys.stderr)
     return {"overall_error_pct": overall, "heldout_error_pct": held,
             "tests": [{"id": e.id, "kind": e.kind, "error_pct": e.error_pct, "in_fit": e.in_fit}
                       for e in errs],
             "table3_pct": table, "params": str(args.params),
-            "fit_tests_known": fit is not None}
+            "fit_tests_known": fit is not None, "warnings": warnings}
 
 
 def _print(table, others, overall, held, fit):

@@ -220,6 +220,8 @@ def _markdown(args, res, model, summary, errs, figs):
     L += [f"- {n}" for n in notes] + [""]
     if summary.get("skipped"):
         L += ["## Tests not used", ""] + [f"- {s}" for s in summary["skipped"]] + [""]
+    if summary.get("warnings"):
+        L += ["## Warnings", ""] + [f"- **{w}**" for w in summary["warnings"]] + [""]
     if summary.get("candidates"):
         L += ["## Mode choice (BIC, lower is better)", "", "| modes | BIC | weighted rms |",
               "|---|---|---|"]
