@@ -16,22 +16,44 @@ class Diagnosis:
     method_note: str
     summary: dict
     extended_model: object
+    paper_prediction: object = None     # the paper method's forces, where it applies
 
 
-def method_note(rec) -> str:
-    """The paper's extrapolation needs several rise times per amplitude (Eq. 7-11)."""
-    by_amp = {}
-    for _tid, kind, _sl, meta in rec.segments:
-        if kind == "ramp_hold" and isinstance(meta.get("rise_time_s"), (int, float)):
-            by_amp.setdefault(round(float(meta.get("amplitude_m", 0.0)), 5), set()).add(
-                round(float(meta["rise_time_s"]), 3))
-    ok = [a for a, r in by_amp.items() if len(r) >= 3]
-    if len(ok) >= 2:
-        return (f"paper method applicable ({len(ok)} amplitudes with >= 3 rise times); the "
-                "baseline compared here is the paper's model structure (d, d^3, two Prony "
-                "modes each) fitted by the direct method on the fit tests")
-    return ("paper method not applicable (it needs >= 3 rise times at >= 2 amplitudes): only "
-            "the direct method is used")
+def paper_method_check(campaign, rec, baseline_pred, ho_ids) -> dict:
+    """The paper's own calibration (Eq. 7-17) where the data allow it, scored beside the
+    direct-method baseline on the held-out tests it did not use.
+
+    The paper's extrapolation needs every rise time at an amplitude, so it is calibrated on the
+    Table-1-like ramp-holds (hold >= its 60 s window, one per amplitude and rise time), not on
+    the alternating fit split; tests it used are left out of its score.
+    """
+    import numpy as np
+
+    from ..calibration.paper_method import PAPER_WINDOW_S, calibrate_paper
+    from ..model.pipkin_rogers import BushingState
+
+    seen, ids = set(), []
+    for t in campaign.tests:
+        m = t.meta
+        hold, a, r = m.get("hold_s"), m.get("amplitude_m"), m.get("rise_time_s")
+        if t.kind != "ramp_hold" or not all(isinstance(v, (int, float)) for v in (hold, a, r)):
+            continue
+        key = (round(float(a), 6), round(float(r), 3))
+        if hold >= PAPER_WINDOW_S - 1e-6 and key not in seen:
+            seen.add(key)
+            ids.append(t.id)
+    try:
+        cal = calibrate_paper([campaign], ids=ids)
+    except BadInput as exc:
+        return {"applicable": False, "why": str(exc)}
+    pred = BushingState(cal.model).simulate_dt(np.full(len(rec.d), rec.dt), rec.d)
+    scored = [t for t in ho_ids if t not in cal.tests_used]
+    if not scored:
+        return {"applicable": False, "why": "every held-out test was used by the paper method"}
+    return {"applicable": True, "tests_used": list(cal.tests_used), "heldout_tests": scored,
+            "heldout_error_pct": evidence.pooled_error_pct(rec, pred, scored),
+            "direct_baseline_error_pct": evidence.pooled_error_pct(rec, baseline_pred, scored),
+            "prediction": pred}
 
 
 def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_HZ,
@@ -81,7 +103,6 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
         "heldout_tests": ho_ids,
         "fit_tests": fit_ids,
         "split": split,
-        "method": method_note(rec),
         "criterion": (f"held-out SSE gain >= {selection.Z_MIN:g} noise standard errors "
                       f"(2 sigma ||delta prediction||) and >= {selection.MIN_EXCESS_SHARE:.0%} "
                       "of the held-out SSE above the noise; physically admissible values"),
@@ -95,8 +116,19 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
                    "accepted": s.accepted} for s in sel.tried],
         "analysis_rate_hz": 1.0 / rec.dt,
     }
+    paper = paper_method_check(campaign, rec, base_pred, ho_ids)
+    summary["paper_method"] = {k: v for k, v in paper.items() if k != "prediction"}
+    if paper["applicable"]:
+        summary["method"] = (
+            f"paper method applied (Eq. 7-17 on {len(paper['tests_used'])} ramp-holds): "
+            f"held-out error {paper['heldout_error_pct']:.3f}% on the "
+            f"{len(paper['heldout_tests'])} held-out tests it did not use, vs "
+            f"{paper['direct_baseline_error_pct']:.3f}% for the direct method (same structure "
+            "d, d^3, two Prony modes each, fitted to the fit tests), which is the baseline "
+            "the candidates are scored against")
+    else:
+        summary["method"] = ("paper method not applicable (" + paper["why"] + "): only the "
+                             "direct method is used")
     model = evidence.family_model(sel.final)
-    return Diagnosis(rec, sel, fit_ids, ho_ids, split, summary["method"], summary, model)
-
-
-
+    return Diagnosis(rec, sel, fit_ids, ho_ids, split, summary["method"], summary, model,
+                     paper.get("prediction"))

@@ -82,18 +82,108 @@ def noise_from_rests(rec) -> float:
     return float(1.4826 * np.median(np.abs(dd - np.median(dd))) / np.sqrt(6.0))
 
 
+def _aligned(d, f, amplitude_m):
+    """Displacement and force turned so that the test's amplitude is positive."""
+    sgn = 1.0 if amplitude_m >= 0 else -1.0
+    return sgn * d, sgn * f
+
+
+def loop_widths(rec, preds=()):
+    """Triangle tests: [(id, rate m/s, width measured N, [width of each prediction])].
+
+    Width = loading minus unloading force at d = amplitude / 2 on the last cycle: a viscous
+    loop shrinks at slow rates, a friction loop keeps about twice the sliding force.
+    """
+    rows = []
+    for tid, kind, _sl, meta in rec.segments:
+        a = meta.get("amplitude_m")
+        if kind != "triangle" or not isinstance(a, (int, float)) or a == 0:
+            continue
+        w = rec.windows[tid]
+        x, _ = _aligned(rec.d[w], rec.d[w], a)
+        peaks = np.flatnonzero(x >= 0.999 * abs(a))
+        if not len(peaks):
+            continue
+        ip = int(peaks[-1])
+        zeros = np.flatnonzero(x[:ip] <= 1e-3 * abs(a))
+        i0 = int(zeros[-1]) if len(zeros) else 0
+        widths = [_width_at_half(x, _aligned(rec.d[w], force[w], a)[1], i0, ip, abs(a))
+                  for force in (rec.f, *preds)]
+        rows.append((tid, float(meta.get("rate_m_per_s", float("nan"))), widths[0],
+                     widths[1:]))
+    return sorted(rows, key=lambda r: r[1])
+
+
+def _width_at_half(x, y, i0, ip, amplitude_m):
+    up = np.interp(0.5 * amplitude_m, x[i0:ip + 1], y[i0:ip + 1])
+    down = np.interp(0.5 * amplitude_m, x[ip:][::-1], y[ip:][::-1])
+    return float(up - down)
+
+
+def repeats(rec):
+    """(first, repeat) test id pairs: same kind and amplitude, a larger test in between."""
+    pairs = []
+    seen = []
+    for tid, kind, _sl, meta in rec.segments:
+        a = meta.get("amplitude_m")
+        if not isinstance(a, (int, float)):
+            continue
+        for first, k0, a0, i in seen:
+            larger = any(abs(x[2]) > abs(a) + 1e-6 for x in seen[i + 1:])
+            if k0 == kind and abs(a0 - a) < 1e-6 and larger:
+                pairs.append((first, tid))
+                break
+        seen.append((tid, kind, a, len(seen)))
+    return pairs
+
+
+def peak_force(rec, tid, force=None):
+    f = rec.f if force is None else force
+    w = rec.windows[tid]
+    return float(np.max(np.abs(f[w])))
+
+
+def rest_trend(rec, force=None):
+    """Force at rest: (t of rest samples, force there, fitted offset N, slope N/s)."""
+    rest = phases(rec.d, rec.dt) == "rest"
+    f = (rec.f if force is None else force)[rest]
+    t = rec.t[rest]
+    if len(t) < 2:
+        return t, f, 0.0, 0.0
+    slope, offset = np.polyfit(t, f, 1)
+    return t, f, float(offset), float(slope)
+
+
 def sentence(name, step, rec, baseline_pred, ho_ids) -> str:
     """One sentence a test engineer can check against the plots."""
     r = rec.f - baseline_pred
     base = f"The paper model misses {WHERE.get(name, name)}"
     if name == "sensor_drift":
         m, _ = force_at_rest(rec)
-        base += f" (mean force at rest {m:+.2f} N where the model predicts ~0)"
+        _t, _f, off, slope = rest_trend(rec)
+        base += (f" (mean force at rest {m:+.2f} N where the model predicts ~0; at rest it "
+                 f"reads {off:+.2f} N at the start and drifts {slope * 60:+.3f} N/min)")
     elif name == "asymmetry":
         neg = [s for _t, _k, s, meta in rec.segments if meta.get("amplitude_m", 0) < 0]
         if neg:
             rn = np.concatenate([r[s] for s in neg])
             base += f" (negative tests: mean residual {np.mean(rn):+.1f} N)"
+    elif name == "friction":
+        rows = loop_widths(rec, (baseline_pred, step.fit.prediction))
+        if rows:
+            tid, rate, wm, (wb, we) = rows[0]
+            base += (f" (at the slowest rate, {rate * 1e3:.2g} mm/s in {tid}, the loop is "
+                     f"{wm:.1f} N wide = 2 x {wm / 2:.1f} N; the paper model gives {wb:.1f} N, "
+                     f"the extended one {we:.1f} N)")
+    elif name == "mullins":
+        pairs = repeats(rec)
+        if pairs:
+            first, again = pairs[0]
+            p0, p1 = peak_force(rec, first), peak_force(rec, again)
+            pb = peak_force(rec, again, baseline_pred) / peak_force(rec, first, baseline_pred)
+            base += (f" ({again} peaks {100 * (1 - p1 / p0):.1f}% lower than {first} "
+                     f"({p1:.0f} N vs {p0:.0f} N); the paper model predicts "
+                     f"{100 * (1 - pb):+.1f}%)")
     elif name == "fast_relaxation":
         base += f" (extra mode tau = {step.parameters['tau_s']:.3g} s)"
     elif name == "slow_relaxation":

@@ -1,59 +1,301 @@
-"""Figures and report.md of `bushing diagnose`: residuals, loops, the gain per held-out test."""
+"""Figures and report.md of `bushing diagnose`: residuals, loops, Table-3 errors, the
+separability check, one plot per named cause, and the gain per held-out test.
+
+Every figure is listed in report.md with a line saying what to look for; the numbers quoted
+there come from `diagnosis.evidence`, the same functions the evidence sentences use.
+"""
 
 from pathlib import Path
 
 import numpy as np
 
+from ..diagnosis import evidence
+from . import figures
+
+MM = 1e-3
+
+
+def _ramp_holds(rec):
+    return [(tid, meta) for tid, kind, _sl, meta in rec.segments if kind == "ramp_hold"
+            and isinstance(meta.get("amplitude_m"), (int, float))
+            and isinstance(meta.get("rise_time_s"), (int, float))]
+
+
+def _residual_vs_time(out, rec, base, ext):
+    fig, ax = figures.plt.subplots(2, 1, figsize=(11, 6), sharex=True)
+    t, rb, re_, d = figures.thin(rec.t, rec.f - base, rec.f - ext, rec.d)
+    ax[0].plot(t, rb, lw=0.5, label="paper model")
+    ax[0].plot(t, re_, lw=0.5, label="extended model")
+    ax[0].set_ylabel("residual (N)")
+    ax[0].legend()
+    ax[1].plot(t, d / MM, lw=0.7)
+    ax[1].set_ylabel("d (mm)")
+    ax[1].set_xlabel("t (s)")
+    figures.save(fig, out / "residual_vs_time.png")
+    return "residual_vs_time.png", "residual (measured - model) over the whole campaign"
+
+
+def _residual_vs_d_and_rate(out, rec, base, ext):
+    v = np.gradient(rec.d, rec.dt)
+    moving = np.abs(v) > 1e-5
+    fig, ax = figures.plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    for pred, label in ((base, "paper model"), (ext, "extended model")):
+        r = rec.f - pred
+        ax[0].plot(*figures.thin(rec.d / MM, r), ".", ms=1, label=label)
+        ax[1].plot(*figures.thin(v[moving] / MM, r[moving]), ".", ms=1, label=label)
+    ax[0].set_xlabel("d (mm)")
+    ax[0].set_ylabel("residual (N)")
+    ax[1].set_xlabel("rate dd/dt (mm/s), moving samples")
+    ax[0].legend(markerscale=8)
+    figures.save(fig, out / "residual_vs_displacement_and_rate.png")
+    return ("residual_vs_displacement_and_rate.png",
+            "residual against displacement (elastic law, asymmetry) and against rate (friction, "
+            "fast modes)")
+
+
+def _loops(out, rec, base, ext):
+    tri = [tid for tid, k, _sl, _m in rec.segments if k == "triangle"]
+    if not tri:
+        return None
+    fig, ax = figures.plt.subplots(1, len(tri), figsize=(4 * len(tri), 3.5), squeeze=False)
+    for a, tid in zip(ax[0], tri):
+        w = rec.windows[tid]
+        a.plot(rec.d[w] / MM, rec.f[w], "k.", ms=1, label="measured")
+        a.plot(rec.d[w] / MM, base[w], lw=0.8, label="paper")
+        a.plot(rec.d[w] / MM, ext[w], lw=0.8, label="extended")
+        a.set_title(tid, fontsize=8)
+        a.set_xlabel("d (mm)")
+    ax[0][0].set_ylabel("F (N)")
+    ax[0][0].legend(fontsize=7)
+    figures.save(fig, out / "hysteresis_loops.png")
+    return "hysteresis_loops.png", "load-unload loops of the triangle tests"
+
+
+def _table3(out, rec, pred, name, label):
+    rh = _ramp_holds(rec)
+    if not rh:
+        return None
+    amps = sorted({round(m["amplitude_m"] / MM, 4) for _t, m in rh})
+    rises = sorted({round(m["rise_time_s"], 3) for _t, m in rh}, reverse=True)
+    table = np.full((len(amps), len(rises)), np.nan)
+    for tid, m in rh:
+        i, j = amps.index(round(m["amplitude_m"] / MM, 4)), rises.index(round(m["rise_time_s"], 3))
+        w = rec.windows[tid]
+        err = evidence.relative_error_pct(pred[w], rec.f[w])
+        table[i, j] = err if np.isnan(table[i, j]) else max(table[i, j], err)
+    figures.heat_map(out / name, f"Eq. 20 error of the {label} per ramp-hold (Table 3 layout)",
+                     table, [f"{a:g} mm" for a in amps], [f"{r:g} s" for r in rises],
+                     "rise time T*", "amplitude d")
+    return name, (f"Eq. 20 error of the {label} by amplitude and rise time (fit and held-out "
+                  "ramp-holds; the worst where a cell has several)")
+
+
+def _relaxation_curves(rec, force, max_s=None):
+    """Per amplitude (same rise time): (d, t from hold start, F / F(hold start))."""
+    rh = _ramp_holds(rec)
+    by_rise = {}
+    for tid, m in rh:
+        by_rise.setdefault(round(m["rise_time_s"], 3), {}).setdefault(
+            round(m["amplitude_m"], 6), tid)
+    if not by_rise:
+        return None, []
+    rise = max(by_rise, key=lambda r: (len(by_rise[r]), r))
+    curves = []
+    for a, tid in sorted(by_rise[rise].items()):
+        w = rec.windows[tid]
+        d, f, t = rec.d[w], force[w], rec.t[w]
+        held = np.flatnonzero(np.abs(d - a) <= 1e-9 + 1e-6 * abs(a))
+        if len(held) < 3:
+            continue
+        i0 = int(held[0])
+        i1 = int(held[-1]) + 1
+        f0 = f[i0]
+        if f0 == 0:
+            continue
+        curves.append((a, t[i0:i1] - t[i0], f[i0:i1] / f0))
+    return rise, curves
+
+
+def _separability(out, rec, base):
+    rise, meas = _relaxation_curves(rec, rec.f)
+    if len(meas) < 2:
+        return None
+    _, model = _relaxation_curves(rec, base)
+    fig, ax = figures.new_figure(f"Separability check: ramp-holds with T* = {rise:g} s",
+                                 "time from hold start (s)", "F(t) / F(hold start)")
+    for (a, t, y), (_a, tm, ym) in zip(meas, model):
+        line, = ax.plot(t, y, lw=1.0, label=f"measured d = {a / MM:g} mm")
+        ax.plot(tm, ym, "--", lw=0.8, color=line.get_color(), label=f"paper model {a / MM:g} mm")
+    ax.legend(fontsize=7)
+    figures.save(fig, out / "separability.png")
+    ends = [y[-1] for _a, _t, y in meas]
+    return "separability.png", (
+        f"normalised relaxation curves at T* = {rise:g} s: the paper's separable form makes "
+        f"them one curve for every d (cubic terms aside); measured hold-end ratios "
+        f"{', '.join(f'{e:.3f}' for e in ends)} for d = "
+        f"{', '.join(f'{a / MM:g}' for a, _t, _y in meas)} mm")
+
+
+def _overlay_tests(out, rec, base, ext, ids, name, title):
+    ids = [t for t in ids if t in rec.windows][:4]
+    if not ids:
+        return None
+    fig, ax = figures.plt.subplots(1, len(ids), figsize=(4 * len(ids), 3.5), squeeze=False)
+    for a, tid in zip(ax[0], ids):
+        w = rec.windows[tid]
+        t = rec.t[w] - rec.t[w][0]
+        a.plot(t, rec.f[w], "k.", ms=1, label="measured")
+        a.plot(t, base[w], lw=0.8, label="paper")
+        a.plot(t, ext[w], lw=0.8, label="extended")
+        a.set_title(tid, fontsize=8)
+        a.set_xlabel("t in test (s)")
+    ax[0][0].set_ylabel("F (N)")
+    ax[0][0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    figures.save(fig, out / name)
+    return name
+
+
+def _cause_figure(out, name, step, rec, base, ext, ho_ids):
+    """One plot per named cause, showing where design.md says it shows."""
+    fname = f"cause_{name}.png"
+    if name == "friction":
+        rows = evidence.loop_widths(rec, (base, ext))
+        if not rows:
+            return None
+        rate = [r[1] / MM for r in rows]
+        fig, ax = figures.new_figure("Loop width at d = amplitude / 2 vs rate", "rate (mm/s)",
+                                     "loading - unloading force (N)")
+        ax.plot(rate, [r[2] for r in rows], "ko-", label="measured")
+        ax.plot(rate, [r[3][0] for r in rows], "s--", label="paper model")
+        ax.plot(rate, [r[3][1] for r in rows], "^--", label="extended model")
+        ax.set_xscale("log")
+        ax.set_ylim(bottom=0)
+        ax.legend()
+        figures.save(fig, out / fname)
+        return fname, "loop width vs rate: a friction loop does not close at slow rates"
+    if name == "mullins":
+        pairs = evidence.repeats(rec)
+        if not pairs:
+            return None
+        first, again = pairs[0]
+        fig, ax = figures.new_figure(f"Repeat vs first: {again} after larger tests",
+                                     "t in test (s)", "F (N)")
+        for tid, style in ((first, "-"), (again, "--")):
+            w = rec.windows[tid]
+            t = rec.t[w] - rec.t[w][0]
+            ax.plot(t, rec.f[w], style, color="k", lw=1, label=f"measured {tid}")
+            ax.plot(t, base[w], style, color="C0", lw=0.8, label=f"paper {tid}")
+            ax.plot(t, ext[w], style, color="C1", lw=0.8, label=f"extended {tid}")
+        ax.legend(fontsize=7)
+        figures.save(fig, out / fname)
+        return fname, "the repeated test reads lower than the first one; the paper model cannot"
+    if name == "sensor_drift":
+        t, f, _o, _s = evidence.rest_trend(rec)
+        _, fb, _, _ = evidence.rest_trend(rec, base)
+        _, fe, _, _ = evidence.rest_trend(rec, ext)
+        fig, ax = figures.new_figure("Force at rest (d = 0, still) vs time", "t (s)", "F (N)")
+        ax.plot(*figures.thin(t, f), "k.", ms=1, label="measured")
+        ax.plot(*figures.thin(t, fb), ".", ms=1, label="paper model")
+        ax.plot(*figures.thin(t, fe), ".", ms=1, label="extended model")
+        ax.legend(markerscale=8)
+        figures.save(fig, out / fname)
+        return fname, "force at rest against time: an offset and a drift no material gives"
+    if name in ("elastic_nonlinearity", "asymmetry"):
+        rh = _ramp_holds(rec)
+        if not rh:
+            return None
+        pts = []
+        for tid, m in rh:
+            w = rec.windows[tid]
+            held = np.flatnonzero(np.abs(rec.d[w] - m["amplitude_m"]) <= 1e-9)
+            if not len(held):
+                continue
+            i = w.start + int(held[-1])     # the last sample of the hold
+            pts.append((m["amplitude_m"] / MM, rec.f[i], base[i], ext[i]))
+        pts.sort()
+        x = [p[0] for p in pts]
+        fig, ax = figures.new_figure("Force at the end of each hold vs d", "d (mm)",
+                                     "measured - paper model (N)")
+        ax.plot(x, [p[1] - p[2] for p in pts], "ko", label="measured - paper")
+        ax.plot(x, [p[3] - p[2] for p in pts], "s--", label="extended - paper")
+        ax.axhline(0.0, color="grey", lw=0.5)
+        ax.legend()
+        figures.save(fig, out / fname)
+        return fname, ("long-time force vs d, relative to the paper model: the missing term's "
+                       "shape (odd and growing at the ends: d^5; even: d^2)")
+    if name == "amplitude_dependent_relaxation":
+        rise, meas = _relaxation_curves(rec, rec.f)
+        _, model = _relaxation_curves(rec, ext)
+        if len(meas) < 2:
+            return None
+        fig, ax = figures.new_figure(f"Relaxation at T* = {rise:g} s: measured vs extended",
+                                     "time from hold start (s)", "F(t) / F(hold start)")
+        for (a, t, y), (_a, tm, ym) in zip(meas, model):
+            line, = ax.plot(t, y, lw=1, label=f"measured {a / MM:g} mm")
+            ax.plot(tm, ym, "--", lw=0.8, color=line.get_color(), label=f"extended {a / MM:g} mm")
+        ax.legend(fontsize=7)
+        figures.save(fig, out / fname)
+        return fname, "curves that do not collapse, and the shift factor that makes them fit"
+    # fast / slow relaxation and anything else: the held-out tests it helps most
+    gains = sorted(ho_ids, key=lambda t: -(
+        evidence.relative_error_pct(base[rec.windows[t]], rec.f[rec.windows[t]])
+        - evidence.relative_error_pct(ext[rec.windows[t]], rec.f[rec.windows[t]])))
+    made = _overlay_tests(out, rec, base, ext, gains[:3], fname,
+                          f"{name}: held-out tests with the largest gain")
+    return (made, f"the held-out tests where {name} gains most") if made else None
+
+
+def _gain_bars(out, s):
+    rows = s["per_test"]
+    if not rows:
+        return None
+    fig, ax = figures.new_figure("Held-out error per test (Eq. 20)", "", "error (%)",
+                                 size=(max(6, 0.5 * len(rows) + 2), 4.5))
+    x = np.arange(len(rows))
+    ax.bar(x - 0.2, [r["paper_pct"] for r in rows], 0.4, label="paper model")
+    ax.bar(x + 0.2, [r["extended_pct"] for r in rows], 0.4, label="extended model")
+    ax.set_xticks(x, [r["id"] for r in rows], rotation=60, ha="right", fontsize=7)
+    ax.legend()
+    figures.save(fig, out / "heldout_error_per_test.png")
+    return "heldout_error_per_test.png", "held-out Eq. 20 error per test, paper vs extended"
+
 
 def write_report(diag, out_dir) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rec, sel, s = diag.record, diag.selection, diag.summary
     base, ext = sel.baseline.prediction, sel.final.prediction
-    fig, ax = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
-    ax[0].plot(rec.t, rec.f - base, lw=0.5, label="paper model")
-    ax[0].plot(rec.t, rec.f - ext, lw=0.5, label="extended model")
-    ax[0].set_ylabel("residual (N)")
-    ax[0].legend()
-    ax[1].plot(rec.t, rec.d * 1e3, lw=0.7)
-    ax[1].set_ylabel("d (mm)")
-    ax[1].set_xlabel("t (s)")
-    fig.savefig(out / "residual_vs_time.png", dpi=90)
-    plt.close(fig)
-    tri = [(tid, sl) for tid, k, sl, _m in rec.segments if k == "triangle"]
-    if tri:
-        fig, ax = plt.subplots(1, len(tri), figsize=(4 * len(tri), 3.5), squeeze=False)
-        for a, (tid, _sl) in zip(ax[0], tri):
-            w = rec.windows[tid]
-            a.plot(rec.d[w] * 1e3, rec.f[w], "k.", ms=1, label="measured")
-            a.plot(rec.d[w] * 1e3, base[w], lw=0.8, label="paper")
-            a.plot(rec.d[w] * 1e3, ext[w], lw=0.8, label="extended")
-            a.set_title(tid, fontsize=8)
-            a.set_xlabel("d (mm)")
-        ax[0][0].set_ylabel("F (N)")
-        ax[0][0].legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(out / "hysteresis_loops.png", dpi=90)
-        plt.close(fig)
+    made = [_residual_vs_time(out, rec, base, ext), _residual_vs_d_and_rate(out, rec, base, ext),
+            _loops(out, rec, base, ext),
+            _table3(out, rec, base, "error_table3_paper_model.png", "paper model"),
+            _table3(out, rec, ext, "error_table3_extended_model.png", "extended model"),
+            _separability(out, rec, base), _gain_bars(out, s)]
+    causes = [_cause_figure(out, st.name, st, rec, base, ext, diag.holdout_ids)
+              for st in sel.named]
+    pm = s.get("paper_method", {})
     lines = ["# bushing diagnose", "", f"- split: {s['split']}", f"- method: {s['method']}",
              f"- criterion: {s['criterion']}",
              f"- noise: {s['noise_N']:.3g} N (rests: {s['noise_from_rests_N']:.3g} N); "
-             f"force at rest {s['force_at_rest_N']:+.3g} N", "", "## Named causes", ""]
-    for e in s["effects"]:
+             f"force at rest {s['force_at_rest_N']:+.3g} N", ""]
+    if pm.get("applicable"):
+        lines += [f"- paper method (Eq. 7-17) held-out error {pm['heldout_error_pct']:.3f}% vs "
+                  f"direct method {pm['direct_baseline_error_pct']:.3f}% on "
+                  f"{', '.join(pm['heldout_tests'])}", ""]
+    lines += ["## Named causes", ""]
+    for e, fig in zip(s["effects"], causes + [None] * len(s["effects"])):
         lines.append(f"- **{e['name']}**: {e['evidence']} Parameters: {e['parameters']}")
+        if fig:
+            lines += ["", f"  ![{e['name']}]({fig[0]}) — `{fig[0]}`: {fig[1]}"]
     lines += ["", "## Held-out error (Eq. 20)", "", "| test | paper % | extended % |",
               "|---|---|---|"]
     for row in s["per_test"]:
         lines.append(f"| {row['id']} | {row['paper_pct']:.3f} | {row['extended_pct']:.3f} |")
     lines.append(f"| overall | {s['baseline_error_pct']:.3f} | {s['extended_error_pct']:.3f} |")
-    lines += ["", "![residuals](residual_vs_time.png)", "", "![loops](hysteresis_loops.png)", ""]
+    lines += ["", "## Figures", ""]
+    for item in made:
+        if item:
+            lines += [f"- `{item[0]}`: {item[1]}", "", f"  ![{item[0]}]({item[0]})", ""]
     path = out / "report.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
-
-
-assert np
