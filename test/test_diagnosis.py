@@ -2,6 +2,11 @@
 
 Seed per run: random unless BUSHING_SEED is set; every scenario prints its seed and the drawn
 magnitudes, so a failure is reproducible with BUSHING_SEED=<seed>.
+
+Cost: campaigns are generated at 10 Hz (the model is exact for piecewise-linear displacement at
+any step, so the rate only sets how many noise samples average out) and diagnosed in-process
+from the MCAP file they are written to (what `bushing diagnose` does, minus the interpreter
+start); one test runs the CLI itself, one records its campaign through DDS.
 """
 
 import json
@@ -12,12 +17,18 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
-from bushing_ros.diagnosis import dataset, fit, generator
+from bushing_ros.diagnosis import dataset, diagnose, fit, generator
+from bushing_ros.diagnosis.evidence import loop_widths
+from bushing_ros.logs import read_logs
 from bushing_ros.model.params import load_model
 from bushing_ros.model.pipkin_rogers import BushingState
+from bushing_ros.rig.program import load_program, render
 
 SEED = int(os.environ.get("BUSHING_SEED", random.SystemRandom().randint(0, 2**31 - 1)))
+RATE_HZ = 10.0
+NOISE_N = 0.5             # the generator's load-cell noise
 
 # effect -> (parameter, relative tolerance) compared with the truth
 PARAMS = {
@@ -31,62 +42,174 @@ PARAMS = {
     "sensor_drift": [("offset_N", 0.3), ("rate_N_per_s", 0.3)],
 }
 TRUTH_KEY = {"g_d3_N_per_m3": "g_d3", "g_inf_d5_SI": "g_inf_d5", "g_inf_d2_SI": "g_inf_d2"}
+JSON_KEYS = {"effects", "baseline_error_pct", "extended_error_pct", "gain_pct",
+             "heldout_tests", "extended_params"}
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
-def _diagnose(tmp_path, effects, seed):
-    camp, truth = generator.generate(effects, seed=seed)
+def _generated_log(tmp_path, effects, seed):
+    camp, truth = generator.generate(effects, seed=seed, rate_hz=RATE_HZ, noise_n=NOISE_N)
     print(f"scenario {effects or 'clean'}: BUSHING_SEED={seed} truth {truth.describe()}")
     log = tmp_path / "campaign.mcap"
     generator.write_mcap(camp, log)
-    out = tmp_path / "extended.yaml"
-    proc = subprocess.run([sys.executable, "-m", "bushing_ros", "diagnose", str(log), "-o",
-                           str(out), "--json", "--quiet"], capture_output=True, text=True,
-                          timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads(proc.stdout.strip().splitlines()[-1])
-    print("named:", [e["name"] for e in summary["effects"]],
-          f"error {summary['baseline_error_pct']:.3f}% -> {summary['extended_error_pct']:.3f}%")
-    return summary, truth, camp, out
+    return log, camp, truth
 
 
+def _diagnose_log(log):
+    """What `bushing diagnose LOG` computes, in this process: the log is all it sees."""
+    diag = diagnose.run(read_logs([log]))
+    s = diag.summary
+    print("named:", [e["name"] for e in s["effects"]],
+          f"error {s['baseline_error_pct']:.3f}% -> {s['extended_error_pct']:.3f}%")
+    return diag
+
+
+def _check_named(summary, effect, truth_params):
+    assert [e["name"] for e in summary["effects"]] == [effect]
+    assert summary["extended_error_pct"] <= 0.5 * summary["baseline_error_pct"]
+    params = summary["effects"][0]["parameters"]
+    for key, tol in PARAMS[effect]:
+        want = truth_params[TRUTH_KEY.get(key, key)]
+        assert params[key] == pytest.approx(want, rel=tol), (key, params[key], want)
 
 
 @pytest.mark.parametrize("effect", list(PARAMS))
 def test_hidden_effect_is_named(effect, tmp_path):
     seed = SEED + sorted(PARAMS).index(effect)
-    summary, truth, _camp, out = _diagnose(tmp_path, [effect], seed)
-    names = [e["name"] for e in summary["effects"]]
-    assert names == [effect]
-    assert summary["extended_error_pct"] <= 0.5 * summary["baseline_error_pct"]
-    params = summary["effects"][0]["parameters"]
-    for key, tol in PARAMS[effect]:
-        want = truth.effects[effect][TRUTH_KEY.get(key, key)]
-        assert params[key] == pytest.approx(want, rel=tol), (key, params[key], want)
-    assert set(summary) >= {"effects", "baseline_error_pct", "extended_error_pct", "gain_pct",
-                            "heldout_tests", "extended_params"}
+    log, _camp, truth = _generated_log(tmp_path, [effect], seed)
+    s = _diagnose_log(log).summary
+    _check_named(s, effect, truth.effects[effect])
+    assert set(s) >= JSON_KEYS - {"extended_params"}   # the CLI adds the file path
 
 
-def test_clean_campaign_is_none_and_params_file_runs(tmp_path):
-    summary, _truth, camp, out = _diagnose(tmp_path, [], SEED)
+def test_clean_campaign_via_cli_is_none_and_params_file_runs(tmp_path):
+    log, camp, _truth = _generated_log(tmp_path, [], SEED)
+    out, rep = tmp_path / "extended.yaml", tmp_path / "report"
+    proc = subprocess.run([sys.executable, "-m", "bushing_ros", "diagnose", str(log), "-o",
+                           str(out), "--report", str(rep), "--json", "--quiet"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
     assert [e["name"] for e in summary["effects"]] == ["none"]
+    assert set(summary) >= JSON_KEYS and summary["extended_params"] == str(out)
     # the written file is a model of the family that the core (and bushing_node) runs
     model = load_model(out)
-    f = BushingState(model).simulate_dt(np.full(len(camp.d), 0.05), camp.d)
+    f = BushingState(model).simulate_dt(np.full(len(camp.d), 1.0 / RATE_HZ), camp.d)
     err = np.sqrt(np.mean((f - camp.f) ** 2))
-    assert err < 1.2 * 0.5   # at the load-cell noise of the generator (0.5 N)
+    assert err < 1.2 * NOISE_N
+    _check_report(rep, named=[])
 
 
 def test_two_effects_are_both_named(tmp_path):
-    summary, *_ = _diagnose(tmp_path, ["fast_relaxation", "friction"], SEED + 11)
-    assert sorted(e["name"] for e in summary["effects"]) == ["fast_relaxation", "friction"]
+    log, *_ = _generated_log(tmp_path, ["fast_relaxation", "friction"], SEED + 11)
+    s = _diagnose_log(log).summary
+    assert sorted(e["name"] for e in s["effects"]) == ["fast_relaxation", "friction"]
 
 
 def test_backlash_is_unexplained_not_a_wrong_name(tmp_path):
-    summary, *_ = _diagnose(tmp_path, ["backlash"], SEED + 13)
-    assert [e["name"] for e in summary["effects"]] == ["unexplained"]
+    log, *_ = _generated_log(tmp_path, ["backlash"], SEED + 13)
+    s = _diagnose_log(log).summary
+    assert [e["name"] for e in s["effects"]] == ["unexplained"]
 
 
-def test_columns_match_the_core_family(tmp_path):
+def test_friction_recorded_through_dds_is_named(processes, tmp_path):
+    """bushing_node runs the shipped friction example, rig_emulator plays the generator's
+    program with load-cell noise; diagnose sees only the recorded MCAP."""
+    pytest.importorskip("rclpy")
+    truth_file = tmp_path / "friction_truth.yaml"
+    # keyed '/**' so that the namespaced node takes it (a 'bushing_node:' key would not reach it)
+    text = (ROOT / "config" / "examples" / "friction.yaml").read_text()
+    truth_file.write_text(text.replace("\nbushing_node:\n", '\n"/**":\n', 1))
+    program = tmp_path / "diagnosis_program.yaml"
+    program.write_text(generator.program_yaml(generator.reduced_program(), RATE_HZ))
+    log = tmp_path / "dds.mcap"
+    seed = SEED % 100000
+    print(f"DDS friction (force 10 N, slip 0.2 mm): rig --seed {seed}")
+    processes.start([sys.executable, "-m", "bushing_ros.nodes.bushing_node", "--ros-args",
+                     "-r", "__ns:=/diag_dds", "--params-file", str(truth_file)])
+    rig = processes.start([sys.executable, "-m", "bushing_ros.nodes.rig_emulator",
+                           "--program", str(program), "-o", str(log),
+                           "--rig", str(ROOT / "config" / "rig" / "loadcell_noise.yaml"),
+                           "--seed", str(seed), "--timeout", "30",
+                           "--ros-args", "-r", "__ns:=/diag_dds"])
+    _, err = rig.communicate(timeout=300)
+    assert rig.returncode == 0, err
+    camp = read_logs([log])
+    t_ns, d, _w = generator.render(generator.reduced_program(), RATE_HZ)
+    assert np.array_equal(camp.t_ns, t_ns)                   # the generator's history, played
+    assert np.allclose(camp.d, d, rtol=0.0, atol=1e-15)
+    diag = diagnose.run(camp)
+    s = diag.summary
+    print("named:", [e["name"] for e in s["effects"]], s["effects"][0]["parameters"])
+    _check_named(s, "friction", {"force_N": 10.0, "slip_m": 0.2e-3})
+    # the paper's own method applies to this matrix (3 rise times at 3 amplitudes), and it is
+    # scored only on held-out tests it did not use
+    pm = s["paper_method"]
+    assert pm["applicable"] and not set(pm["tests_used"]) & set(pm["heldout_tests"])
+    assert np.isfinite(pm["heldout_error_pct"]) and pm["heldout_error_pct"] > 0
+    assert "paper method applied" in s["method"]
+    # the evidence quotes the measured loop width at the slowest rate; measured minus the
+    # Table-2 model's own (viscous) width is the Dahl loop, 2 x 10 N once the slip is taken up
+    ev = s["effects"][0]["evidence"]
+    assert "0.3 mm/s" in ev and "N wide" in ev
+    rec = diag.record
+    table2 = BushingState(load_model(ROOT / "config" / "table2_axial.yaml")).simulate_dt(
+        np.full(len(rec.d), rec.dt), rec.d)
+    tid, _rate, width, (width_table2,) = loop_widths(rec, (table2,))[0]
+    assert tid == "tri_d6_slow" and f"{width:.1f} N wide" in ev
+    assert width - width_table2 == pytest.approx(2 * 10.0, abs=2.0)
+    from bushing_ros.report.diagnosis_report import write_report
+    rep = tmp_path / "report"
+    write_report(diag, rep)
+    _check_report(rep, named=["friction"])
+
+
+def _check_report(rep, named):
+    text = (rep / "report.md").read_text()
+    pngs = sorted(rep.glob("*.png"))
+    want = {"residual_vs_time.png", "residual_vs_displacement_and_rate.png",
+            "hysteresis_loops.png", "error_table3_paper_model.png",
+            "error_table3_extended_model.png", "separability.png",
+            "heldout_error_per_test.png"} | {f"cause_{n}.png" for n in named}
+    assert want <= {p.name for p in pngs}
+    import matplotlib.image as mpimg
+    for p in pngs:
+        assert p.name in text, p.name                       # every figure is named
+        raw = p.read_bytes()
+        assert raw[:8] == PNG_SIGNATURE and len(raw) > 5000, p.name
+        img = mpimg.imread(p)
+        assert img.shape[0] >= 200 and img.shape[1] >= 300, p.name
+        # non-trivial: many distinct colours, not a blank canvas
+        assert len(np.unique(img.reshape(-1, img.shape[-1]), axis=0)) > 20, p.name
+    for line in text.splitlines():                          # and every named figure exists
+        if "](" in line and ".png)" in line:
+            assert (rep / line.split("](")[1].split(")")[0]).is_file(), line
+
+
+def test_generator_program_plays_the_same_history(tmp_path):
+    """The rig program the generator writes renders to the generator's own samples."""
+    tests = generator.reduced_program()
+    for rate in (RATE_HZ, 20.0):
+        path = tmp_path / f"p{rate:g}.yaml"
+        path.write_text(generator.program_yaml(tests, rate))
+        tl = render(load_program(path))
+        t_ns, d, _w = generator.render(tests, rate)
+        assert np.array_equal(tl.t_ns, t_ns)
+        assert np.allclose(tl.d_command, d, rtol=0.0, atol=1e-15)
+        assert [w.id for w in tl.windows] == [s.id for s in tests]
+
+
+def test_paper_method_needs_several_rise_times():
+    """One rise time per level (another lab's relaxation tests): only the direct method."""
+    tests = [generator.ramp_hold(f"r{a:g}", a * 1e-3, 1.0, 60.0) for a in (4.0, 6.0, 8.0)]
+    tests.append(generator.triangle("tri", 6e-3, 1.5e-3))
+    camp, _truth = generator.generate([], seed=SEED, rate_hz=RATE_HZ, tests=tests)
+    rec = dataset.to_record(camp)
+    out = diagnose.paper_method_check(camp, rec, np.zeros(len(rec.t)), ["r6", "tri"])
+    assert out["applicable"] is False and "3" in out["why"]
+
+
+def test_columns_match_the_core_family():
     """The diagnosis's vectorised columns reproduce the core BushingState for every member."""
     for eff in ("amplitude_dependent_relaxation", "friction", "mullins", "sensor_drift",
                 "fast_relaxation"):
@@ -115,3 +238,4 @@ def test_bad_input_exits_2(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "bushing_ros", "diagnose", str(bad)],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
