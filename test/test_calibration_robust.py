@@ -206,3 +206,35 @@ def test_eq16_on_noisy_one_mode_data_does_not_cancel():
     assert r.tau[0] >= pm.PRONY_MIN_TAU_RATIO * r.tau[1] * (1 - 1e-9)
     assert 0.9 * sigma < pf.rms_residual < 1.1 * sigma
     assert np.max(np.abs(r(t) - truth(t))) < 5 * sigma
+
+
+def test_noise_part_of_eq17_is_the_scatter_of_the_data():
+    t = np.arange(601) * 0.1
+    smooth = 2.0 + 0.5 * np.exp(-t / 3.0)
+    sigma = 0.02
+    noisy = smooth + np.random.default_rng(5).normal(0, sigma, t.size)
+    expect = sigma * np.sqrt(t.size) / np.linalg.norm(smooth) * 100.0
+    # a smooth G: only its curvature on the grid step, far below any noise that matters
+    assert pm.noise_fit_error(smooth) < 0.01 * expect
+    assert pm.noise_fit_error(noisy) == pytest.approx(expect, rel=0.1)
+    # and Eq. 17 of the truth against the noisy data is that same figure
+    assert pm.relative_fit_error(smooth, noisy) == pytest.approx(expect, rel=0.1)
+
+
+def test_noisy_load_cell_on_a_paper_bushing_is_not_called_a_misfit(capsys, tmp_path):
+    """0.5 N noise on the Table 2 bushing: E1 is large (G1 is a small part of the force and
+    Eq. 11 extrapolates), but the G data's own scatter explains it; Table 3 is at the noise."""
+    from bushing_ros.cli import main
+
+    log = tmp_path / "noisy.mcap"
+    assert main(["simulate", "--program", str(ROOT / "config" / "programs" / "paper_table1.yaml"),
+                 "--rig", str(ROOT / "config" / "rig" / "loadcell_noise.yaml"), "--rate", "20",
+                 "-o", str(log)]) == 0
+    rc, out, err = _main(capsys, "calibrate", log, "-o", tmp_path / "p.yaml", "--json")
+    assert rc == 0, err
+    s = json.loads(out.strip().splitlines()[-1])
+    assert s["E1_pct"] <= 2.0 * s["E_noise_pct"]["d"]
+    assert not any("does not fit" in w for w in s["warnings"]) and "WARNING" not in err
+    assert max(v for row in s["table3_pct"].values() for v in row.values()) < 1.0
+    model = load_model(tmp_path / "p.yaml")
+    assert all(g >= 0 for term in model.terms for g in term.relaxation.g)

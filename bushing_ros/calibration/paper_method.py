@@ -166,7 +166,8 @@ class PronyFit:
     sigma_tau: tuple
     converged: bool
     rms_residual: float
-    warnings: list = field(default_factory=list)   # cancelling terms, tau's at a bound
+    warnings: list = field(default_factory=list)   # cancelling terms: the fit is not physical
+    notes: list = field(default_factory=list)      # tau's at a bound, surplus modes
 
 
 def _prony_columns(t, tau):
@@ -250,30 +251,44 @@ def fit_prony_series(t_s, G, n_terms=3, tau_bounds_s=None, starts=None,
         sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
     except np.linalg.LinAlgError:
         sd = np.full(J.shape[1], np.inf)
-    warnings = []
+    warnings, notes = [], []
     if np.sum(np.abs(c)) > PRONY_CANCEL_FACTOR * np.max(np.abs(y)):
         warnings.append(f"terms cancel: sum |C| = {np.sum(np.abs(c)) * scale:.4g} against "
                         f"max |G| = {scale:.4g}")
     eps = 1e-6
     if tau[-1] <= lo * (1 + eps) or tau[0] >= hi * (1 - eps):
-        warnings.append(f"a relaxation time is at its bound ({lo:.3g} .. {hi:.3g} s)")
+        notes.append(f"a relaxation time is at its bound ({lo:.3g} .. {hi:.3g} s)")
     if n_exp > 1 and np.min(tau[:-1] / tau[1:]) <= min_tau_ratio * (1 + eps):
-        warnings.append(f"two relaxation times are at the minimum ratio {min_tau_ratio:g}: "
-                        "fewer modes would do")
+        notes.append(f"two relaxation times are at the minimum ratio {min_tau_ratio:g}: "
+                     "fewer modes would do")
     if np.any(c[1:] == 0.0):
-        warnings.append(f"{int(np.sum(c[1:] == 0.0))} mode(s) with C = 0 (NNLS): fewer modes "
-                        "would do")
+        notes.append(f"{int(np.sum(c[1:] == 0.0))} mode(s) with C = 0 (NNLS): fewer modes "
+                     "would do")
     series = PronySeries(float(c[0] * scale), tuple(float(x * scale) for x in c[1:]),
                          tuple(float(x) for x in tau))
     return PronyFit(series, float(sd[0] * scale), tuple(float(x * scale) for x in sd[1:n_terms]),
                     tuple(float(tau[k] * sd[n_terms + k]) for k in range(n_exp)),
-                    bool(best.success), float(np.sqrt(np.mean(r**2)) * scale), warnings)
+                    bool(best.success), float(np.sqrt(np.mean(r**2)) * scale), warnings,
+                    notes)
 
 
 def relative_fit_error(G_fit, G_data) -> float:
     """Eq. 17: E_i = ||G~_i(t_a) - G_i(t_a)||_2 / ||G_i(t_a)||_2 x 100 (%)."""
     G_fit, G_data = np.asarray(G_fit, dtype=float), np.asarray(G_data, dtype=float)
     return float(np.linalg.norm(G_fit - G_data) / np.linalg.norm(G_data) * 100.0)
+
+
+def noise_fit_error(G_data) -> float:
+    """The part of Eq. 17 that scatter alone explains: point-to-point noise of the G data
+    (white noise has var(second difference) = 6 sigma^2), as a relative L2 error (%).
+
+    A smooth G gives ~0; a Prony fit cannot do better than this on noisy G data, so an E near
+    it says the data are noisy, not that the model does not fit."""
+    g = np.asarray(G_data, dtype=float)
+    if g.size < 4 or not np.linalg.norm(g) > 0:
+        return 0.0
+    sigma = np.sqrt(np.mean(np.diff(g, 2) ** 2) / 6.0)
+    return float(sigma * np.sqrt(g.size) / np.linalg.norm(g) * 100.0)
 
 
 @dataclass
@@ -420,6 +435,7 @@ class PaperCalibration:
     tests_used: list
     skipped: list = field(default_factory=list)       # (test id, why)
     timing_notes: list = field(default_factory=list)  # measured vs nominal rise times
+    E_noise_pct: dict = field(default_factory=dict)   # basis -> the scatter part of Eq. 17
 
 
 def calibrate_paper(campaigns, basis=PAPER_BASIS, n_terms=3, that_grid_s=PAPER_THAT_GRID_S,
@@ -453,16 +469,17 @@ def calibrate_paper(campaigns, basis=PAPER_BASIS, n_terms=3, that_grid_s=PAPER_T
     amps = np.array([g.amplitude_m for g in groups])
     R = np.array([g.fit.R for g in groups])
     G = fit_basis_coefficients(amps, R, basis)
-    prony, E, terms = {}, {}, []
+    prony, E, E_noise, terms = {}, {}, {}, []
     for i, name in enumerate(basis):
         pf = fit_prony_series(that, G[i], n_terms)
         if not pf.converged:
             raise BadInput(f"Eq. 16: the Prony fit of G for basis '{name}' did not converge")
         prony[name] = pf
         E[name] = relative_fit_error(pf.series(that), G[i])
+        E_noise[name] = noise_fit_error(G[i])
         terms.append(ViscoelasticTerm(name, pf.series))
     model = BushingModel(tuple(terms), calibrated_range_m=float(np.max(np.abs(amps))))
     used = [x for g in groups for x in g.tests]
     t3 = table3_errors(model, campaigns, used, window_s)
     return PaperCalibration(model, basis, that, groups, amps, R, G, prony, E, t3,
-                            [x.test.id for x in used], skipped, notes)
+                            [x.test.id for x in used], skipped, notes, E_noise)

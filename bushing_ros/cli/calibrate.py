@@ -117,7 +117,10 @@ def run(args) -> dict:
             table3_pct=table3_json(res.table3_pct), modes={b: n_terms - 1 for b in basis},
             uncertainty={b: {"g_inf": p.sigma_g_inf, "g": list(p.sigma_g),
                              "tau": list(p.sigma_tau)} for b, p in res.prony.items()},
-            skipped=[f"{i}: {why}" for i, why in res.skipped], rise_time_notes=res.timing_notes)
+            skipped=[f"{i}: {why}" for i, why in res.skipped], rise_time_notes=res.timing_notes,
+            E_noise_pct=dict(res.E_noise_pct),
+            prony_notes=[f"Eq. 16, basis {b}: {n}" for b, p in res.prony.items()
+                         for n in p.notes])
         errors_line = ("E (Eq. 17): " + ", ".join(f"{b} {e:.3g} %" for b, e in res.E_pct.items())
                        + f"; Table 3 max {max(res.table3_pct.values()):.3g} %")
     else:
@@ -178,8 +181,11 @@ def fit_warnings(method, res, summary, limit_pct=SANITY_LIMIT_PCT):
     cells = [v for row in summary.get("table3_pct", {}).values() for v in row.values()]
     if cells:
         own["Table 3 (Eq. 20)"] = max(cells)
+    noise = summary.get("E_noise_pct") or {}
     for name, e in (summary.get("E_pct") or {}).items():
-        own[f"E (Eq. 17) of {name}"] = e
+        # An E that the G data's own scatter explains says "noisy data", not "wrong model".
+        if not e <= 2.0 * noise.get(name, 0.0):
+            own[f"E (Eq. 17) of {name}"] = e
     if method != "paper" and summary.get("fit_error_pct_max") is not None:
         own["in-fit Eq. 20"] = summary["fit_error_pct_max"]
     bad = {k: v for k, v in own.items() if not v <= limit_pct}
