@@ -15,6 +15,17 @@ from .figures import new_figure, plt, save, thin
 MAX_PANELS = 12
 
 
+def _panels(n, height):
+    """A grid of n small panels, three a row; the spare cells hidden. Returns fig, flat axes."""
+    cols = min(3, n)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, height * rows), dpi=100,
+                             squeeze=False)
+    for ax in axes.flat[n:]:
+        ax.set_visible(False)
+    return fig, list(axes.flat)
+
+
 def _overview(out, campaign, fm):
     t = (campaign.t_ns - campaign.t_ns[0]) * 1e-9
     fig, (ax_d, ax_f) = plt.subplots(2, 1, figsize=(11, 6), dpi=100, sharex=True)
@@ -35,13 +46,8 @@ def _overview(out, campaign, fm):
 
 def _kind_figure(out, campaign, fm, kind, tests):
     shown = tests[:MAX_PANELS]
-    cols = min(3, len(shown))
-    rows = int(np.ceil(len(shown) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.8 * rows), dpi=100,
-                             squeeze=False)
-    for ax in axes.flat[len(shown):]:
-        ax.set_visible(False)
-    for ax, test in zip(axes.flat, shown):
+    fig, axes = _panels(len(shown), height=2.8)
+    for ax, test in zip(axes, shown):
         sl = campaign.slice_of(test)
         t = (campaign.t_ns[sl] - campaign.t_ns[sl][0]) * 1e-9
         tt, ff, mm = thin(t, campaign.f[sl], fm[sl])
@@ -52,7 +58,7 @@ def _kind_figure(out, campaign, fm, kind, tests):
         ax.set_ylabel("force (N)", fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(True, alpha=0.3)
-    axes.flat[0].legend(fontsize=7)
+    axes[0].legend(fontsize=7)
     more = f" (first {MAX_PANELS} of {len(tests)})" if len(tests) > MAX_PANELS else ""
     fig.suptitle(f"{kind} tests: force vs time, measured and model{more}")
     return save(fig, out / f"force_{kind}.png")
@@ -62,13 +68,8 @@ def _loops(out, campaign, fm, tests):
     shown = tests[:MAX_PANELS]
     if not shown:
         return None
-    cols = min(3, len(shown))
-    rows = int(np.ceil(len(shown) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), dpi=100,
-                             squeeze=False)
-    for ax in axes.flat[len(shown):]:
-        ax.set_visible(False)
-    for ax, test in zip(axes.flat, shown):
+    fig, axes = _panels(len(shown), height=3.2)
+    for ax, test in zip(axes, shown):
         sl = campaign.slice_of(test)
         dd, ff, mm = thin(campaign.d[sl] * 1e3, campaign.f[sl], fm[sl])
         ax.plot(dd, ff, color="k", lw=0.7, label="measured")
@@ -78,7 +79,7 @@ def _loops(out, campaign, fm, tests):
         ax.set_ylabel("force (N)", fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(True, alpha=0.3)
-    axes.flat[0].legend(fontsize=7)
+    axes[0].legend(fontsize=7)
     fig.suptitle("Force-displacement loops of the cyclic tests, measured and model")
     return save(fig, out / "hysteresis_loops.png")
 
