@@ -35,6 +35,16 @@ def main():
         return out
 
     selection._best_fit = timed
+    orig_paper = diagnose.paper_method_check
+    paper_time = []
+
+    def timed_paper(*a, **kw):
+        t = time.perf_counter()
+        out = orig_paper(*a, **kw)
+        paper_time.append(time.perf_counter() - t)
+        return out
+
+    diagnose.paper_method_check = timed_paper
     t0 = time.perf_counter()
     diag = diagnose.run(camp)
     wall = time.perf_counter() - t0
@@ -50,7 +60,10 @@ def main():
     if per:
         print(f"{'per candidate (mean of ' + str(len(per)) + ')':<40}"
               f"{sum(per) / len(per):>10.2f}{sum(per) / len(per) / wall:>8.2f}")
+    pm = sum(paper_time)
+    print(f"{'paper method beside it (Eq. 7-17)':<40}{pm:>10.2f}{pm / wall:>8.2f}")
     print(f"{'diagnose total':<40}{wall:>10.2f}{1.0:>8.2f}")
+    print(f"candidates fitted: {len(per)}; paper method: {diag.summary['method'][:60]}...")
 
 
 if __name__ == "__main__":
