@@ -239,10 +239,37 @@ def _calibrate_and_validate(log, out) -> dict:
                   "--report", str(out / "calibration_report")])
     if rc != 0:
         return {"calibrated_params": None}
+    _print_table2(params)
     _say("4/4", "bushing validate (Eq. 20 per test)")
     bushing(["validate", "--params", str(params), str(log)])
     return {"calibrated_params": str(params),
             "calibration_report": str(out / "calibration_report" / "report.md")}
+
+
+TABLE2 = {"d": (1.6222, 0.0586, 0.1860, 33.9885, 2.8163),
+          "d3": (2.0179, 0.1994, 0.2814, 38.3531, 1.4039)}
+
+
+def _print_table2(params):
+    """The calibrated parameters in the paper's Table 2 layout, beside Table 2 itself."""
+    from ..model.params import read_ros_params_yaml
+
+    flat = read_ros_params_yaml(params)
+    print("      Table 2 layout (mm, N, s): calibrated / the paper's", flush=True)
+    print("      i     C_i1             C_i2             C_i3             tau_i2"
+          "           tau_i3")
+    for i, basis in (("1", "d"), ("3", "d3")):
+        g = flat.get(f"model.{basis}.g") or []
+        tau = flat.get(f"model.{basis}.tau") or []
+        if len(g) != 2 or len(tau) != 2:
+            print(f"      {i}     (not a 3-term series: {len(g) + 1} terms)")
+            continue
+        ours = (flat[f"model.{basis}.g_inf"], g[0], g[1], tau[0], tau[1])
+        cells = "".join(f"{a:>7.4g} /{b:<8.4g}" for a, b in zip(ours, TABLE2[basis]))
+        print(f"      {i}  {cells}", flush=True)
+    print("      (a mode whose force is near the load-cell noise - C_12 d is 0.23 N at 4 mm - is "
+          "poorly determined by the data; the Eq. 20 errors below show the forces still fit)",
+          flush=True)
 
 
 def _diagnose(log, out) -> dict:
