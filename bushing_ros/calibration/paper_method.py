@@ -46,10 +46,11 @@ def _dphi(x):
     return np.where(small, -0.5 + x / 3.0, (xs * np.exp(-xs) + np.expm1(-xs)) / (xs * xs))
 
 
-def _projected_rss(u, y):
+def _projected_rss(u, y, sign=1.0):
     """Per column: residual sum of squares of y ~ C1 + C2 u and the coefficients (closed form).
 
     u, y: (n_T, n_cols). The 2-parameter linear fit is done with centred sums, vectorised.
+    sign * C2 >= 0 (sign: that of the amplitude).
     """
     um, ym = u.mean(axis=0), y.mean(axis=0)
     du, dy = u - um, y - ym
@@ -57,9 +58,9 @@ def _projected_rss(u, y):
     suy = np.einsum("ij,ij->j", du, dy)
     syy = np.einsum("ij,ij->j", dy, dy)
     c2 = np.where(suu > 0, suy / np.where(suu > 0, suu, 1.0), 0.0)
-    # C2 >= 0: a faster ramp never reads lower at the same t-hat when the relaxation function
-    # decreases (the paper's premise). Noise that says otherwise is fitted by a constant.
-    c2 = np.maximum(c2, 0.0)
+    # sign C2 >= 0: a faster ramp never reads less at the same t-hat when the relaxation
+    # function decreases (the paper's premise). Noise that says otherwise: a constant.
+    c2 = sign * np.maximum(sign * c2, 0.0)
     c1 = ym - c2 * um
     return np.maximum(syy - c2 * suy, 0.0), c1, c2
 
@@ -80,12 +81,13 @@ class ExtrapolationFit:
 
 
 def extrapolate_step_response(rise_times_s, forces, tau_bounds_s=None, grid=160,
-                              iterations=60) -> ExtrapolationFit:
+                              iterations=60, sign=1.0) -> ExtrapolationFit:
     """Eq. 9-11: fit C1 + C2 (1 - e^{-T*/tau})/(T*/tau) to forces over the rise times.
 
     rise_times_s: (n_T,); forces: (n_T,) or (n_T, n_that), the force at T*_j + t-hat.
     Variable projection: for fixed tau the fit is linear in C1, C2 (closed form), so tau is
     found per column by a log-spaced grid then a golden-section refinement, all vectorised.
+    sign: the amplitude's; sign * C2 >= 0 (a decreasing relaxation function).
     """
     T = np.asarray(rise_times_s, dtype=float)
     y = np.asarray(forces, dtype=float)
@@ -100,14 +102,15 @@ def extrapolate_step_response(rise_times_s, forces, tau_bounds_s=None, grid=160,
     # straight-line extrapolation to T* = 0.
     lo, hi = tau_bounds_s or (T.min() / EQ10_TAU_BELOW_SHORTEST_RISE, T.max() * 100.0)
     log_grid = np.linspace(np.log(lo), np.log(hi), grid)
+    sign = 1.0 if sign >= 0 else -1.0
     rss_grid = np.stack([_projected_rss(np.broadcast_to(_phi(T / np.exp(g))[:, None], y.shape),
-                                        y)[0] for g in log_grid])
+                                        y, sign)[0] for g in log_grid])
     best = np.argmin(rss_grid, axis=0)
     a = log_grid[np.maximum(best - 1, 0)]
     b = log_grid[np.minimum(best + 1, grid - 1)]
 
     def rss_at(logtau):
-        return _projected_rss(_phi(T[:, None] / np.exp(logtau)[None, :]), y)
+        return _projected_rss(_phi(T[:, None] / np.exp(logtau)[None, :]), y, sign)
 
     for _ in range(iterations):    # golden section on the bracket around the grid minimum
         x1, x2 = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
@@ -342,10 +345,15 @@ def group_by_amplitude(tests, rel_tol=0.02):
     return groups
 
 
-def _rise_key(rt):
-    """A test's T* as the program named it (measured, to 1 %, when the log does not say)."""
-    t = rt.nominal_rise_time_s or rt.rise_time_s
-    return float(f"{t:.2g}") if rt.nominal_rise_time_s is None else round(t, 9)
+def _rise_key(rt, seen, rel_tol=0.02):
+    """A test's T* as the program named it; measured, matched to an earlier key within
+    rel_tol, when the log does not say (logs recorded without the test records)."""
+    if rt.nominal_rise_time_s:
+        return round(rt.nominal_rise_time_s, 9)
+    for key in seen:
+        if abs(rt.rise_time_s - key) <= rel_tol * key:
+            return key
+    return rt.rise_time_s
 
 
 def select_matrix(rh_tests, min_rise_times=3):
@@ -367,7 +375,7 @@ def select_matrix(rh_tests, min_rise_times=3):
         for g in group_by_amplitude([rt for rt in rh_tests if sign * rt.amplitude_m > 0]):
             first = {}
             for rt in sorted(g.tests, key=lambda x: order[id(x)]):
-                key = _rise_key(rt)
+                key = _rise_key(rt, first)
                 if key in first:
                     why[id(rt)] = (f"repeat of {first[key].test.id} (same d and T* "
                                    f"{key:.4g} s, later in the campaign): the paper's matrix "
@@ -459,7 +467,8 @@ def calibrate_paper(campaigns, basis=PAPER_BASIS, n_terms=3, that_grid_s=PAPER_T
     groups, skipped = select_matrix(rh)
     for g in groups:
         g.forces = step_response_data(g, that)
-        g.fit = extrapolate_step_response([x.rise_time_s for x in g.tests], g.forces)
+        g.fit = extrapolate_step_response([x.rise_time_s for x in g.tests], g.forces,
+                                          sign=np.sign(g.amplitude_m))
     if not groups:
         raise BadInput("--method paper: no amplitude has ramp-holds at 3 or more rise times "
                        "(Eq. 10 fits 3 constants)")
