@@ -268,3 +268,23 @@ def test_matrix_of_one_sign_and_repeats_found_without_nominal_rise_times():
         np.testing.assert_allclose(a.tau, b.tau, rtol=1e-6)
     for (d_m, t_s), err in res.table3_pct.items():
         assert err == pytest.approx(pos.table3_pct[(-d_m, t_s)], rel=1e-6, abs=1e-9)
+
+
+def test_eq16_flags_terms_that_cancel():
+    """A G that falls in a straight line over the window (a mode far slower than the data) can
+    only be fitted by a slow mode and a negative C_1 that cancel: flagged, and the flag reaches
+    the calibrate warnings."""
+    from bushing_ros.cli.calibrate import fit_warnings
+
+    t = np.arange(601) * 0.1
+    pf = pm.fit_prony_series(t, 1.0 - 0.5 * t / 60.0, n_terms=3)
+    assert len(pf.warnings) == 1 and pf.warnings[0].startswith("terms cancel")
+    assert pf.series.g_inf < 0 and max(pf.series.tau) == pytest.approx(600.0)
+
+    class Res:
+        prony = {"d": pf}
+
+    assert fit_warnings("paper", Res, {}) == [f"Eq. 16, basis d: {pf.warnings[0]}"]
+    # a clean Table 2 curve: nothing to flag
+    ok = pm.fit_prony_series(t, PronySeries(1.6222, (0.0586, 0.1860), (33.9885, 2.8163))(t))
+    assert ok.warnings == [] and ok.notes == []
