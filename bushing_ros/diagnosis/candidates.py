@@ -7,6 +7,8 @@ The shape ranges come from the data (shortest rise time, longest hold), not from
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from . import columns
 from .fit import Structure
 
@@ -209,8 +211,12 @@ def baseline_starts(scales: DataScales) -> list:
     """Generic starting time constants: one short, one long for each basis (no Table-2 hint)."""
     short = max(2.0 * scales.shortest_rise_s, 1.0)
     long_ = max(0.3 * scales.longest_hold_s, 5.0 * short)
+    # the geometric middle as well: from the first two alone the fit can end with two nearly
+    # equal d modes of cancelling amplitudes, ~7x the SSE of the proper optimum (seen at 20 Hz)
+    mid = float(np.sqrt(short * long_))
     return [{"tau[0]": short, "tau[1]": long_, "tau[2]": short, "tau[3]": long_},
-            {"tau[0]": 2 * short, "tau[1]": long_, "tau[2]": short, "tau[3]": long_}]
+            {"tau[0]": 2 * short, "tau[1]": long_, "tau[2]": short, "tau[3]": long_},
+            {"tau[0]": mid, "tau[1]": long_, "tau[2]": short, "tau[3]": mid}]
 
 
 def baseline_bounds(scales: DataScales) -> dict:
