@@ -32,8 +32,9 @@ DEMO_RATE_HZ = 20.0
 
 def add_arguments(p):
     p.add_argument("--program", default=None,
-                   help="campaign program (default: config/programs/paper_table1.yaml; with "
-                        "--hidden-effect: campaign.yaml, Table 1 + validation)")
+                   help="campaign program file, or the name of one in config/programs "
+                        "(default: paper_table1.yaml; with --hidden-effect: campaign.yaml, "
+                        "Table 1 + validation)")
     p.add_argument("--rate", type=float, default=None, metavar="HZ",
                    help=f"sample rate (default {DEMO_RATE_HZ:g} Hz, to finish in minutes; "
                         "the programs' own rate is 100 Hz)")
@@ -82,8 +83,14 @@ def _say(step, text):
     print(f"[{step}] {text}", flush=True)
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM as Ctrl-C: the finally blocks stop the node and the rig
+
+
 def run(args) -> dict:
     from ..paths import config_path, default_params
+
+    signal.signal(signal.SIGTERM, _interrupt)
 
     hidden = args.hidden_effect
     if args.params:
@@ -96,8 +103,9 @@ def run(args) -> dict:
                            f"(known: {', '.join(known)})")
     else:
         params = default_params()
-    program = Path(args.program) if args.program else config_path(
-        "programs", HIDDEN_DEFAULT_PROGRAM if hidden else "paper_table1.yaml")
+    program = Path(args.program or (HIDDEN_DEFAULT_PROGRAM if hidden else "paper_table1.yaml"))
+    if not program.is_file() and config_path("programs", program.name).is_file():
+        program = config_path("programs", program.name)  # a shipped program by its bare name
     offline = args.offline or (hidden is not None and not args.dds)
     # offline runs at the programs' own rate; DDS at DEMO_RATE_HZ unless told otherwise
     rate = args.rate if args.rate else (None if offline else DEMO_RATE_HZ)
@@ -273,15 +281,22 @@ def _print_table2(params):
 
 
 def _diagnose(log, out) -> dict:
-    from . import SUBCOMMANDS, _modules
-    from . import main as bushing
+    from . import _modules, build_parser
 
-    if "diagnose" not in _modules() or "diagnose" not in SUBCOMMANDS:
+    if "diagnose" not in _modules():
         print("      (bushing diagnose is not available in this build)")
         return {}
     _say("4/4", "bushing diagnose: what does the paper's model get wrong here?")
     extended = out / "params_extended.yaml"
-    rc = bushing(["diagnose", str(log), "-o", str(extended), "--report",
-                  str(out / "diagnosis_report")])
-    return {"diagnosis_exit": rc, "extended_params": str(extended),
-            "diagnosis_report": str(out / "diagnosis_report")}
+    args = build_parser().parse_args(["diagnose", str(log), "-o", str(extended), "--report",
+                                      str(out / "diagnosis_report"), "--quiet"])
+    try:
+        res = args._run(args) or {}
+    except BadInput as exc:
+        print(f"bushing diagnose: error: {exc}", flush=True)
+        return {"diagnosis": None}
+    names = [e.get("name") for e in res.get("effects", [])]
+    return {"diagnosis": names, "extended_params": str(extended),
+            "diagnosis_report": str(out / "diagnosis_report"),
+            "baseline_error_pct": res.get("baseline_error_pct"),
+            "extended_error_pct": res.get("extended_error_pct")}
