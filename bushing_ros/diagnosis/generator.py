@@ -151,7 +151,9 @@ def draw_truth(effects, rng, noise_n=0.5) -> Truth:
             rho = u(0.10, 0.25)
             out[name] = {"tau_s": u(0.15, 0.35), "g_d": rho * g1, "g_d3": rho * g3}
         elif name == "slow_relaxation":
-            rho = u(0.05, 0.10)
+            # below ~8 % the baseline's own longest mode takes up most of it (its held-out
+            # error is then under 2x the noise floor, too close for a 50 % gain to show)
+            rho = u(0.08, 0.15)
             out[name] = {"tau_s": u(250.0, 600.0), "g_d": rho * g1, "g_d3": rho * g3}
         elif name == "elastic_nonlinearity":
             # a d^5 stiffening worth 4..10 % of the force at 8 mm
