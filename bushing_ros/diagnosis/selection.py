@@ -12,6 +12,7 @@ Criterion for keeping a candidate (all three):
   2. it removes at least MIN_EXCESS_SHARE of the held-out excess SSE (SSE - n sigma^2) that is
      left: a real cause explains a large share of what is wrong, a stand-in only a little;
   3. it is the best such candidate of its round (greedy: add, refit, repeat).
+The noise std is floored at SIGMA_FLOOR_REL x the RMS force (noise-free simulated logs).
 After the last round: `none` if nothing was added and the held-out residual is at the noise
 level; `unexplained` if the residual left is still structured (RMS over AT_NOISE x sigma and
 lag-1 autocorrelation over STRUCTURED_RHO).
@@ -28,6 +29,9 @@ Z_MIN = 5.0
 MIN_EXCESS_SHARE = 0.25
 AT_NOISE = 1.15            # held-out RMS / sigma below this: at the noise level
 STRUCTURED_RHO = 0.3
+# Noise floor relative to the RMS force: noise-free (simulated) logs have sigma ~ 1e-11 N, and
+# then any round-off-level misfit would read as "structured"; no load cell resolves better.
+SIGMA_FLOOR_REL = 1e-4
 MAX_ROUNDS = 3
 
 
@@ -107,7 +111,9 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
     structure = cands.baseline_structure()
     bounds = cands.baseline_bounds(scales)
     base = _best_fit(structure, rec, fit_mask, cands.baseline_starts(scales), bounds, {})
-    sigma = noise_sigma((base.prediction - rec.f)[fit_mask | ho_mask])
+    used = fit_mask | ho_mask
+    sigma = max(noise_sigma((base.prediction - rec.f)[used]),
+                SIGMA_FLOOR_REL * float(np.sqrt(np.mean(rec.f[used] ** 2))))
     n_ho = int(ho_mask.sum())
     noise_sse = n_ho * sigma ** 2
 
