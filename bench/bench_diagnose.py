@@ -20,11 +20,11 @@ CASES = (("clean Table 2", ROOT / "config" / "table2_axial.yaml"),
          ("friction example", ROOT / "config" / "examples" / "friction.yaml"))
 
 
-def _timed(times, orig):
-    def wrapper(key, *a, **kw):
+def _timed(times, orig, by_first=True):
+    def wrapper(first, *a, **kw):
         t = time.perf_counter()
-        out = orig(key, *a, **kw)
-        times.setdefault(key, []).append(time.perf_counter() - t)
+        out = orig(first, *a, **kw)
+        times.setdefault(first if by_first else "all", []).append(time.perf_counter() - t)
         return out
     return wrapper
 
@@ -41,7 +41,7 @@ def bench_case(label, params, env):
     fits, paper = {}, {}
     orig_fit, orig_paper = selection._best_fit, diagnose.paper_method_check
     selection._best_fit = _timed(fits, orig_fit)
-    diagnose.paper_method_check = _timed(paper, orig_paper)
+    diagnose.paper_method_check = _timed(paper, orig_paper, by_first=False)
     try:
         t0 = time.perf_counter()
         diag = diagnose.run(camp)
@@ -58,10 +58,10 @@ def bench_case(label, params, env):
     print(f"{'step':<40}{'time (s)':>10}{'share':>8}")
     base = sum(fits.pop(candidates.baseline_structure(), [0.0]))
     print(f"{'baseline (paper structure, 3 starts)':<40}{base:>10.2f}{base / wall:>8.2f}")
-    per = [sum(v) for v in fits.values()]
+    per = [x for v in fits.values() for x in v]   # one per fit (two modes share a key)
     if per:
         mean = sum(per) / len(per)
-        print(f"{'per candidate (mean of ' + str(len(per)) + ')':<40}{mean:>10.2f}"
+        print(f"{'per candidate fit (mean of ' + str(len(per)) + ')':<40}{mean:>10.2f}"
               f"{mean / wall:>8.2f}")
     pm = sum(sum(v) for v in paper.values())
     print(f"{'paper method beside it (Eq. 7-17)':<40}{pm:>10.2f}{pm / wall:>8.2f}")
