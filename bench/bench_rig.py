@@ -58,8 +58,10 @@ def bare_lockstep(ns, window, n):
 
         def on_force(msg):
             s = msg.header.stamp
-            in_flight.discard(s.sec * 1_000_000_000 + s.nanosec)
-            got[0] += 1
+            t_ns = s.sec * 1_000_000_000 + s.nanosec
+            if t_ns in in_flight:      # a late answer to a probe is not counted
+                in_flight.discard(t_ns)
+                got[0] += 1
 
         sub = node.create_subscription(WrenchStamped, f"{ns}/force", on_force, qos)
         end = time.monotonic() + 60
@@ -68,8 +70,29 @@ def bare_lockstep(ns, window, n):
             if time.monotonic() > end:
                 raise RuntimeError("echo not discovered")
         msg = JointState(name=["axial"], position=[0.0])
+        # Our side seeing the echo's force writer does not mean that writer has matched our
+        # reader yet: answers sent before it has are lost. Probe until one answer comes back.
+        probe = 0
+        while not got[0]:
+            if time.monotonic() > end:
+                raise RuntimeError("echo never answered a probe")
+            probe += 1
+            msg.header.stamp.sec, msg.header.stamp.nanosec = 0, probe
+            in_flight.add(probe)
+            pub.publish(msg)
+            for _ in range(4):
+                ex.spin_once(timeout_sec=0.05)
+        for _ in range(10):           # let the other probes' answers drain
+            ex.spin_once(timeout_sec=0.05)
+        in_flight.clear()
+        got[0] = 0
         sent, t0 = 0, time.perf_counter()
+        last_progress, last_got = time.monotonic(), 0
         while got[0] < n:
+            if got[0] != last_got:
+                last_progress, last_got = time.monotonic(), got[0]
+            elif time.monotonic() - last_progress > 30:
+                raise RuntimeError(f"lockstep stalled: {len(in_flight)} answers missing")
             while len(in_flight) < window and sent < n:
                 t_ns = sent * 10_000_000
                 msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 10**9)
