@@ -44,8 +44,10 @@ def paper_method_check(campaign, rec, baseline_pred, ho_ids) -> dict:
             ids.append(t.id)
     try:
         cal = calibrate_paper([campaign], ids=ids)
-    except BadInput as exc:
-        return {"applicable": False, "why": str(exc)}
+    except (BadInput, ValueError, FloatingPointError) as exc:
+        # a side-by-side figure: when the paper's steps fail on these data, say so and go on
+        return {"applicable": False, "why": str(exc).splitlines()[0] if str(exc) else
+                type(exc).__name__}
     pred = BushingState(cal.model).simulate_dt(np.full(len(rec.d), rec.dt), rec.d)
     scored = [t for t in ho_ids if t not in cal.tests_used]
     if not scored:
