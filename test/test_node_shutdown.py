@@ -65,4 +65,8 @@ def test_sigterm_after_peer_process_exited(processes, tmp_path, executor):
     assert "Traceback" not in err
     assert "shutting down (SIGTERM)" in err
     n = len(CampaignRunner(load_program(program)))
-    assert f"answered={n}," in err, err   # every sample of the program was answered
+    line = next(x for x in err.splitlines() if "shutting down" in x)
+    counts = dict(kv.split("=") for kv in line.split(": ", 2)[-1].split(", "))
+    # every sample of the program answered (plus the rig's handshake probes before its reset)
+    assert int(counts["answered"]) == int(counts["received"]) >= n, line
+    assert counts["service_resets"] == "1", line

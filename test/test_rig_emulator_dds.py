@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ros_env
+from conftest import ros_env, wait_for
 
 rclpy = pytest.importorskip("rclpy")
 from mcap.reader import make_reader  # noqa: E402
@@ -89,9 +89,13 @@ def test_clock_published_in_sim_time_and_recorded(processes, tmp_path):
             Clock, "/clock", lambda m: seen.append(m.clock.sec * 1_000_000_000
                                                    + m.clock.nanosec),
             QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))
-        start_node(processes, "/clk")
         out = tmp_path / "clock.mcap"
-        rig = processes.start(rig_cmd(SMOKE, out, "/clk", "--clock"))
+        # The rig first: it waits for the node; the node only once this watcher sees the
+        # rig's /clock writer, so the campaign does not run before the watcher has joined.
+        rig = processes.start(rig_cmd(SMOKE, out, "/clk", "--clock", "--rate", "100"))
+        assert wait_for(lambda: (executor.spin_once(timeout_sec=0.02),
+                                 node.count_publishers("/clock") >= 1)[1], timeout=60)
+        start_node(processes, "/clk")
         while rig.poll() is None:
             executor.spin_once(timeout_sec=0.02)
         for _ in range(50):     # what is still on its way
@@ -103,11 +107,11 @@ def test_clock_published_in_sim_time_and_recorded(processes, tmp_path):
     finally:
         rclpy.shutdown(context=context)
 
-    t_ns = CampaignRunner(load_program(SMOKE)).t_ns
+    t_ns = CampaignRunner(load_program(SMOKE, sample_rate_hz=100.0)).t_ns
     duration_ns = int(t_ns[-1] - t_ns[0])
     # Seen by a subscriber: the samples' own stamps, advancing, over most of the campaign
     # (it may join after the first ones).
-    assert len(seen) >= 20
+    assert len(seen) >= 20, err
     assert np.all(np.diff(seen) > 0)
     assert set(seen) <= set(t_ns.tolist())
     assert seen[-1] - seen[0] > 0.5 * duration_ns

@@ -107,6 +107,7 @@ class _LiveReplay:
             raise BadInput(f"--live: no bushing_node subscribed to '{topic_d}' and publishing "
                            f"'{topic_f}' within {self.timeout:g} s (start one with the params "
                            "under test in this ROS_DOMAIN_ID, or use --namespace)")
+        self._probe()
         srv = self.reset_client.srv_name
         if not self._spin_until(self.reset_client.service_is_ready, self.timeout):
             raise BadInput(f"--live: service '{srv}' not available within {self.timeout:g} s "
@@ -114,6 +115,33 @@ class _LiveReplay:
         future = self.reset_client.call_async(self._trigger.Request())
         if not self._spin_until(future.done, self.timeout) or not future.result().success:
             raise BadInput(f"--live: service '{srv}' did not reset the node")
+
+    def _probe(self):
+        """Probe samples until the node's answers reach us, then the reset wipes them.
+
+        Seeing the node's force writer from our side does not mean it has matched our reader:
+        answers sent before it has are lost, and the first log samples would time out. Our
+        displacement writer has matched the node's reader (we saw that from the writer side),
+        so every probe arrives, in order; once one answer is back, all later ones come too.
+        """
+        self.forces = {}
+        msg, stamp = self._msg, self._msg.header.stamp
+        msg.position[0] = 0.0
+        end = time.monotonic() + self.timeout
+        k = 0
+        while not self.forces:
+            if time.monotonic() > end:
+                raise BadInput(f"--live: bushing_node never answered on "
+                               f"'{self.sub.topic_name}' within {self.timeout:g} s")
+            k += 1
+            stamp.sec, stamp.nanosec = 0, k
+            self.in_flight[k] = k
+            self.pub.publish(msg)
+            for _ in range(4):
+                self.executor.spin_once(timeout_sec=SPIN_SLICE_S)
+        if not self._spin_until(lambda: not self.in_flight, self.timeout):
+            raise BadInput(f"--live: bushing_node answered only some probes on "
+                           f"'{self.sub.topic_name}'")
 
     def run(self, t_ns, d) -> np.ndarray:
         from ..cli.progress import Progress

@@ -150,6 +150,19 @@ def make_rig_node(opts):
             self._msg.position = [0.0]
             self._clock = Clock()
             self.progress = _NoProgress()
+            self.probes = set()           # stamps of handshake probes not yet answered
+            self.probe_answered = False
+            self._probe_k = 0
+
+        def probe(self):
+            """One probe sample (d = 0, stamped k ns) before the reset wipes the history."""
+            self._probe_k += 1
+            k = self._probe_k
+            msg = self._msg
+            msg.header.stamp.sec, msg.header.stamp.nanosec = 0, k
+            msg.position[0] = 0.0
+            self.probes.add(k)
+            self.d_pub.publish(msg)
 
         def send(self, sample):
             msg = self._msg
@@ -168,7 +181,12 @@ def make_rig_node(opts):
 
         def _on_force(self, msg):
             s = msg.header.stamp
-            sample = self.in_flight.pop(s.sec * 1_000_000_000 + s.nanosec, None)
+            t_ns = s.sec * 1_000_000_000 + s.nanosec
+            if t_ns in self.probes:
+                self.probes.discard(t_ns)
+                self.probe_answered = True
+                return
+            sample = self.in_flight.pop(t_ns, None)
             if sample is None:
                 self.unmatched += 1   # not ours (another rig, a stale answer): ignored
                 return
@@ -307,6 +325,21 @@ def _play(node, executor, runner, writer, opts, stop):
                        f"publishing '{node.force_sub.topic_name}' within {opts.timeout:g} s "
                        "(is bushing_node running in this ROS_DOMAIN_ID?)")
     if not opts.no_reset and not stop.name:
+        # Seeing the node's force writer does not mean it has matched our reader: answers it
+        # sends before that are lost (the first samples would time out). Probe until answers
+        # come back; our writer has matched its reader, so every probe arrives, and the reset
+        # below wipes them from the specimen's history. (--no-reset: no probes, the history
+        # is the user's.)
+        end = time.monotonic() + opts.timeout
+        while not node.probe_answered and not stop.name and time.monotonic() < end:
+            node.probe()
+            spin_until(lambda: node.probe_answered, 0.2)
+        if not node.probe_answered and not stop.name:
+            raise NoAnswer(f"no force answer on '{node.force_sub.topic_name}' to probe "
+                           f"samples within {opts.timeout:g} s (bushing_node stalled?)")
+        if not spin_until(lambda: not node.probes, opts.timeout) and not stop.name:
+            raise NoAnswer(f"bushing_node answered only some probes on "
+                           f"'{node.force_sub.topic_name}'")
         if not spin_until(node.reset_client.service_is_ready, opts.timeout):
             raise NoAnswer(f"service '{node.reset_client.srv_name}' not available within "
                            f"{opts.timeout:g} s (use --bushing-node NAME or --no-reset)")
