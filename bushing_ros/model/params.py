@@ -25,6 +25,7 @@ import numpy as np
 import yaml
 
 from ..errors import BadInput
+from ..yaml_files import load_yaml_file
 from .basis import BASES, PARAMETRIC_BASES, make_basis
 from .pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
 
@@ -49,18 +50,7 @@ def _fail(source, name, rule):
 def read_ros_params_yaml(path, node_name=None) -> dict:
     """Flat {dotted.name: value} of one node's `ros__parameters` in a ROS 2 params file."""
     path = Path(path)
-    try:
-        size = path.stat().st_size
-    except OSError as exc:
-        raise ParamsError(f"{path}: cannot read parameter file ({exc.strerror})") from None
-    if size > MAX_FILE_BYTES:
-        raise ParamsError(f"{path}: parameter file is {size} bytes, over {MAX_FILE_BYTES}")
-    try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        line = getattr(getattr(exc, "problem_mark", None), "line", None)
-        where = f" at line {line + 1}" if line is not None else ""
-        raise ParamsError(f"{path}: not valid YAML{where}") from None
+    doc = load_yaml_file(path, MAX_FILE_BYTES, "parameter file", ParamsError)
     if not isinstance(doc, dict) or not doc:
         raise ParamsError(f"{path}: expected a mapping 'node_name: ros__parameters: ...'")
     names = [node_name] if node_name else [DEFAULT_NODE_NAME, "/**"] + list(doc)

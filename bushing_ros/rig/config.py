@@ -9,9 +9,8 @@
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import yaml
-
 from ..errors import BadInput
+from ..yaml_files import load_yaml_file
 from .actuator import SecondOrderActuator
 from .loadcell import LoadCell
 from .units import file_units, quantity
@@ -101,12 +100,5 @@ def rig_config_from_dict(doc: dict, source: str = "<rig>") -> RigConfig:
 
 def load_rig_config(path) -> RigConfig:
     path = Path(path)
-    try:
-        if path.stat().st_size > MAX_RIG_BYTES:
-            raise BadInput(f"{path}: rig file over {MAX_RIG_BYTES} bytes")
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise BadInput(f"{path}: cannot read rig file ({exc.strerror})") from None
-    except (yaml.YAMLError, UnicodeDecodeError):
-        raise BadInput(f"{path}: not valid YAML") from None
+    doc = load_yaml_file(path, MAX_RIG_BYTES, "rig file")
     return rig_config_from_dict(doc, str(path))

@@ -35,9 +35,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from ..errors import BadInput
+from ..yaml_files import load_yaml_file
 from .units import file_units, quantity
 
 MAX_PROGRAM_BYTES = 4 * 1024 * 1024
@@ -184,18 +184,7 @@ def load_program(path, sample_rate_hz: float | None = None) -> Program:
 
 
 def _read_yaml(path: Path):
-    try:
-        size = path.stat().st_size
-    except OSError as exc:
-        raise BadInput(f"{path}: cannot read program file ({exc.strerror})") from None
-    if size > MAX_PROGRAM_BYTES:
-        raise BadInput(f"{path}: program file is {size} bytes, over {MAX_PROGRAM_BYTES}")
-    try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        line = getattr(getattr(exc, "problem_mark", None), "line", None)
-        where = f" at line {line + 1}" if line is not None else ""
-        raise BadInput(f"{path}: not valid YAML{where}") from None
+    doc = load_yaml_file(path, MAX_PROGRAM_BYTES, "program file")
     if not isinstance(doc, dict):
         raise BadInput(f"{path}: expected a mapping with 'tests:' (a campaign program)")
     return doc
