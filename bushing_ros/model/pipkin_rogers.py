@@ -141,12 +141,17 @@ def _coefficients(model: BushingModel, dt):
     return decays, weights
 
 
-def _output(model: BushingModel, d, states):
+def _output_plan(model: BushingModel):
+    """Per term (g_inf, basis, g): looked up once per state, not on every sample."""
+    return [(t.relaxation.g_inf, t.basis, t.relaxation.g) for t in model.terms]
+
+
+def _output(plan, d, states):
     """Force from displacement and hereditary states; one expression for floats and arrays."""
     f_total = 0.0 * d
-    for term, hs in zip(model.terms, states):
-        f_total = f_total + term.relaxation.g_inf * term.basis.value(d)
-        for gk, h in zip(term.relaxation.g, hs):
+    for (g_inf, basis, g), hs in zip(plan, states):
+        f_total = f_total + g_inf * basis.value(d)
+        for gk, h in zip(g, hs):
             f_total = f_total + gk * h
     return f_total
 
@@ -164,6 +169,7 @@ class BushingState:
     def __init__(self, model: BushingModel):
         self.model = model
         self._coeffs = _ModeCoefficients(model)
+        self._plan = _output_plan(model)
         ext = model.extensions
         self._shift = ext.get("amplitude_dependent_relaxation")
         self._mullins = ext.get("mullins")
@@ -214,7 +220,7 @@ class BushingState:
             f1 = term.basis.value(d)
             self.h[ti] = [f1 for _ in term.relaxation.tau]
         self.d = d
-        f = _output(self.model, d, self.h)
+        f = _output(self._plan, d, self.h)
         return self._members(0.0, d, f) if self._post else f
 
     def _advance(self, dt: float, d1: float) -> float:
@@ -229,7 +235,7 @@ class BushingState:
         else:
             self._advance_reduced(self._shift.reduced_step(dt, d0, d1), d0, d1)
         self.d = d1
-        f = _output(self.model, d1, self.h)
+        f = _output(self._plan, d1, self.h)
         return self._members(d0, d1, f) if self._post else f
 
     def _advance_reduced(self, dpsi: float, d0: float, d1: float):
@@ -323,7 +329,7 @@ class BushingState:
             elapsed.append(t_end - self.t_first)
         self.t = t_end
         self.d = float(d[-1])
-        f = _output(self.model, d, states)
+        f = _output(self._plan, d, states)
         return self._members_array(d0, d, f, elapsed) if self._post else f
 
     def _members_array(self, d0, d1, f, elapsed):
