@@ -15,7 +15,9 @@ export PYTHONUNBUFFERED := 1
 # rmw_fastrtps adds a shared-memory transport in LOCALHOST mode whatever FASTDDS_BUILTIN_TRANSPORTS
 # says; a process killed hard can leave its segments in /dev/shm. Fast DDS's own tool removes
 # the ones no live process holds (it runs under python3 from PATH and needs psutil).
-SHM_CLEAN = PATH="$(CURDIR)/$(VENV)/bin:$$PATH" $(VENV)/bin/fastdds shm clean >/dev/null 2>&1 || true
+# tools/clean_dds_shm.py removes the port files and semaphores it leaves (when no DDS process runs).
+SHM_CLEAN = { PATH="$(CURDIR)/$(VENV)/bin:$$PATH" $(VENV)/bin/fastdds shm clean >/dev/null 2>&1; \
+	$(PY) tools/clean_dds_shm.py; } || true
 
 .PHONY: venv test lint demo demo-hidden bench clean
 
@@ -29,7 +31,7 @@ $(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py se
 venv: $(STAMP)
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check bushing_ros test bench
+	$(VENV)/bin/ruff check bushing_ros test bench tools
 
 test: lint
 	@$(SHM_CLEAN)
