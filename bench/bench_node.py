@@ -16,6 +16,7 @@ import sys
 import time
 
 import numpy as np
+from benchlib import stop_processes
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
@@ -179,12 +180,7 @@ def main():
         try:
             rtts, held = run(kind, args.samples, procs)
         finally:
-            for p in procs:
-                try:
-                    os.killpg(p.pid, 15)
-                    p.wait(timeout=10)
-                except (ProcessLookupError, subprocess.TimeoutExpired):
-                    os.killpg(p.pid, 9)
+            stop_processes(procs)
         med = {k: np.median(v) * 1e6 for k, v in rtts.items()}
         for name, v in rtts.items():
             print(f"{kind:<16}{name:<14}{med[name]:>10.0f}{np.percentile(v, 99) * 1e6:>10.0f}"

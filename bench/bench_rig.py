@@ -22,6 +22,8 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.join(ROOT, "bench"))
+from benchlib import stop_processes  # noqa: E402
+
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 100)))
@@ -156,12 +158,7 @@ def main():
                          rig_run(program, "/bench_rig_node", args.window)["samples_per_s"]))
         os.unlink(program)
     finally:
-        for p in procs:
-            try:
-                os.killpg(p.pid, 15)
-                p.wait(timeout=10)
-            except (ProcessLookupError, subprocess.TimeoutExpired):
-                os.killpg(p.pid, 9)
+        stop_processes(procs)
     best = {}
     for name, rate in rows:
         best[name] = max(best.get(name, 0.0), rate)
