@@ -26,6 +26,17 @@ def _panels(n, height):
     return fig, list(axes.flat)
 
 
+def _measured_and_model(ax, title, xlabel, lw, x, measured, model):
+    """One small panel: measured force in black, the model dashed red over it."""
+    ax.plot(x, measured, color="k", lw=lw, label="measured")
+    ax.plot(x, model, color="tab:red", lw=lw, ls="--", label="model")
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel(xlabel, fontsize=8)
+    ax.set_ylabel("force (N)", fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.grid(True, alpha=0.3)
+
+
 def _overview(out, campaign, fm):
     t = (campaign.t_ns - campaign.t_ns[0]) * 1e-9
     fig, (ax_d, ax_f) = plt.subplots(2, 1, figsize=(11, 6), dpi=100, sharex=True)
@@ -50,14 +61,8 @@ def _kind_figure(out, campaign, fm, kind, tests):
     for ax, test in zip(axes, shown):
         sl = campaign.slice_of(test)
         t = (campaign.t_ns[sl] - campaign.t_ns[sl][0]) * 1e-9
-        tt, ff, mm = thin(t, campaign.f[sl], fm[sl])
-        ax.plot(tt, ff, color="k", lw=0.8, label="measured")
-        ax.plot(tt, mm, color="tab:red", lw=0.8, ls="--", label="model")
-        ax.set_title(test.id, fontsize=9)
-        ax.set_xlabel("time in test (s)", fontsize=8)
-        ax.set_ylabel("force (N)", fontsize=8)
-        ax.tick_params(labelsize=7)
-        ax.grid(True, alpha=0.3)
+        _measured_and_model(ax, test.id, "time in test (s)", 0.8,
+                            *thin(t, campaign.f[sl], fm[sl]))
     axes[0].legend(fontsize=7)
     more = f" (first {MAX_PANELS} of {len(tests)})" if len(tests) > MAX_PANELS else ""
     fig.suptitle(f"{kind} tests: force vs time, measured and model{more}")
@@ -71,14 +76,8 @@ def _loops(out, campaign, fm, tests):
     fig, axes = _panels(len(shown), height=3.2)
     for ax, test in zip(axes, shown):
         sl = campaign.slice_of(test)
-        dd, ff, mm = thin(campaign.d[sl] * 1e3, campaign.f[sl], fm[sl])
-        ax.plot(dd, ff, color="k", lw=0.7, label="measured")
-        ax.plot(dd, mm, color="tab:red", lw=0.7, ls="--", label="model")
-        ax.set_title(test.id, fontsize=9)
-        ax.set_xlabel("displacement (mm)", fontsize=8)
-        ax.set_ylabel("force (N)", fontsize=8)
-        ax.tick_params(labelsize=7)
-        ax.grid(True, alpha=0.3)
+        _measured_and_model(ax, test.id, "displacement (mm)", 0.7,
+                            *thin(campaign.d[sl] * 1e3, campaign.f[sl], fm[sl]))
     axes[0].legend(fontsize=7)
     fig.suptitle("Force-displacement loops of the cyclic tests, measured and model")
     return save(fig, out / "hysteresis_loops.png")
