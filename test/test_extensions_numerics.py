@@ -15,6 +15,7 @@ from bushing_ros.model import (
     paper_model,
 )
 from bushing_ros.model.basis import make_basis
+from bushing_ros.model.exact_kernels import X_TAYLOR
 from bushing_ros.model.extensions import DahlFriction, ShiftFactor, with_member
 
 
@@ -77,6 +78,29 @@ def test_shift_factor_of_one_is_the_paper_model():
     got = BushingState(with_member(paper_model(), "amplitude_dependent_relaxation",
                                    ShiftFactor(0.0, 5e-3))).simulate_dt(dt, d)
     np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-12 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("name, law", [
+    ("d", None), ("d2", None), ("d3", None), ("d5", None), ("d7", None), ("d_abs_d", None),
+    ("sinh", make_basis("sinh", d_ref_m=3e-3)),
+])
+def test_reduced_time_update_is_the_exact_update_when_a_is_one(name, law):
+    # c = 0 makes dpsi == dt, so the shift factor's own per-step kernels must give the exact
+    # (quadrature-checked) cached update on every basis, with x = dt/tau on both sides of
+    # X_TAYLOR and steps that cross zero
+    taus = (0.02, 0.3, 5.0)
+    model = BushingModel(terms=(ViscoelasticTerm(name, PronySeries(0.5, (1.0, 1.0, 1.0), taus),
+                                                 law=law),))
+    rng = np.random.default_rng(11)
+    dt = rng.uniform(1e-3, 0.2, 400)
+    d = np.clip(np.cumsum(rng.normal(0, 1.5e-3, dt.size)), -7e-3, 7e-3)
+    d[50:80] = d[49]
+    x = dt[:, None] / np.array(taus)
+    assert x.min() < X_TAYLOR / 10 and x.max() > 4 * X_TAYLOR
+    ref = BushingState(model).simulate(np.cumsum(dt), d)
+    shifted = with_member(model, "amplitude_dependent_relaxation", ShiftFactor(0.0, 5e-3))
+    got = BushingState(shifted).simulate(np.cumsum(dt), d)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-13 * np.abs(ref).max())
 
 
 def test_shift_factor_exact_on_a_hold():

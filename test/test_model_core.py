@@ -1,10 +1,13 @@
 """The recursive Pipkin-Rogers integrator against independent references (issue 2)."""
 
+import math
+
 import numpy as np
 import pytest
 
 from bushing_ros.model import BushingModel, BushingState, PronySeries, ViscoelasticTerm, simulate
-from bushing_ros.model.exact_kernels import phi
+from bushing_ros.model.basis import _decay_and_weighted_phis
+from bushing_ros.model.exact_kernels import X_TAYLOR, phi, phi_taylor, phi_upto
 from bushing_ros.model.pipkin_rogers import paper_model
 from bushing_ros.model.reference import quadrature_force, ramp_hold_force
 
@@ -68,23 +71,48 @@ def test_ratio_dt_over_tau_from_1e_minus_9_to_1e4(x):
     assert max_rel(fv, ref_v) < 1e-12
 
 
-def test_phi_matches_extended_precision():
+def phi_reference(j, x):
+    """phi_j(x) from the textbook form j!/x^(j+1) [1 - e^-x sum_k x^k/k!] at 200 digits (its
+    cancellation costs up to ~100 digits at x = 1e-12)."""
     import mpmath
 
+    with mpmath.workdps(200):
+        if x == 0:
+            return float(mpmath.mpf(1) / (j + 1))
+        xm = mpmath.mpf(x)
+        tail = mpmath.exp(-xm) * sum(xm ** k / mpmath.factorial(k) for k in range(j + 1))
+        return float(mpmath.factorial(j) / xm ** (j + 1) * (1 - tail))
+
+
+def test_phi_matches_extended_precision():
     for j in range(8):
         for x in [0.0, 1e-12, 1e-9, 1e-4, 9.99e-4, 1e-3, 0.3, 1.0, 7.5, 50.0, 1e4, 1e8]:
-            # textbook form j!/x^(j+1) [1 - e^-x sum_k x^k/k!]: its cancellation costs up to
-            # ~100 digits at x = 1e-12, so evaluate it with 200
-            with mpmath.workdps(200):
-                if x == 0:
-                    ref = mpmath.mpf(1) / (j + 1)
-                else:
-                    xm = mpmath.mpf(x)
-                    tail = mpmath.exp(-xm) * sum(xm ** k / mpmath.factorial(k)
-                                                 for k in range(j + 1))
-                    ref = mpmath.factorial(j) / xm ** (j + 1) * (1 - tail)
+            ref = phi_reference(j, x)
             got = float(phi(j, x))
-            assert abs(got - float(ref)) <= 2e-15 * abs(float(ref)), (j, x)
+            assert abs(got - ref) <= 2e-15 * abs(ref), (j, x)
+
+
+SCALAR_X = [0.0, 1e-12, 1e-6, 3e-3, 0.1, X_TAYLOR, np.nextafter(X_TAYLOR, 1.0), 0.6, 1.0, 2.5,
+            6.9, 7.5, 50.0, 1e4]
+
+
+@pytest.mark.parametrize("j", range(8))
+def test_scalar_kernels_of_the_reduced_time_path_match_extended_precision(j):
+    # the shift factor's per-sample kernels: phi_upto everywhere, phi_taylor up to X_TAYLOR,
+    # and the weighted sums the bases use (Taylor + downward recurrence, or phi_upto above)
+    w = np.random.default_rng(j).uniform(-1.0, 1.0, j + 1).tolist()
+    for x in SCALAR_X:
+        refs = [phi_reference(i, x) for i in range(j + 1)]
+        e, got = phi_upto(j, x)
+        assert e == math.exp(-x)
+        for i in range(j + 1):
+            assert abs(got[i] - refs[i]) <= 2e-15 * refs[i], (j, x, i)
+        if x <= X_TAYLOR:
+            assert abs(phi_taylor(j, x) - refs[j]) <= 2.5e-16 * refs[j], (j, x)
+        e, acc = _decay_and_weighted_phis(w, x)
+        want = sum(wi * ri for wi, ri in zip(w, refs))
+        assert e == math.exp(-x)
+        assert abs(acc - want) <= 4e-15 * sum(abs(wi * ri) for wi, ri in zip(w, refs)), (j, x)
 
 
 def test_recursion_matches_brute_force_quadrature_on_random_history():

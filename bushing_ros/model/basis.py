@@ -20,7 +20,7 @@ from math import comb, exp, expm1
 
 import numpy as np
 
-from .exact_kernels import exprel_neg, phi, phi_upto
+from .exact_kernels import X_TAYLOR, exprel_neg, phi, phi_taylor, phi_upto
 
 
 def ipow(x, n: int):
@@ -73,32 +73,65 @@ class Monomial:
     # The whole-array form is the same expression (Python loops are not needed for d^n).
     increment_array = increment
 
-    @property
-    def phi_order(self) -> int:
-        """Highest j of phi_j the increment needs (for the shift factor's per-step weights)."""
-        return self.power - 1
-
-    def coefficients_from_phi(self, phis, x):
-        """`increment_coefficients` from phi_0..phi_{n-1} already evaluated at x (floats)."""
-        n = self.power
-        return [n * comb(n - 1, j) * (-1.0) ** j * phis[j] for j in range(n)]
-
-    def decay_increment(self, d0: float, d1: float, x: float):
-        """(exp(-x), exact increment) for a step with x = dpsi / tau fresh on this step."""
+    def advance_reduced(self, hs: list, taus: tuple, d0: float, d1: float, dpsi: float):
+        """Advance the modes hs (time constants taus) in place over a reduced-time step dpsi
+        with d linear from d0 to d1: the shift factor's update, x = dpsi/tau fresh each step."""
         delta = d1 - d0
         n = self.power
         if n == 1:
-            if x == 0.0:
-                return 1.0, delta
-            return exp(-x), -expm1(-x) / x * delta
-        e, p = phi_upto(n - 1, x)
-        mult = _MULTIPLIERS[n]
-        acc = mult[0] * p[0] * (ipow(d1, n - 1) * delta)
-        dpow = delta
-        for j in range(1, n):
-            dpow = dpow * delta
-            acc = acc + mult[j] * p[j] * (ipow(d1, n - 1 - j) * dpow)
+            for k, tau in enumerate(taus):
+                x = dpsi / tau
+                hs[k] = exp(-x) * hs[k] + (-expm1(-x) / x if x else 1.0) * delta
+            return
+        w = _phi_weights(n, d1, delta)
+        for k, tau in enumerate(taus):
+            e, inc = _decay_and_weighted_phis(w, dpsi / tau)
+            hs[k] = e * hs[k] + inc
+
+
+def _phi_weights(n: int, d1: float, delta: float):
+    """The weight of phi_j in the d^n increment, n C(n-1,j) (-1)^j d1^(n-1-j) delta^(j+1)."""
+    if n == 2:
+        return (2.0 * (d1 * delta), -2.0 * (delta * delta))
+    if n == 3:
+        dd = delta * delta
+        return (3.0 * (d1 * d1 * delta), -6.0 * (d1 * dd), 3.0 * (dd * delta))
+    mult = _MULTIPLIERS[n]
+    w = []
+    dpow = delta
+    for j in range(n - 1):
+        w.append(mult[j] * (ipow(d1, n - 1 - j) * dpow))
+        dpow = dpow * delta
+    w.append(mult[n - 1] * dpow)
+    return w
+
+
+def _decay_and_weighted_phis(w, x: float):
+    """(exp(-x), sum_j w[j] phi_j(x)) for j = 0 .. len(w) - 1, one float x >= 0.
+
+    For x <= X_TAYLOR (the usual case) the top phi comes from its Taylor polynomial and the
+    rest from the downward recurrence phi_{j-1} = (x phi_j + e^-x) / j, which shrinks errors
+    by x/j < 1 there; above it `phi_upto` (upward or Kummer) gives them all.
+    """
+    top = len(w) - 1
+    if x <= X_TAYLOR:
+        e = exp(-x)
+        p = phi_taylor(top, x)
+        if top == 1:        # d2, d|d|: the common cases written out
+            return e, w[0] * (x * p + e) + w[1] * p
+        if top == 2:        # d3
+            p1 = 0.5 * (x * p + e)
+            return e, w[0] * (x * p1 + e) + w[1] * p1 + w[2] * p
+        acc = w[top] * p
+        for j in range(top, 0, -1):
+            p = (x * p + e) / j
+            acc += w[j - 1] * p
         return e, acc
+    e, phis = phi_upto(top, x)
+    acc = 0.0
+    for wj, pj in zip(w, phis):
+        acc += wj * pj
+    return e, acc
 
 
 _MULTIPLIERS = {n: tuple(n * comb(n - 1, j) * (-1.0) ** j for j in range(n)) for n in range(1, 8)}
@@ -128,14 +161,19 @@ class SignedSquare:
         # d^2 weights (2 phi_0, -2 phi_1) plus x itself for split steps
         return [2.0 * phi(0, x), -2.0 * phi(1, x), np.asarray(x, dtype=float)]
 
-    def coefficients_from_phi(self, phis, x):
-        return [2.0 * phis[0], -2.0 * phis[1], x]
-
-    phi_order = 1
-
-    def decay_increment(self, d0: float, d1: float, x: float):
-        e, p = phi_upto(1, x)
-        return e, self.increment(d0, d1, [2.0 * p[0], -2.0 * p[1], x])
+    def advance_reduced(self, hs: list, taus: tuple, d0: float, d1: float, dpsi: float):
+        """`Monomial.advance_reduced` for this basis (a crossing step split as in `increment`)."""
+        if d0 * d1 < 0.0:
+            for k, tau in enumerate(taus):
+                x = dpsi / tau
+                hs[k] = exp(-x) * hs[k] + self._crossing(d0, d1, x)
+            return
+        delta = d1 - d0
+        s = 1.0 if d0 + d1 > 0.0 else -1.0
+        w = (s * 2.0 * (d1 * delta), s * -2.0 * (delta * delta))
+        for k, tau in enumerate(taus):
+            e, inc = _decay_and_weighted_phis(w, dpsi / tau)
+            hs[k] = e * hs[k] + inc
 
     def increment(self, d0, d1, coeffs):
         """Scalar (float) increment; exact, zero crossings split."""
@@ -203,13 +241,16 @@ class SinhLaw:
     def increment_coefficients(self, x):
         return [np.asarray(x, dtype=float)]
 
-    def coefficients_from_phi(self, phis, x):
-        return [x]
-
-    phi_order = 0
-
-    def decay_increment(self, d0: float, d1: float, x: float):
-        return exp(-x), self.increment(d0, d1, [x])
+    def advance_reduced(self, hs: list, taus: tuple, d0: float, d1: float, dpsi: float):
+        """`Monomial.advance_reduced` for this basis: `increment` with x fresh per mode."""
+        r = self.d_ref_m
+        delta = (d1 - d0) / r
+        ep = math.exp(d1 / r)
+        half = 0.5 * (d1 - d0)
+        for k, tau in enumerate(taus):
+            x = dpsi / tau
+            hs[k] = exp(-x) * hs[k] + half * (ep * exprel_neg(x + delta)
+                                              + exprel_neg(x - delta) / ep)
 
     def increment(self, d0, d1, coeffs):
         r = self.d_ref_m

@@ -85,6 +85,26 @@ def phi_upto(jmax: int, x: float):
     return e, out
 
 
+# Taylor coefficients of phi_J, highest power first (Horner): phi_J(x) = sum_k (-x)^k/(k!(J+k+1)).
+# At x <= X_TAYLOR the first omitted term x^13/(13!(J+14)) is below 1.8e-19, which is under 2e-18
+# relative to phi_J >= e^-x/(J+1): 13 terms give phi_J to rounding (terms alternate, decrease).
+X_TAYLOR = 0.25
+_TAYLOR_TERMS = 13
+_TAYLOR = tuple(tuple((-1.0) ** k / (factorial(k) * (j + k + 1))
+                      for k in reversed(range(_TAYLOR_TERMS))) for j in range(8))
+
+
+def phi_taylor(j: int, x: float) -> float:
+    """phi_j(x) for one float 0 <= x <= X_TAYLOR (j <= 7): a fixed Horner polynomial, no loop.
+
+    The per-sample kernel of the shift factor's reduced time, where x = dpsi/tau is fresh on
+    every step and small at sampling rates well above 1/tau; `phi_upto` covers the rest.
+    """
+    c12, c11, c10, c9, c8, c7, c6, c5, c4, c3, c2, c1, c0 = _TAYLOR[j]
+    return c0 + x * (c1 + x * (c2 + x * (c3 + x * (c4 + x * (c5 + x * (c6 + x * (
+        c7 + x * (c8 + x * (c9 + x * (c10 + x * (c11 + x * c12)))))))))))
+
+
 def exprel_neg(y: float) -> float:
     """(1 - exp(-y)) / y for any float y (1 at y = 0), without cancellation (expm1)."""
     if y == 0.0:

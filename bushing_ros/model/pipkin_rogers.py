@@ -177,7 +177,7 @@ class BushingState:
         self._drift = ext.get("sensor_drift")
         # members acting after the viscoelastic force; None keeps the paper's path untouched
         self._post = bool(self._mullins or self._friction or self._drift)
-        self._shift_modes = [(term.basis, term.basis.phi_order, tuple(term.relaxation.tau))
+        self._shift_modes = [(term.basis, tuple(term.relaxation.tau))
                              for term in model.terms] if self._shift else None
         self.reset()
 
@@ -240,14 +240,13 @@ class BushingState:
 
     def _advance_reduced(self, dpsi: float, d0: float, d1: float):
         """Prony modes over a reduced-time step dpsi (shift factor): weights fresh every step."""
-        hold = d1 == d0
-        for hs, (basis, _, taus) in zip(self.h, self._shift_modes):
-            for k, tau in enumerate(taus):
-                if hold:  # no increment: only the decay
+        if d1 == d0:  # a hold: no increment, only the decay
+            for hs, (_, taus) in zip(self.h, self._shift_modes):
+                for k, tau in enumerate(taus):
                     hs[k] = exp(-dpsi / tau) * hs[k]
-                else:
-                    e, inc = basis.decay_increment(d0, d1, dpsi / tau)
-                    hs[k] = e * hs[k] + inc
+            return
+        for hs, (basis, taus) in zip(self.h, self._shift_modes):
+            basis.advance_reduced(hs, taus, d0, d1, dpsi)
 
     def _members(self, d0: float, d1: float, f: float) -> float:
         """Mullins, friction, then the instrument, on one sample (floats)."""
