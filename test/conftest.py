@@ -19,6 +19,11 @@ ROOT = Path(__file__).resolve().parent.parent
 _CHECKERS = (ROOT.parent / "shared" / "tools" / "check_log_contract.py",
              Path("/work/shared/tools/check_log_contract.py"))
 CONTRACT_CHECKER = next((p for p in _CHECKERS if p.is_file()), _CHECKERS[0])
+TABLE2 = ROOT / "config" / "table2_axial.yaml"
+# the programs the tests start, as they run from a source checkout (ros2 run: test_colcon.py)
+NODE = [sys.executable, "-m", "bushing_ros.nodes.bushing_node"]
+RIG = [sys.executable, "-m", "bushing_ros.nodes.rig_emulator"]
+BUSHING = [sys.executable, "-m", "bushing_ros"]
 
 # Set before anything imports rclpy, so that the test process itself obeys the network rule.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -89,6 +94,36 @@ def processes():
         yield group
     finally:
         group.close()
+
+
+# another lab's CSV export of a campaign: its own column names and units, ';' separated
+LAB_CSV_COLUMNS = "time=t_ms,displacement=x_mm,force=F_kN,test_id=run"
+LAB_CSV_UNITS = "ms/mm/kN"
+
+
+def write_lab_csv(campaign, path, si=False):
+    """The whole record (rests too, with an empty test id) as a lab CSV (LAB_CSV_*): time in
+    ms from the first sample, displacement in mm, force in kN, full float precision. si=True:
+    the default columns and SI units instead, so that the values round-trip bit for bit."""
+    import csv
+
+    import numpy as np
+
+    owner = np.full(len(campaign.t_ns), "", dtype=object)
+    for test in campaign.tests:
+        owner[campaign.slice_of(test)] = test.id
+    t_rel = np.asarray(campaign.t_ns) - campaign.t_ns[0]
+    if si:
+        header, cols = ["time_s", "displacement_m", "force_N", "test_id"], (
+            t_rel / 1e9, campaign.d, campaign.f)
+    else:
+        header, cols = ["t_ms", "x_mm", "F_kN", "run"], (
+            t_rel / 1e6, campaign.d * 1e3, campaign.f / 1e3)
+    with open(path, "w", newline="") as fh:
+        out = csv.writer(fh, delimiter="," if si else ";")
+        out.writerow(header)
+        out.writerows(zip(*(map(repr, np.asarray(x).tolist()) for x in cols), owner.tolist()))
+    return path
 
 
 def wait_for(predicate, timeout=10.0, interval=0.02):

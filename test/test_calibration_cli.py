@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ProcessGroup, wait_for
+from conftest import LAB_CSV_COLUMNS, LAB_CSV_UNITS, ProcessGroup, write_lab_csv
 
 from bushing_ros.model.params import load_model, read_ros_params_yaml
 from bushing_ros.model.pipkin_rogers import BushingState, paper_model
@@ -139,14 +139,55 @@ def test_bad_input_exits_2_saying_what_is_missing(processes, capsys, table1_mcap
     assert not out_p.exists()
 
 
+def test_calibrate_and_validate_a_csv_as_the_mcap(capsys, table1_mcap, tmp_path):
+    # the same campaign as CSV, rests as rows without a test id: in SI the calibration is the
+    # MCAP's bit for bit; as another lab's CSV (own columns, ';', ms/mm/kN) the tests and their
+    # ramp-hold timing come out the same and the parameters to the fit's conditioning
+    from bushing_ros.logs import read_logs
+
+    mcap = read_logs([table1_mcap])
+    si = write_lab_csv(mcap, tmp_path / "si.csv", si=True)
+    lab = write_lab_csv(mcap, tmp_path / "lab.csv")
+    opts = ["--columns", LAB_CSV_COLUMNS, "--units", LAB_CSV_UNITS]
+    from_csv = read_logs([lab], columns=LAB_CSV_COLUMNS, units=LAB_CSV_UNITS)
+    assert [t.id for t in from_csv.tests] == [t.id for t in mcap.tests]
+    np.testing.assert_array_equal(from_csv.t_ns - from_csv.t_ns[0], mcap.t_ns - mcap.t_ns[0])
+    np.testing.assert_allclose(from_csv.d, mcap.d, rtol=1e-15, atol=0)
+    np.testing.assert_allclose(from_csv.f, mcap.f, rtol=1e-15, atol=1e-15)
+    for a, b in zip(from_csv.tests, mcap.tests):
+        assert a.kind == b.kind == "ramp_hold" and a.meta["found_from_signal"]
+        for key in ("amplitude_m", "rise_time_s", "hold_s"):
+            assert a.meta[key] == pytest.approx(b.meta[key], rel=1e-12), (a.id, key)
+
+    summaries, models = {}, {}
+    for name, log, extra in (("mcap", table1_mcap, []), ("si", si, []), ("lab", lab, opts)):
+        rc, out, err = _main(capsys, "calibrate", log, *extra, "-o", tmp_path / f"{name}.yaml",
+                             "--json")
+        assert rc == 0, err
+        summaries[name] = json.loads(out.strip().splitlines()[-1])
+        models[name] = load_model(tmp_path / f"{name}.yaml")
+    for key in ("tests_used", "E1_pct", "E3_pct", "table3_pct", "modes"):
+        assert summaries["si"][key] == summaries["mcap"][key], key
+    assert models["si"].terms == models["mcap"].terms
+    # mm and kN round d and f by an ulp, which moves measured hold starts by an ulp (18 of the
+    # 30 tests) and the sample window edges with them; the exponential fit amplifies that to
+    # ~1e-8 relative in g and tau (measured 2.6e-8)
+    assert summaries["lab"]["tests_used"] == summaries["mcap"]["tests_used"]
+    for a, b in zip(models["lab"].terms, models["mcap"].terms):
+        np.testing.assert_allclose(a.relaxation.g, b.relaxation.g, rtol=1e-6)
+        np.testing.assert_allclose(a.relaxation.tau, b.relaxation.tau, rtol=1e-6)
+        assert a.relaxation.g_inf == pytest.approx(b.relaxation.g_inf, rel=1e-6)
+    rc, out, err = _main(capsys, "validate", lab, *opts, "--params", tmp_path / "lab.yaml",
+                         "--json")
+    assert rc == 0, err
+    s = json.loads(out.strip().splitlines()[-1])
+    assert len(s["tests"]) == 30 and s["overall_error_pct"] < 0.1
+
+
 def test_calibrated_params_run_in_bushing_node_over_dds(processes, capsys, table1_mcap,
                                                         tmp_path):
-    rclpy = pytest.importorskip("rclpy")
-    from geometry_msgs.msg import WrenchStamped
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rclpy.signals import SignalHandlerOptions
-    from sensor_msgs.msg import JointState
+    pytest.importorskip("rclpy")
+    from ros_peer import Peer, private_context
 
     params = tmp_path / "paper.yaml"
     rc, _, err = _main(capsys, "calibrate", table1_mcap, "-o", params)
@@ -154,44 +195,19 @@ def test_calibrated_params_run_in_bushing_node_over_dds(processes, capsys, table
     model = load_model(params)
     node = processes.start([sys.executable, "-m", "bushing_ros.nodes.bushing_node",
                             "--ros-args", "--params-file", str(params)])
-    context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    try:
-        peer = rclpy.create_node("calibration_test_peer", context=context)
-        ex = SingleThreadedExecutor(context=context)
-        ex.add_node(peer)
-        qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
-        pub = peer.create_publisher(JointState, "displacement", qos)
-        got = []
-        sub = peer.create_subscription(WrenchStamped, "force", lambda m: got.append(
-            (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.wrench.force.x)), qos)
-
-        def spin_until(pred, timeout):
-            def check():
-                ex.spin_once(timeout_sec=0.01)
-                return pred()
-            return wait_for(check, timeout=timeout, interval=0.0)
-
-        assert spin_until(lambda: pub.get_subscription_count() >= 1
-                          and sub.get_publisher_count() >= 1, 30.0), "node not discovered"
-        t0 = 1_700_000_000 * 10**9
-        stamps = [t0 + i * 50_000_000 for i in range(60)]          # 20 Hz, 3 s
-        ds = [min(i * 0.05 / 0.5, 1.0) * 6e-3 for i in range(60)]    # 6 mm ramp in 0.5 s
-        for s, d in zip(stamps, ds):
-            msg = JointState()
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(s, 10**9)
-            msg.name, msg.position = ["axial"], [d]
-            n = len(got)
-            pub.publish(msg)
-            assert spin_until(lambda n=n: len(got) > n, 10.0), f"no force for stamp {s}"
-        assert [s for s, _ in got] == stamps
-        state = BushingState(model)
-        ref = [state.step_dt(0.0 if i == 0 else (stamps[i] - stamps[i - 1]) * 1e-9, d)
-               for i, d in enumerate(ds)]
-        np.testing.assert_array_equal([f for _, f in got], ref)   # the calibrated forces
-        assert max(abs(f) for _, f in got) > 500.0
-        ex.shutdown()
-        peer.destroy_node()
-    finally:
-        rclpy.shutdown(context=context)
+    t0 = 1_700_000_000 * 10**9
+    stamps = [t0 + i * 50_000_000 for i in range(60)]          # 20 Hz, 3 s
+    ds = [min(i * 0.05 / 0.5, 1.0) * 6e-3 for i in range(60)]    # 6 mm ramp in 0.5 s
+    with private_context() as context:
+        peer = Peer(context, depth=200)
+        try:
+            peer.connect()
+            got = [peer.exchange(s, d) for s, d in zip(stamps, ds)]
+        finally:
+            peer.close()
+    state = BushingState(model)
+    ref = [state.step_dt(0.0 if i == 0 else (stamps[i] - stamps[i - 1]) * 1e-9, d)
+           for i, d in enumerate(ds)]
+    np.testing.assert_array_equal(got, ref)   # the calibrated forces
+    assert max(abs(f) for f in got) > 500.0
     assert node.poll() is None

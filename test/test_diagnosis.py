@@ -17,7 +17,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import LAB_CSV_COLUMNS, LAB_CSV_UNITS, ROOT, write_lab_csv
 
 from bushing_ros.diagnosis import dataset, diagnose, fit, generator
 from bushing_ros.diagnosis.evidence import loop_widths
@@ -98,6 +98,23 @@ def test_clean_campaign_via_cli_is_none_and_params_file_runs(tmp_path):
     err = np.sqrt(np.mean((f - camp.f) ** 2))
     assert err < 1.2 * NOISE_N
     _check_report(rep, named=[])
+
+
+def test_hidden_drift_is_named_from_a_lab_csv(tmp_path, capsys):
+    # a CSV carries no test records: kinds come from the signal, rests from rows without a
+    # test id; the instrument effect must still be found, through the CLI and its options
+    from bushing_ros.cli import main
+
+    _log, camp, truth = _generated_log(tmp_path, ["sensor_drift"], SEED + 17)
+    lab = write_lab_csv(camp, tmp_path / "lab.csv")
+    capsys.readouterr()
+    rc = main(["diagnose", str(lab), "--columns", LAB_CSV_COLUMNS, "--units", LAB_CSV_UNITS,
+               "-o", str(tmp_path / "ext.yaml"), "--json", "--quiet"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    s = json.loads(out.strip().splitlines()[-1])
+    assert s["method"].endswith("(CSV input)")
+    _check_named(s, "sensor_drift", truth.effects["sensor_drift"])
 
 
 def test_two_effects_are_both_named(tmp_path):

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import TABLE2
 
 from bushing_ros.model import BushingState
 from bushing_ros.model.extensions import material_model, without_member
@@ -13,7 +14,6 @@ ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "config" / "examples"
 CATALOGUE = ("fast_relaxation", "slow_relaxation", "elastic_nonlinearity", "asymmetry",
              "amplitude_dependent_relaxation", "friction", "mullins", "sensor_drift")
-TABLE2 = ROOT / "config" / "table2_axial.yaml"
 
 
 def triangle(amplitude_m, rate_m_per_s, cycles, fs=50.0, offset=0.0):

@@ -291,8 +291,14 @@ def test_csv_variants(tmp_path):
         bad.write_text(text)
         with pytest.raises(BadInput, match=match):
             read_csv(bad)
+    same = read_csv(b, columns="time=t,displacement=x,force=F,test_id=run",
+                    units="time=ms, displacement=mm,force=kN", encoding="latin-1")
+    assert np.array_equal(same.d, c.d) and np.array_equal(same.f, c.f)
+    assert np.array_equal(same.t_ns, c.t_ns)
     with pytest.raises(BadInput, match="unknown unit"):
         read_csv(a, units="furlong")
+    with pytest.raises(BadInput, match="force='mm' is not a known force unit"):
+        read_csv(a, units="force=mm")
     with pytest.raises(BadInput, match="unknown log format"):
         read_logs([tmp_path / "x.json"])
 

@@ -4,24 +4,17 @@ Forces are held to exact equality with BushingState.step_dt fed the same integer
 node is a shell, so any difference at all is a bug in the shell.
 """
 
-import json
 import os
 import signal
-import sys
 from pathlib import Path
 
 import pytest
-from conftest import ProcessGroup, wait_for
+from conftest import NODE, TABLE2, ProcessGroup
 
-rclpy = pytest.importorskip("rclpy")
-from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.signals import SignalHandlerOptions  # noqa: E402
+pytest.importorskip("rclpy")
+from ros_peer import Peer, private_context  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64, String  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
 
 from bushing_ros.model.params import load_model  # noqa: E402
 from bushing_ros.model.pipkin_rogers import BushingState  # noqa: E402
@@ -29,91 +22,13 @@ from bushing_ros.model.pipkin_rogers import BushingState  # noqa: E402
 pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parent.parent
-TABLE2 = ROOT / "config" / "table2_axial.yaml"
-NODE = [sys.executable, "-m", "bushing_ros.nodes.bushing_node"]
 T0_NS = 1_700_000_000_123_456_789  # a large absolute time: dt must come from integer ns
-
-
-class Peer:
-    """The rig side of the conversation, in this process, on its own rclpy context."""
-
-    def __init__(self, context, ns=""):
-        self.ns = ns
-        self.node = rclpy.create_node(f"test_peer{ns.replace('/', '_')}", context=context)
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.pub = self.node.create_publisher(JointState, f"{ns}/displacement", qos)
-        self.raw_pub = self.node.create_publisher(Float64, f"{ns}/displacement_raw", qos)
-        self.clock_pub = self.node.create_publisher(Clock, "/clock", qos)
-        self.forces = []  # (stamp_ns, force_N)
-        self._last_sent = -1
-        self.force_sub = self.node.create_subscription(
-            WrenchStamped, f"{ns}/force", self._on_force, qos)
-        self.stats = {}
-        self.node.create_subscription(String, f"{ns}/bushing_node/stats", self._on_stats,
-                                      latched)
-        self.reset_client = self.node.create_client(Trigger, f"{ns}/bushing_node/reset")
-
-    def _on_force(self, msg):
-        s = msg.header.stamp
-        self.forces.append((s.sec * 1_000_000_000 + s.nanosec, msg.wrench.force.x))
-
-    def forces_pending(self, samples):
-        return sum(1 for s, _ in samples if s <= self._last_sent) - len(self.forces)
-
-    def _on_stats(self, msg):
-        self.stats = json.loads(msg.data)
-
-    def spin_until(self, predicate, timeout=10.0):
-        def check():
-            self.executor.spin_once(timeout_sec=0.01)
-            return predicate()
-        return wait_for(check, timeout=timeout, interval=0.0)
-
-    def connect(self, timeout=30.0):
-        ok = self.spin_until(lambda: self.pub.get_subscription_count() >= 1
-                             and self.force_sub.get_publisher_count() >= 1
-                             and self.reset_client.service_is_ready(), timeout)
-        assert ok, f"bushing_node under '{self.ns or '/'}' not discovered in {timeout} s"
-
-    def send(self, stamp_ns, d, names=("axial",), position=None):
-        msg = JointState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        msg.name = list(names)
-        msg.position = [d] if position is None else list(position)
-        self.pub.publish(msg)
-        self._last_sent = stamp_ns
-
-    def exchange(self, stamp_ns, d, **kw):
-        """Send one good sample and wait for its answer; returns the force."""
-        n = len(self.forces)
-        self.send(stamp_ns, d, **kw)
-        assert self.spin_until(lambda: len(self.forces) > n), f"no answer to {stamp_ns}"
-        got_ns, force = self.forces[-1]
-        assert got_ns == stamp_ns
-        return force
-
-    def reset(self):
-        future = self.reset_client.call_async(Trigger.Request())
-        assert self.spin_until(future.done), "~/reset did not answer"
-        assert future.result().success
-        self.forces.clear()
-        self._last_sent = -1
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
 
 
 @pytest.fixture(scope="module")
 def ros_context():
-    context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    yield context
-    rclpy.shutdown(context=context)
+    with private_context() as context:
+        yield context
 
 
 @pytest.fixture(scope="module")

@@ -8,11 +8,11 @@ real rig_emulator process that plays a short program and exits.
 
 import os
 import signal
-import sys
 import time
 from pathlib import Path
 
 import pytest
+from conftest import NODE, RIG
 
 pytest.importorskip("rclpy")
 from bushing_ros.rig.program import load_program  # noqa: E402
@@ -21,8 +21,6 @@ from bushing_ros.rig.runner import CampaignRunner  # noqa: E402
 pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parent.parent
-NODE = [sys.executable, "-m", "bushing_ros.nodes.bushing_node"]
-RIG = [sys.executable, "-m", "bushing_ros.nodes.rig_emulator"]
 PROGRAM = """\
 name: few
 sample_rate: 10 Hz

@@ -5,11 +5,11 @@ the same core on the same stamps, so with the same params the difference is exac
 """
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import BUSHING, NODE, TABLE2
 
 pytest.importorskip("rclpy")
 from mcap.reader import make_reader  # noqa: E402
@@ -18,9 +18,6 @@ from mcap_ros2.decoder import DecoderFactory  # noqa: E402
 pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parent.parent
-TABLE2 = ROOT / "config" / "table2_axial.yaml"
-NODE = [sys.executable, "-m", "bushing_ros.nodes.bushing_node"]
-BUSHING = [sys.executable, "-m", "bushing_ros"]
 
 PROGRAM = """\
 name: live_small

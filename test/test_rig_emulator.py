@@ -5,13 +5,12 @@ the file once, and the forces bit-equal.
 """
 
 import signal
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import wait_for
+from conftest import NODE, RIG, TABLE2, wait_for
 
 pytest.importorskip("rclpy")
 from mcap.reader import make_reader  # noqa: E402
@@ -26,9 +25,6 @@ from bushing_ros.rig.runner import CampaignRunner  # noqa: E402
 pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parent.parent
-TABLE2 = ROOT / "config" / "table2_axial.yaml"
-NODE = [sys.executable, "-m", "bushing_ros.nodes.bushing_node"]
-RIG = [sys.executable, "-m", "bushing_ros.nodes.rig_emulator"]
 
 # A Table-1 subset (d = 4, 6, 8 mm; T* = 2, 1, 0.5 s), holds shortened, at a low rate.
 SUBSET = """\

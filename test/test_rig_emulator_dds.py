@@ -7,21 +7,18 @@ import json
 import os
 import pty
 import struct
-import sys
 import termios
 import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ros_env, wait_for
+from conftest import NODE, RIG, TABLE2, ros_env
 
-rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("rclpy")
 from mcap.reader import make_reader  # noqa: E402
 from mcap_ros2.decoder import DecoderFactory  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.signals import SignalHandlerOptions  # noqa: E402
+from ros_peer import SpinningNode, private_context, reliable  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from bushing_ros.logs.mcap_io import read_campaign  # noqa: E402
@@ -33,10 +30,7 @@ from bushing_ros.rig.runner import CampaignRunner  # noqa: E402
 pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parent.parent
-TABLE2 = ROOT / "config" / "table2_axial.yaml"
 SMOKE = ROOT / "config" / "programs" / "smoke.yaml"
-NODE = [sys.executable, "-m", "bushing_ros.nodes.bushing_node"]
-RIG = [sys.executable, "-m", "bushing_ros.nodes.rig_emulator"]
 
 LIMITED = """\
 name: limited
@@ -78,34 +72,26 @@ def decoded(path, topics=None):
 
 
 def test_clock_published_in_sim_time_and_recorded(processes, tmp_path):
-    context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    try:
-        node = rclpy.create_node("clock_watcher", context=context)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
-        seen = []
-        node.create_subscription(
-            Clock, "/clock", lambda m: seen.append(m.clock.sec * 1_000_000_000
-                                                   + m.clock.nanosec),
-            QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))
-        out = tmp_path / "clock.mcap"
-        # The rig first: it waits for the node; the node only once this watcher sees the
-        # rig's /clock writer, so the campaign does not run before the watcher has joined.
-        rig = processes.start(rig_cmd(SMOKE, out, "/clk", "--clock", "--rate", "100"))
-        assert wait_for(lambda: (executor.spin_once(timeout_sec=0.02),
-                                 node.count_publishers("/clock") >= 1)[1], timeout=60)
-        start_node(processes, "/clk")
-        while rig.poll() is None:
-            executor.spin_once(timeout_sec=0.02)
-        for _ in range(50):     # what is still on its way
-            executor.spin_once(timeout_sec=0.02)
-        _, err = rig.communicate(timeout=30)
-        assert rig.returncode == 0, err
-        executor.shutdown()
-        node.destroy_node()
-    finally:
-        rclpy.shutdown(context=context)
+    seen = []
+    out = tmp_path / "clock.mcap"
+    with private_context() as context:
+        watcher = SpinningNode(context, "clock_watcher")
+        try:
+            watcher.node.create_subscription(
+                Clock, "/clock", lambda m: seen.append(m.clock.sec * 1_000_000_000
+                                                       + m.clock.nanosec), reliable(10000))
+            # The rig first: it waits for the node; the node only once this watcher sees the
+            # rig's /clock writer, so the campaign does not run before the watcher has joined.
+            rig = processes.start(rig_cmd(SMOKE, out, "/clk", "--clock", "--rate", "100"))
+            assert watcher.spin_until(lambda: watcher.node.count_publishers("/clock") >= 1,
+                                      timeout=60, slice_s=0.02)
+            start_node(processes, "/clk")
+            watcher.spin_until(lambda: rig.poll() is not None, timeout=120, slice_s=0.02)
+            watcher.spin_for(1.0)     # what is still on its way
+        finally:
+            watcher.close()
+    _, err = rig.communicate(timeout=30)
+    assert rig.returncode == 0, err
 
     t_ns = CampaignRunner(load_program(SMOKE, sample_rate_hz=100.0)).t_ns
     duration_ns = int(t_ns[-1] - t_ns[0])

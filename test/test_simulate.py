@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from conftest import CONTRACT_CHECKER
+from conftest import CONTRACT_CHECKER, LAB_CSV_COLUMNS, LAB_CSV_UNITS, write_lab_csv
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -84,6 +84,36 @@ def test_replay_difference_zero_for_same_params_and_positive_for_changed(tmp_pat
     orig = read_campaign(sim)
     assert np.array_equal(log.extra_forces["/force_recorded"], orig.f)
     assert [t.id for t in log.tests] == [t.id for t in orig.tests]
+
+
+def test_every_log_reader_takes_the_log_input_options():
+    from bushing_ros.cli import build_parser
+
+    parser = build_parser()
+    opts = ["--columns", "time=t", "--units", "ms", "--encoding", "latin-1",
+            "--displacement-topic", "/x", "--force-topic", "/F", "--joint-name", "j"]
+    for cmd in ("replay", "calibrate", "validate", "diagnose", "dynamic", "report"):
+        extra = {"replay": ["-o", "o.mcap"], "calibrate": ["-o", "p.yaml"],
+                 "validate": ["--params", "p.yaml"], "report": ["-o", "out"]}.get(cmd, [])
+        args = parser.parse_args([cmd, "log.csv", *extra, *opts])
+        assert (args.columns, args.units, args.encoding, args.displacement_topic,
+                args.force_topic, args.joint_name) == ("time=t", "ms", "latin-1", "/x", "/F",
+                                                       "j"), cmd
+
+
+def test_replay_of_a_lab_csv_is_the_recorded_force(tmp_path):
+    # a lab CSV of a simulated log (ms/mm/kN, own columns): replayed through the same model,
+    # the new force differs from the recorded one only by the unit conversions' rounding
+    sim = tmp_path / "sim.mcap"
+    assert bushing("simulate", "--program", SMOKE, "-o", sim).returncode == 0
+    lab = write_lab_csv(read_campaign(sim), tmp_path / "lab.csv")
+    res = bushing("replay", lab, "--columns", LAB_CSV_COLUMNS, "--units", LAB_CSV_UNITS, "-o",
+                  tmp_path / "re.mcap", "--json")
+    assert res.returncode == 0, res.stderr
+    s = json.loads(res.stdout.strip().splitlines()[-1])
+    peak = np.abs(read_campaign(sim).f).max()
+    assert s["samples"] == 623 and s["tests"] == 3
+    assert s["max_abs_diff_N"] < 1e-12 * peak
 
 
 def test_cli_errors_exit_2_with_one_line(tmp_path):

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BadInput
+from .log_input import add_log_options, read_input_logs
 
 SANITY_LIMIT_PCT = 10.0    # above this the model's own fit errors say it does not fit the data
 HELP = "calibrate a bushing model (paper's method or a direct fit) from measured logs"
@@ -20,6 +21,7 @@ HELP = "calibrate a bushing model (paper's method or a direct fit) from measured
 
 def add_arguments(p):
     p.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="campaign MCAP or CSV files")
+    add_log_options(p)
     p.add_argument("-o", "--output", type=Path, required=True, help="parameter file to write")
     p.add_argument("--method", choices=("paper", "direct"), default="paper",
                    help="paper: extrapolation method of the paper (default); direct: full-"
@@ -89,13 +91,12 @@ def table3_json(table):
 
 def run(args) -> dict:
     from ..calibration.validation import per_test_errors
-    from ..logs import read_logs
     from ..model.params import write_params_file
 
     basis = parse_basis(args.basis)
     modes = parse_modes(args.modes, basis)
     ids = set(x.strip() for x in args.tests.split(",")) if args.tests else None
-    campaign = read_logs(args.logs)
+    campaign = read_input_logs(args)
     campaigns = [campaign]
     t0 = time.perf_counter()
     summary = {"method": args.method}

@@ -9,12 +9,14 @@ import time
 from pathlib import Path
 
 from ..errors import BadInput
+from .log_input import add_log_options, read_input_logs
 
 HELP = "name what the paper's model misses in measured logs, extend it, measure the gain"
 
 
 def add_arguments(p):
     p.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="campaign MCAP or CSV files")
+    add_log_options(p)
     p.add_argument("-o", "--output", type=Path, default=None,
                    help="extended params file to write (default: extended.yaml next to the "
                         "first log)")
@@ -25,9 +27,6 @@ def add_arguments(p):
     p.add_argument("--holdout", default=None, help="tests to hold out: ids, kinds or files")
     p.add_argument("--max-rate", type=float, default=20.0, metavar="HZ",
                    help="analyse at most this sample rate (every k-th sample; default 20)")
-    p.add_argument("--columns", default=None, help="CSV columns, e.g. time_s=t,force_N=F")
-    p.add_argument("--units", default=None, help="CSV units, e.g. displacement=mm,force=N")
-    p.add_argument("--encoding", default=None, help="CSV text encoding")
     p.add_argument("--quiet", action="store_true", help="no per-candidate progress lines")
 
 
@@ -43,14 +42,12 @@ def _items(text, paths, campaign):
 
 def run(args) -> dict:
     from ..diagnosis import diagnose
-    from ..logs import read_logs
     from ..model.params import write_params_file
 
     if args.max_rate <= 0:
         raise BadInput(f"--max-rate: must be > 0 Hz, got {args.max_rate}")
     t0 = time.perf_counter()
-    campaign = read_logs(args.logs, columns=args.columns, units=args.units,
-                         encoding=args.encoding)
+    campaign = read_input_logs(args)
     csv_only = all(Path(p).suffix.lower() in (".csv", ".txt") for p in args.logs)
     progress = None if (args.quiet or args.json) else print
     diag = diagnose.run(campaign, _items(args.fit, args.logs, campaign),

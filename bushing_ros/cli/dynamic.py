@@ -4,6 +4,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .log_input import add_log_options, read_input_logs
+
 HELP = ("dynamic stiffness |K*| and loss angle of the sine tests in logs (first harmonic over "
         "steady cycles), beside the model's prediction with --params")
 
@@ -12,6 +14,7 @@ MAX_LOOPS = 4
 
 def add_arguments(p):
     p.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="MCAP or CSV logs")
+    add_log_options(p)
     p.add_argument("--params", type=Path, default=None,
                    help="bushing parameter file: add the model's |K*|, delta for each test")
     p.add_argument("--report", type=Path, default=None, metavar="DIR",
@@ -26,11 +29,10 @@ def add_arguments(p):
 def run(args) -> dict:
     from ..dynamic import linearised, measured
     from ..errors import BadInput
-    from ..logs import read_logs
 
     if args.skip_cycles is not None and args.skip_cycles < 0:
         raise BadInput(f"--skip-cycles: must be >= 0, got {args.skip_cycles}")
-    campaign = read_logs(args.logs)
+    campaign = read_input_logs(args)
     results = measured.analyse_tests(campaign.tests, source=campaign.source or str(args.logs[0]),
                                      skip_cycles=args.skip_cycles)
     model = None

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..errors import BadInput
 from ..paths import default_params
+from .log_input import add_log_options, read_input_logs
 
 HELP = "feed a recorded log's displacement through a model; record new forces beside the old"
 RECORDED_TOPIC = "/force_recorded"
@@ -20,11 +21,10 @@ RECORDED_TOPIC = "/force_recorded"
 
 def add_arguments(p):
     p.add_argument("log", type=Path, help="MCAP (or CSV) log to replay")
+    add_log_options(p)
     p.add_argument("--params", type=Path, default=None,
                    help="bushing parameter file (default: the paper's Table 2)")
     p.add_argument("-o", "--output", type=Path, required=True, help="MCAP file to write")
-    p.add_argument("--displacement-topic", default="/displacement")
-    p.add_argument("--force-topic", default="/force")
     p.add_argument("--live", action="store_true",
                    help="through a running bushing_node over DDS instead of offline (the "
                    "node's own model is used: start it with the params under test)")
@@ -36,9 +36,6 @@ def add_arguments(p):
                    help="--live: seconds to wait for the node / for an answer [10]")
     p.add_argument("--window", type=int, default=32,
                    help="--live: samples in flight at most (<= node qos_depth) [32]")
-    p.add_argument("--columns", default=None, help="CSV columns, e.g. time=t,force=F")
-    p.add_argument("--units", default=None, help="CSV units, e.g. mm/N/ms")
-    p.add_argument("--encoding", default=None, help="CSV text encoding")
 
 
 def offline_forces(model, t_ns, d) -> np.ndarray:
@@ -52,16 +49,13 @@ def offline_forces(model, t_ns, d) -> np.ndarray:
 
 
 def run(args) -> dict:
-    from ..logs import read_logs
     from ..logs.mcap_io import write_campaign_file
     from ..model.params import load_model
     from .progress import Progress
 
     params = args.params or default_params()
     model = load_model(params)
-    campaign = read_logs([args.log], displacement_topic=args.displacement_topic,
-                         force_topic=args.force_topic, columns=args.columns,
-                         units=args.units, encoding=args.encoding)
+    campaign = read_input_logs(args, [args.log])
     if args.live:
         try:
             live = importlib.import_module("bushing_ros.nodes.live_replay")

@@ -3,12 +3,14 @@
 from pathlib import Path
 
 from ..errors import BadInput
+from .log_input import add_log_options, read_input_logs
 
 HELP = "test report of logs against a parameter file: figures (PNG) and report.md"
 
 
 def add_arguments(p):
     p.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="campaign MCAP or CSV files")
+    add_log_options(p)
     p.add_argument("--params", type=Path, default=None,
                    help="bushing parameter file (default: the paper's Table 2)")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
@@ -17,14 +19,13 @@ def add_arguments(p):
 
 def run(args) -> dict:
     from ..calibration.validation import model_forces, per_test_errors, pooled_error
-    from ..logs import read_logs
     from ..model.params import load_model
     from ..paths import default_params
     from ..report.test_report import write_test_report
 
     params = args.params or default_params()
     model = load_model(params)
-    campaign = read_logs(args.logs)
+    campaign = read_input_logs(args)
     if not campaign.tests:
         raise BadInput(f"{', '.join(map(str, args.logs))}: no tests found in the log")
     forces = model_forces(model, campaign)

@@ -11,12 +11,14 @@ from pathlib import Path
 
 from ..errors import BadInput
 from .calibrate import SANITY_LIMIT_PCT
+from .log_input import add_log_options, read_input_logs
 
 HELP = "Eq. 20 errors of a parameter file against measured logs (per test, overall, held-out)"
 
 
 def add_arguments(p):
     p.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="campaign MCAP or CSV files")
+    add_log_options(p)
     p.add_argument("--params", type=Path, required=True, help="bushing parameter file")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--fit-tests", default=None,
@@ -46,7 +48,6 @@ def fit_tests_of(params_path):
 def run(args) -> dict:
     from ..calibration.paper_method import ramp_hold_tests
     from ..calibration.validation import model_forces, per_test_errors, pooled_error
-    from ..logs import read_logs
     from ..model.params import load_model
 
     model = load_model(args.params)
@@ -57,7 +58,7 @@ def run(args) -> dict:
         if args.params_meta and fit is None:
             raise BadInput(f"{args.params}: --params-meta, but the file has no "
                            "'calibration.tests_used'")
-    campaign = read_logs(args.logs)
+    campaign = read_input_logs(args)
     if not campaign.tests:
         raise BadInput(f"{', '.join(map(str, args.logs))}: no tests found in the log")
     forces = [model_forces(model, campaign)]

@@ -5,10 +5,12 @@ and optionally `test_id`; other names and units by option.
              units="mm/N/ms", encoding="utf-8") -> Campaign
 
 `units` is a mapping {displacement: mm, force: N, time: ms} or a string of units separated by
-'/' or ',' (each unit says its own dimension: "mm/N/ms"). One file per test (the test id is the
-file's stem) or one file holding several tests in a `test_id` column. If the time restarts in
-each test, the continuous record lays the tests end to end, each after the previous one's end
-plus one sample period.
+'/' or ',': "mm/N/ms" (each unit says its own dimension) or "displacement=mm,force=kN". One file
+per test (the test id is the file's stem) or one file holding several tests in a `test_id`
+column, each test's rows together; rows with an empty test id are the record between tests
+(rests): kept in the continuous record, not tests. If the time restarts in each test, the
+continuous record lays the tests end to end, each after the previous one's end plus one sample
+period. A test's kind (ramp-hold: amplitude, rise time, hold) comes from its displacement.
 """
 
 import csv
@@ -19,7 +21,7 @@ import numpy as np
 from ..errors import BadInput
 from ..rig.units import UNITS
 from .records import Campaign, TestRecord
-from .segment import guess_kind
+from .segment import describe_from_signal
 
 MAX_CSV_BYTES = 512 * 1024 * 1024
 DEFAULT_COLUMNS = {"time": "time_s", "displacement": "displacement_m", "force": "force_N",
@@ -47,7 +49,8 @@ def parse_columns(spec) -> dict:
 
 
 def parse_units(spec) -> dict:
-    """{role: factor to SI} from a mapping or a string like "mm/N/ms"."""
+    """{role: factor to SI} from a mapping or a string: "mm/N/ms" (each unit names its
+    dimension) or "displacement=mm,force=kN" (roles not named stay SI)."""
     out = {"time": 1.0, "displacement": 1.0, "force": 1.0}
     if not spec:
         return out
@@ -56,6 +59,10 @@ def parse_units(spec) -> dict:
         for tok in spec.replace(",", "/").split("/"):
             tok = tok.strip()
             if not tok:
+                continue
+            if "=" in tok:          # role=unit, checked with the mapping form below
+                role, unit = (x.strip() for x in tok.split("=", 1))
+                items[role] = unit
                 continue
             for role, dim in _DIMS.items():
                 if tok in UNITS[dim]:
@@ -133,16 +140,21 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaig
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(d)) and np.all(np.isfinite(f))):
         raise BadInput(f"{path}: non-finite values (nan/inf) in the data")
     stem = path.rsplit("/", 1)[-1].rsplit(".", 1)[0]
-    order, groups = [], {}
-    for i, k in enumerate(ids if tid_col is not None else [stem] * len(t)):
-        if k not in groups:
-            groups[k] = []
-            order.append(k)
-        groups[k].append(i)
-    tests, all_t, all_d, all_f = [], [], [], []
+    keys = ids if tid_col is not None else [stem] * len(t)
+    runs, start = [], 0                 # contiguous rows of one test id, in file order
+    for i in range(1, len(keys) + 1):
+        if i == len(keys) or keys[i] != keys[start]:
+            runs.append((keys[start], start, i))
+            start = i
+    named = any(k for k, _, _ in runs)
+    tests, all_t, all_d, all_f, seen = [], [], [], [], set()
     offset_ns = None
-    for k in order:
-        rows = np.asarray(groups[k])
+    for k, a, b in runs:
+        if k and k in seen:
+            raise BadInput(f"{path}: test {k}: its rows are not together (rows {a + 2}.. "
+                           "continue a test that other rows interrupted)")
+        seen.add(k)
+        rows = np.arange(a, b)
         t_ns = np.round(t[rows] * 1e9).astype(np.int64)
         if not np.all(np.diff(t_ns) > 0):
             raise BadInput(f"{path}: test {k or '?'}: time must increase strictly "
@@ -154,12 +166,14 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaig
             shift = 0 if t_ns[0] > offset_ns else offset_ns + step - int(t_ns[0])
         t_ns = t_ns + shift
         offset_ns = int(t_ns[-1])
-        kind, _ = guess_kind(d[rows])
-        tests.append(TestRecord(id=k or f"test_{len(tests) + 1:02d}", kind=kind, t_ns=t_ns,
-                                d=d[rows], f=f[rows], meta={"time_shift_ns": shift},
-                                source=path))
         all_t.append(t_ns)
         all_d.append(d[rows])
         all_f.append(f[rows])
+        if named and not k:
+            continue            # rows without a test id, between tests: record, not a test
+        kind, meta, _ = describe_from_signal(t_ns, d[rows])
+        meta["time_shift_ns"] = shift
+        tests.append(TestRecord(id=k or f"test_{len(tests) + 1:02d}", kind=kind, t_ns=t_ns,
+                                d=d[rows], f=f[rows], meta=meta, source=path))
     return Campaign(t_ns=np.concatenate(all_t), d=np.concatenate(all_d),
                     f=np.concatenate(all_f), tests=tests, meta={"format": "csv"}, source=path)

@@ -58,24 +58,29 @@ def guess_kind(d) -> tuple:
     return "unknown", {}
 
 
+def describe_from_signal(t_ns, d) -> tuple:
+    """(kind, meta, end) of one test's samples from its displacement alone: a ramp-hold gets
+    its amplitude, rise time and hold in meta, and `end` is the index after its hold (the
+    return to zero is not part of the test); any other test is ('unknown', meta, len(d))."""
+    kind, info = guess_kind(d)
+    meta = {"found_from_signal": True}
+    if kind != "ramp_hold":
+        return kind, meta, len(d)
+    rise_i, hold_end = info["rise_index"], info["hold_end_index"]
+    meta.update(amplitude_m=info["amplitude_m"],
+                rise_time_s=float((t_ns[rise_i] - t_ns[0]) * 1e-9),
+                hold_s=float((t_ns[hold_end] - t_ns[rise_i]) * 1e-9))
+    return kind, meta, hold_end + 1
+
+
 def find_tests(campaign: Campaign, **options) -> list:
     """TestRecords cut from a campaign's continuous arrays, ids test_01, test_02, ..."""
     tests = []
     for k, (i0, i1) in enumerate(find_windows(campaign.t_ns, campaign.d, **options)):
-        sl = slice(i0, i1 + 1)
-        t_ns = campaign.t_ns[sl]
-        kind, info = guess_kind(campaign.d[sl])
-        meta = {"found_from_signal": True}
-        if kind == "ramp_hold":
-            rise_i, hold_end = info["rise_index"], info["hold_end_index"]
-            meta.update(amplitude_m=info["amplitude_m"],
-                        rise_time_s=float((t_ns[rise_i] - t_ns[0]) * 1e-9),
-                        hold_s=float((t_ns[hold_end] - t_ns[rise_i]) * 1e-9))
-            # the test ends where the hold ends (the return to zero is not part of it)
-            sl = slice(i0, i0 + hold_end + 1)
-            t_ns = campaign.t_ns[sl]
+        kind, meta, end = describe_from_signal(campaign.t_ns[i0:i1 + 1], campaign.d[i0:i1 + 1])
+        sl = slice(i0, i0 + end)
         d_command = None if campaign.d_command is None else campaign.d_command[sl]
-        tests.append(TestRecord(id=f"test_{k + 1:02d}", kind=kind, t_ns=t_ns,
+        tests.append(TestRecord(id=f"test_{k + 1:02d}", kind=kind, t_ns=campaign.t_ns[sl],
                                 d=campaign.d[sl], f=campaign.f[sl], meta=meta,
                                 source=campaign.source, d_command=d_command))
     return tests

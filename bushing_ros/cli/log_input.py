@@ -1,0 +1,28 @@
+"""The log-input options of every subcommand that reads logs (interfaces.md): topic names for
+MCAP, columns / units / encoding for CSV. One place, so that every reader takes the same ones."""
+
+
+def add_log_options(p):
+    g = p.add_argument_group("log input")
+    g.add_argument("--displacement-topic", default=None, metavar="TOPIC",
+                   help="MCAP: displacement topic [/displacement]")
+    g.add_argument("--force-topic", default=None, metavar="TOPIC",
+                   help="MCAP: force topic [/force]")
+    g.add_argument("--joint-name", default=None, metavar="NAME",
+                   help="MCAP: JointState joint to read [axial]")
+    g.add_argument("--columns", default=None,
+                   help="CSV columns as role=name, e.g. time=t,displacement=x,force=F,test_id=run "
+                        "[time_s, displacement_m, force_N, test_id]")
+    g.add_argument("--units", default=None,
+                   help="CSV units, e.g. mm/N/ms or displacement=mm,force=kN [m/N/s]")
+    g.add_argument("--encoding", default=None, help="CSV text encoding [utf-8]")
+
+
+def read_input_logs(args, paths=None):
+    """The Campaign of `paths` (default: args.logs) read with the options above."""
+    from ..logs import read_logs
+
+    return read_logs(args.logs if paths is None else paths,
+                     displacement_topic=args.displacement_topic, force_topic=args.force_topic,
+                     joint_name=args.joint_name, columns=args.columns, units=args.units,
+                     encoding=args.encoding)
