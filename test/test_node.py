@@ -209,6 +209,49 @@ def _bad_params_text(case, line):
             f"    model:\n      basis: {basis}\n      {line}\n")
 
 
+def test_every_family_member_runs_in_the_node_and_reset_clears_its_memory(processes,
+                                                                         ros_context,
+                                                                         tmp_path):
+    # the whole family from one params file: forces bit-identical to the core; the Mullins
+    # memory (and the friction, drift and hereditary states) survive from one test to the next
+    # and ~/reset clears them: the same 4 mm test reads softer after an 8 mm one, and after a
+    # reset exactly as on a fresh specimen
+    from test_family import every_member_model
+
+    from bushing_ros.model.extensions import without_member
+    from bushing_ros.model.params import write_params_file
+
+    params = write_params_file(every_member_model(), tmp_path / "family.yaml", node_name="/**")
+    model = load_model(params)
+    assert set(model.extensions) == {"amplitude_dependent_relaxation", "friction", "mullins",
+                                     "sensor_drift"}
+    processes.start(NODE + ["--ros-args", "-r", "__ns:=/family", "--params-file", str(params)])
+
+    def ramp(t0_ns, amplitude, n=60):     # 20 ms steps: up in 20, hold 20, down in 20
+        return [(t0_ns + i * 20_000_000,
+                 amplitude * min(i, 20, max(0, 60 - i)) / 20) for i in range(n)]
+
+    big, small = ramp(T0_NS, 8e-3), ramp(T0_NS + 2 * 10**9, 4e-3)
+    p = Peer(ros_context, "/family")
+    try:
+        p.connect()
+        got_big = [p.exchange(t, d) for t, d in big]
+        got_after_big = [p.exchange(t, d) for t, d in small]
+        p.reset()
+        got_after_reset = [p.exchange(t, d) for t, d in small]
+    finally:
+        p.close()
+    both = reference_forces(model, big + small)
+    assert got_big + got_after_big == both                     # bit for bit, memory kept
+    fresh_small = reference_forces(model, small)
+    assert got_after_reset == fresh_small                      # a fresh specimen again
+    # Mullins, not just the 8 mm test's fading memory: softer than that same history without
+    # the member, where the memory is alike (softening 0.1, 2 mm below the 8 mm maximum)
+    peak = 20                                                  # the 4 mm plateau starts here
+    no_mullins = reference_forces(without_member(model, "mullins"), big + small)
+    assert got_after_big[peak] < 0.95 * no_mullins[len(big) + peak]
+
+
 def test_bad_params_files_exit_nonzero_naming_file_and_parameter(processes, tmp_path):
     procs = {}
     for case, (param, line) in BAD_PARAMS.items():
