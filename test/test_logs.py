@@ -281,8 +281,22 @@ def test_csv_variants(tmp_path):
     np.testing.assert_allclose(c.tests[1].d, [0, -1e-3])
     np.testing.assert_allclose(c.tests[1].f, [0, -2000.0])
     assert np.all(np.diff(c.t_ns) > 0) and c.tests[0].t_ns[1] == 5_000_000
+    assert c.meta["laid_end_to_end"] == 1                  # r2's time restarts
     both = read_logs([a, tmp_path / "a.csv"])
     assert len(both.tests) == 2 and np.all(np.diff(both.t_ns) > 0)
+    assert both.meta["laid_end_to_end"] == 1
+    # rows without a test id between tests: in the record, not tests; time goes on
+    r = tmp_path / "rests.csv"
+    r.write_text("time_s,displacement_m,force_N,test_id\n0,0,0.1,\n1,0,0.2,\n2,0.001,5,up\n"
+                 "3,0.002,9,up\n4,0,0.3,\n5,0,0.1,\n6,-0.001,-4,down\n7,0,0,down\n")
+    with_rests = read_csv(r)
+    assert [t.id for t in with_rests.tests] == ["up", "down"] and len(with_rests.t_ns) == 8
+    assert with_rests.meta["laid_end_to_end"] == 0
+    assert with_rests.tests[1].t_ns[0] == 6_000_000_000
+    np.testing.assert_array_equal(with_rests.f, [0.1, 0.2, 5, 9, 0.3, 0.1, -4, 0])
+    r.write_text("time_s,displacement_m,force_N,test_id\n0,0,0,a\n1,0,0,b\n2,0,0,a\n")
+    with pytest.raises(BadInput, match="test a: its rows are not together"):
+        read_csv(r)
     for text, match in [("x,y\n1,2\n", "no column 'time_s'"),
                         ("time_s,displacement_m,force_N\n0,0,0\n1,abc,2\n", "line 3"),
                         ("time_s,displacement_m,force_N\n1,0,0\n0,0,0\n", "increase"),

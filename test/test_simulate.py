@@ -116,6 +116,21 @@ def test_replay_of_a_lab_csv_is_the_recorded_force(tmp_path):
     assert s["max_abs_diff_N"] < 1e-12 * peak
 
 
+def test_records_laid_end_to_end_are_said(tmp_path):
+    # two files whose time both start at 0: the reader lays the second after the first, and
+    # the command says so on stderr (the model carries the first one's memory into the second)
+    sim = tmp_path / "sim.mcap"
+    assert bushing("simulate", "--program", SMOKE, "-o", sim).returncode == 0
+    one = write_lab_csv(read_campaign(sim), tmp_path / "one.csv", si=True)
+    two = write_lab_csv(read_campaign(sim), tmp_path / "two.csv", si=True)
+    res = bushing("validate", one, two, "--params", ROOT / "config/table2_axial.yaml", "--json")
+    assert res.returncode == 0, res.stderr
+    assert "note: 1 record(s) whose time restarts laid end to end" in res.stderr
+    assert len(json.loads(res.stdout.strip().splitlines()[-1])["tests"]) == 6
+    res = bushing("validate", one, "--params", ROOT / "config/table2_axial.yaml")
+    assert res.returncode == 0 and "note:" not in res.stderr
+
+
 def test_cli_errors_exit_2_with_one_line(tmp_path):
     bad_prog = tmp_path / "bad.yaml"
     bad_prog.write_text("tests:\n  - {kind: ramp_hold, amplitude: 4 mm, rise_time: 1 s}\n")

@@ -1,6 +1,8 @@
 """The log-input options of every subcommand that reads logs (interfaces.md): topic names for
 MCAP, columns / units / encoding for CSV. One place, so that every reader takes the same ones."""
 
+import sys
+
 
 def add_log_options(p):
     g = p.add_argument_group("log input")
@@ -19,10 +21,22 @@ def add_log_options(p):
 
 
 def read_input_logs(args, paths=None):
-    """The Campaign of `paths` (default: args.logs) read with the options above."""
+    """The Campaign of `paths` (default: args.logs) read with the options above; what the
+    reader had to do to the data (a damaged file recovered, records laid end to end) is said
+    on stderr, since it changes what the numbers mean."""
     from ..logs import read_logs
 
-    return read_logs(args.logs if paths is None else paths,
-                     displacement_topic=args.displacement_topic, force_topic=args.force_topic,
-                     joint_name=args.joint_name, columns=args.columns, units=args.units,
-                     encoding=args.encoding)
+    campaign = read_logs(args.logs if paths is None else paths,
+                         displacement_topic=args.displacement_topic,
+                         force_topic=args.force_topic, joint_name=args.joint_name,
+                         columns=args.columns, units=args.units, encoding=args.encoding)
+    prog = f"bushing {getattr(args, 'command', '')}".rstrip()
+    if campaign.recovered:
+        print(f"{prog}: note: {campaign.recovered}", file=sys.stderr)
+    laid = int(campaign.meta.get("laid_end_to_end", 0) or 0)
+    if laid:
+        print(f"{prog}: note: {laid} record(s) whose time restarts laid end to end one sample "
+              "apart: the model carries each one's memory into the next (to rest the specimen "
+              "between tests, give the whole record, rests included, in one file)",
+              file=sys.stderr)
+    return campaign

@@ -76,8 +76,7 @@ def run(args) -> dict:
     with Progress(len(out.t_ns), "writing MCAP") as step:
         write_campaign_file(args.output, out, command=campaign.d_command is not None,
                             extra_forces={RECORDED_TOPIC: recorded}, meta=meta, progress=step)
-    note = f" ({campaign.recovered})" if campaign.recovered else ""
-    print(f"replayed {args.log}{note}: {len(out.t_ns)} samples, {len(out.tests)} tests; "
+    print(f"replayed {args.log}: {len(out.t_ns)} samples, {len(out.tests)} tests; "
           f"max |F_new - F_recorded| = {max_diff:.6g} N; wrote {args.output}")
     return {"output": str(args.output), "samples": len(out.t_ns), "tests": len(out.tests),
             "max_abs_diff_N": max_diff, "params": str(params), "live": bool(args.live)}

@@ -36,7 +36,8 @@ def read_log(path, **options) -> Campaign:
 
 def read_logs(paths, **options) -> Campaign:
     """Several files as one Campaign: tests in file order; the continuous records laid end to
-    end (later files shifted in time after earlier ones when their stamps overlap)."""
+    end (later files shifted in time after earlier ones when their stamps overlap, counted in
+    meta["laid_end_to_end"]: the model then carries one record's memory into the next)."""
     if isinstance(paths, (str, Path)):
         paths = [paths]
     paths = list(paths)
@@ -47,11 +48,13 @@ def read_logs(paths, **options) -> Campaign:
         return parts[0]
     t_all, d_all, f_all, tests, recovered = [], [], [], [], []
     end = None
+    laid = sum(int(c.meta.get("laid_end_to_end", 0)) for c in parts)
     for c in parts:
         shift = 0
         if end is not None and len(c.t_ns) and c.t_ns[0] <= end:
             step = int(np.median(np.diff(c.t_ns))) if len(c.t_ns) > 1 else 1
             shift = end + step - int(c.t_ns[0])
+            laid += 1
         t_all.append(c.t_ns + shift)
         d_all.append(c.d)
         f_all.append(c.f)
@@ -63,5 +66,5 @@ def read_logs(paths, **options) -> Campaign:
             recovered.append(f"{c.source}: {c.recovered}")
     return Campaign(t_ns=np.concatenate(t_all), d=np.concatenate(d_all),
                     f=np.concatenate(f_all), tests=tests,
-                    meta={"sources": [c.source for c in parts]},
+                    meta={"sources": [c.source for c in parts], "laid_end_to_end": laid},
                     source=",".join(str(p) for p in paths), recovered="; ".join(recovered))

@@ -175,5 +175,7 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaig
         meta["time_shift_ns"] = shift
         tests.append(TestRecord(id=k or f"test_{len(tests) + 1:02d}", kind=kind, t_ns=t_ns,
                                 d=d[rows], f=f[rows], meta=meta, source=path))
+    restarts = sum(1 for t in tests if t.meta["time_shift_ns"])
     return Campaign(t_ns=np.concatenate(all_t), d=np.concatenate(all_d),
-                    f=np.concatenate(all_f), tests=tests, meta={"format": "csv"}, source=path)
+                    f=np.concatenate(all_f), tests=tests,
+                    meta={"format": "csv", "laid_end_to_end": restarts}, source=path)
