@@ -21,6 +21,7 @@ from conftest import LAB_CSV_COLUMNS, LAB_CSV_UNITS, ROOT, write_lab_csv
 
 from bushing_ros.diagnosis import dataset, diagnose, fit, generator
 from bushing_ros.diagnosis.evidence import loop_widths
+from bushing_ros.errors import BadInput
 from bushing_ros.logs import read_logs
 from bushing_ros.model.params import load_model
 from bushing_ros.model.pipkin_rogers import BushingState
@@ -247,6 +248,19 @@ def test_columns_match_the_core_family():
                        "mullins_width_m": p.get("width_m")})
         pred, _ = fit.evaluate(st, shapes, rec, np.ones(len(rec.t), bool))
         assert np.max(np.abs(pred - rec.f)) < 1e-9 * np.max(np.abs(rec.f))
+
+
+def test_a_stamp_glitch_is_refused_not_resampled():
+    # a forward jump of 11.6 days in the stamps would be a 1e7-point grid at 10 Hz
+    camp, _ = generator.generate([], seed=1, rate_hz=RATE_HZ)
+    i = len(camp.t_ns) // 2
+    camp.t_ns = camp.t_ns.copy()
+    camp.t_ns[i:] += 10**15
+    for test in camp.tests:
+        if test.t_ns[0] >= camp.t_ns[i - 1]:
+            test.t_ns = test.t_ns + 10**15
+    with pytest.raises(BadInput, match=r"a gap of 1e\+06 s between samples"):
+        dataset.to_record(camp)
 
 
 def test_bad_input_exits_2(tmp_path):

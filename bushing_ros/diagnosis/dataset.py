@@ -26,6 +26,13 @@ def to_record(campaign, max_rate_hz: float = DEFAULT_MAX_RATE_HZ) -> Record:
     t = (t_ns - t_ns[0]) * 1e-9
     d, f = np.asarray(campaign.d, float), np.asarray(campaign.f, float)
     if np.any(steps != dt_ns):
+        n_grid = int((t_ns[-1] - t_ns[0]) // dt_ns) + 1
+        if n_grid > 4 * len(t_ns) + 5_000_000:    # a long pause or a stamp glitch, not jitter
+            i = int(np.argmax(steps))
+            raise BadInput(f"{campaign.source or 'campaign'}: a gap of {steps[i] * 1e-9:.6g} s "
+                           f"between samples at t = {(t_ns[i] - t_ns[0]) * 1e-9:.6g} s (the "
+                           f"step is {dt_ns * 1e-9:.6g} s): diagnose needs one sample grid; "
+                           "cut the record at the gap")
         grid = np.arange(0.0, t[-1] + 0.5e-9 * dt_ns, dt_ns * 1e-9)
         d, f, t = np.interp(grid, t, d), np.interp(grid, t, f), grid
     idx = np.arange(0, len(t), k)

@@ -151,8 +151,8 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaig
     offset_ns = None
     for k, a, b in runs:
         if k and k in seen:
-            raise BadInput(f"{path}: test {k}: its rows are not together (rows {a + 2}.. "
-                           "continue a test that other rows interrupted)")
+            raise BadInput(f"{path}: test {k}: its rows are not together (they resume at "
+                           f"data row {a + 1} after other rows)")
         seen.add(k)
         rows = np.arange(a, b)
         t_ns = np.round(t[rows] * 1e9).astype(np.int64)
