@@ -21,7 +21,6 @@ from bushing_ros.model.pipkin_rogers import BushingState  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
-ROOT = Path(__file__).resolve().parent.parent
 T0_NS = 1_700_000_000_123_456_789  # a large absolute time: dt must come from integer ns
 
 

@@ -20,7 +20,6 @@ from bushing_ros.rig.runner import CampaignRunner  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
-ROOT = Path(__file__).resolve().parent.parent
 PROGRAM = """\
 name: few
 sample_rate: 10 Hz

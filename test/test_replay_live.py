@@ -5,7 +5,6 @@ the same core on the same stamps, so with the same params the difference is exac
 """
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +16,6 @@ from mcap_ros2.decoder import DecoderFactory  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
-ROOT = Path(__file__).resolve().parent.parent
 
 PROGRAM = """\
 name: live_small
