@@ -92,6 +92,20 @@ def spin_until(executor, pred, timeout):
     return True
 
 
+def handshake(executor, client, timeout=60.0):
+    """Probe until the server's answers reach us (its writer may match our reader after we
+    have seen it), then let the other probes' answers in and forget them all."""
+    end = time.perf_counter() + timeout
+    while not client.answered:
+        if time.perf_counter() > end:
+            raise RuntimeError("server never answered a probe")
+        client.send(0.0)
+        spin_until(executor, lambda: bool(client.answered), 0.05)
+    probes = client.t_ns // 1_000_000
+    spin_until(executor, lambda: len(client.answered) >= probes, 5.0)
+    client.answered.clear()
+
+
 def lockstep(executor, client, n):
     rtts = []
     for i in range(n):
@@ -150,6 +164,7 @@ def run(executor_kind, samples, procs):
                 raise RuntimeError("servers not discovered")
         rtts = {k: [] for k in clients}
         for c in clients.values():
+            handshake(executor, c)
             lockstep(executor, c, 100)          # warm-up
         for _ in range(samples):   # alternate sample by sample: the same load for both
             for name, c in clients.items():

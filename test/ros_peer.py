@@ -5,6 +5,7 @@ tests do not share one global init) and a SingleThreadedExecutor it spins itself
 """
 
 import json
+import time
 from contextlib import contextmanager
 
 import rclpy
@@ -72,6 +73,7 @@ class Peer(SpinningNode):
         self.clock_pub = self.node.create_publisher(Clock, "/clock", qos)
         self.forces = []  # (stamp_ns, force_N)
         self._last_sent = -1
+        self._probes, self._probe_answered = set(), False   # handshake stamps (k ns)
         self.force_sub = self.node.create_subscription(
             WrenchStamped, f"{ns}/force", self._on_force, qos)
         self.stats = {}
@@ -81,7 +83,12 @@ class Peer(SpinningNode):
 
     def _on_force(self, msg):
         s = msg.header.stamp
-        self.forces.append((s.sec * 1_000_000_000 + s.nanosec, msg.wrench.force.x))
+        stamp_ns = s.sec * 1_000_000_000 + s.nanosec
+        if stamp_ns in self._probes:
+            self._probes.discard(stamp_ns)
+            self._probe_answered = True
+            return
+        self.forces.append((stamp_ns, msg.wrench.force.x))
 
     def forces_pending(self, samples):
         return sum(1 for s, _ in samples if s <= self._last_sent) - len(self.forces)
@@ -90,10 +97,27 @@ class Peer(SpinningNode):
         self.stats = json.loads(msg.data)
 
     def connect(self, timeout=30.0):
+        """Discovery, a handshake, then ~/reset: the node is a fresh specimen afterwards.
+
+        Seeing the node's force writer from here does not mean it has matched our reader:
+        answers sent before it has are lost (as `live_replay._probe` says). So probe samples
+        (d = 0, stamped k ns) go out until one answer is back; the reliable, ordered stream
+        then brings the rest, and the reset wipes the history they made.
+        """
+        where = f"bushing_node under '{self.ns or '/'}'"
         ok = self.spin_until(lambda: self.pub.get_subscription_count() >= 1
                              and self.force_sub.get_publisher_count() >= 1
                              and self.reset_client.service_is_ready(), timeout)
-        assert ok, f"bushing_node under '{self.ns or '/'}' not discovered in {timeout} s"
+        assert ok, f"{where} not discovered in {timeout} s"
+        k, end = 0, time.monotonic() + timeout
+        while not self._probe_answered:
+            assert time.monotonic() < end, f"{where} never answered a probe in {timeout} s"
+            k += 1
+            self._probes.add(k)
+            self.send(k, 0.0)
+            self.spin_until(lambda: self._probe_answered, timeout=0.05)
+        assert self.spin_until(lambda: not self._probes, timeout), f"{where}: probes lost"
+        self.reset()
 
     def send(self, stamp_ns, d, names=("axial",), position=None):
         msg = JointState()
