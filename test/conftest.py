@@ -28,7 +28,9 @@ BUSHING = [sys.executable, "-m", "bushing_ros"]
 # Set before anything imports rclpy, so that the test process itself obeys the network rule.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
-os.environ["ROS_DOMAIN_ID"] = str(random.SystemRandom().randint(1, 100))
+# A domain given by the caller (make test, .ci/run, a developer running several suites at once)
+# is kept, so that parallel suites on one machine never share a domain.
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 100)))
 os.environ.setdefault("PYTHONUNBUFFERED", "1")
 
 

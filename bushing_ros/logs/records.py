@@ -59,6 +59,11 @@ class Campaign:
     recovered: str = ""                        # what a reader recovered from a damaged file
     d_command: np.ndarray | None = None        # commanded displacement, m, where recorded
     extra_forces: dict = field(default_factory=dict)  # other force topics, e.g. /force_recorded
+    # Sample indices where the specimen is known to start from rest with no memory (a new file,
+    # a CSV test_id group whose time starts again). Always holds 0. Every forward run over the
+    # continuous arrays resets the model state at these indices; between them the history is
+    # carried as the record says.
+    from_rest: list = field(default_factory=lambda: [0])
 
     def test(self, test_id: str) -> TestRecord:
         for t in self.tests:
