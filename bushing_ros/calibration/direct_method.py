@@ -18,42 +18,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares, nnls
-from scipy.signal import lfilter
 
 from ..errors import BadInput
 from ..model.basis import BASES, PAPER_BASIS
-from ..model.exact_kernels import decay
-from ..model.pipkin_rogers import BushingModel, BushingState, PronySeries, ViscoelasticTerm
+from ..model.mode_columns import RecordSteps
+from ..model.pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
 from .validation import campaign_steps_s, window_slice
 
 
-def unit_mode_response(basis_name, tau_s, dt_s, d, parts=None):
+def unit_mode_response(basis_name, tau_s, dt_s, d, steps=None, from_rest=(0,)):
     """h(t) = int_0^t exp(-(t-s)/tau) d/ds f(d(s)) ds over a record, from rest at d = 0.
 
-    dt_s[0] is ignored (the first sample is a jump from rest, increment f(d[0])). A constant
-    step uses one lfilter, with the increment sum_j c_j(dt/tau) P_j built from tau-free parts
-    P_j (which `parts` may cache); a variable step uses the core's own recursive integrator.
+    dt_s[0] is ignored (the first sample is a jump from rest, increment f(d[0])); so is the
+    step into each `from_rest` sample. Any mix of steps; `steps` (a `RecordSteps` of the same
+    record) caches what does not depend on tau.
     """
-    basis = BASES[basis_name]
-    dt = np.asarray(dt_s, dtype=float)
-    if dt.size > 2 and np.all(dt[1:] == dt[1]):
-        x = float(dt[1]) / tau_s
-        parts = increment_parts(basis_name, d) if parts is None else parts
-        inc = sum(c * p for c, p in zip(basis.increment_coefficients(x), parts))
-        inc[0] = basis.value(float(d[0]))
-        return lfilter([1.0], [1.0, -float(decay(x))], inc)
-    unit = BushingModel((ViscoelasticTerm(basis_name, PronySeries(0.0, (1.0,), (tau_s,))),))
-    return BushingState(unit).simulate_dt(dt, d)
-
-
-def increment_parts(basis_name, d):
-    """P_j such that the exact increment over each linear step is sum_j c_j P_j."""
-    basis = BASES[basis_name]
-    d = np.asarray(d, dtype=float)
-    d0 = np.concatenate(([0.0], d[:-1]))
-    n = len(basis.increment_coefficients(np.array(1.0)))
-    return [basis.increment(d0, d, [1.0 if i == j else 0.0 for i in range(n)])
-            for j in range(n)]
+    steps = RecordSteps(dt_s, d, from_rest) if steps is None else steps
+    return steps.column(basis_name, tau_s)
 
 
 class _Record:
@@ -62,6 +43,7 @@ class _Record:
     def __init__(self, campaign, tests, window_s, weighting):
         self.dt = campaign_steps_s(campaign)
         self.d = np.asarray(campaign.d, dtype=float)
+        self.steps = RecordSteps(self.dt, self.d, getattr(campaign, "from_rest", (0,)))
         rows, w = [], []
         for test in tests:
             sl = window_slice(campaign, test, window_s)
@@ -75,7 +57,6 @@ class _Record:
         self.rows = np.concatenate(rows) if rows else np.empty(0, dtype=int)
         self.w = np.concatenate(w) if w else np.empty(0)
         self.f = np.asarray(campaign.f, dtype=float)[self.rows]
-        self._parts = {}
 
     def subsampled(self, stride):
         """The same record with every stride-th residual row (the filter still sees every
@@ -84,11 +65,6 @@ class _Record:
         sub.__dict__.update(self.__dict__)
         sub.rows, sub.w, sub.f = self.rows[::stride], self.w[::stride], self.f[::stride]
         return sub
-
-    def parts(self, name):
-        if name not in self._parts:
-            self._parts[name] = increment_parts(name, self.d)
-        return self._parts[name]
 
 
 @dataclass
@@ -125,9 +101,7 @@ class _Problem:
             if len(self._cache) > 4000:
                 self._cache.clear()
             t0 = time.perf_counter()
-            col = np.concatenate([unit_mode_response(name, tau, r.dt, r.d,
-                                                     r.parts(name))[r.rows]
-                                  for r in self.records])
+            col = np.concatenate([r.steps.column(name, tau)[r.rows] for r in self.records])
             self.sim_time += time.perf_counter() - t0
             self.sim_count += 1
             self._cache[key] = col

@@ -58,11 +58,14 @@ def table1_specs(amplitudes_m=TABLE1_AMPLITUDES_M, rise_times_s=TABLE1_RISE_TIME
 
 
 def build_campaign(model, specs, sample_rate_hz=50.0, rest_s=300.0, unload_s=2.0,
-                   noise_n=0.0, seed=0, lead_s=1.0) -> Campaign:
+                   noise_n=0.0, seed=0, lead_s=1.0, rest_rate_hz=None) -> Campaign:
     """Run `model` over tests one after another (unload ramp and rest at zero between them).
 
     specs: (id, kind, [(t_s, d_m) breakpoints from the test start], meta). Breakpoint times are
     rounded to the sample grid. noise_n adds white Gaussian load-cell noise (N, standard dev.).
+    rest_rate_hz: log the rests (d = 0, after each unload) at this lower rate, as labs do: every
+    k-th sample of the test rate's grid, k = round(sample_rate / rest_rate), so the stamps are
+    those of the constant-rate campaign minus the rest samples in between.
     """
     period_ns = int(round(1e9 / sample_rate_hz))
     fs = 1e9 / period_ns
@@ -83,21 +86,43 @@ def build_campaign(model, specs, sample_rate_hz=50.0, rest_s=300.0, unload_s=2.0
     knots_d.append(0.0)
     n = int(round(knots_t[-1] * fs)) + 1
     t_ns = np.arange(n, dtype=np.int64) * period_ns
+    if rest_rate_hz is not None:
+        t_ns = t_ns[_rest_thinned(n, fs, windows, unload_s, rest_rate_hz)]
+        n = t_ns.size
     t_s = t_ns * 1e-9
     d = _piecewise(t_s, np.array(knots_t), np.array(knots_d))
-    dt = np.full(n, period_ns * 1e-9)
-    f = BushingState(model).simulate_dt(dt, d)
+    if rest_rate_hz is None:
+        f = BushingState(model).simulate_dt(np.full(n, period_ns * 1e-9), d)
+    else:
+        f = BushingState(model).simulate_ns(t_ns, d)
     if noise_n > 0:
         f = f + np.random.default_rng(seed).normal(0.0, noise_n, n)
     tests = []
+    grid = np.round(t_ns / period_ns).astype(np.int64)   # index on the test-rate grid
     for test_id, kind, start, end, meta in windows:
-        i0, i1 = int(round(start * fs)), int(round(end * fs)) + 1
+        i0 = int(np.searchsorted(grid, int(round(start * fs))))
+        i1 = int(np.searchsorted(grid, int(round(end * fs)), side="right"))
         m = dict(meta)
         m.update(start_ns=int(t_ns[i0]), end_ns=int(t_ns[i1 - 1]))
         tests.append(TestRecord(test_id, kind, t_ns[i0:i1], d[i0:i1], f[i0:i1], m,
                                 source="synthetic"))
-    return Campaign(t_ns, d, f, tests, meta={"program": "synthetic", "sample_rate_hz": fs},
-                    source="synthetic")
+    meta = {"program": "synthetic", "sample_rate_hz": fs}
+    if rest_rate_hz is not None:
+        meta["rest_rate_hz"] = float(rest_rate_hz)
+    return Campaign(t_ns, d, f, tests, meta=meta, source="synthetic")
+
+
+def _rest_thinned(n, fs, windows, unload_s, rest_rate_hz):
+    """Indices of the test-rate grid kept when rests are logged at rest_rate_hz."""
+    k = max(1, int(round(fs / float(rest_rate_hz))))
+    keep = np.zeros(n, dtype=bool)
+    keep[::k] = True                       # the rests' own grid
+    for _tid, _kind, start, end, _meta in windows:
+        i0 = int(round(start * fs))
+        i1 = min(n - 1, int(round((end + unload_s) * fs)))
+        keep[i0:i1 + 1] = True             # each test and its unload at the test rate
+    keep[-1] = True
+    return keep
 
 
 def _piecewise(t, kt, kd):

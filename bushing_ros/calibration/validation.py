@@ -1,8 +1,9 @@
 """Eq. 20 errors of a model against measured tests, and the in-fit / held-out bookkeeping.
 
 The model is run over each campaign's whole continuous record (rests included) from rest at
-d = 0, so the memory each test inherits from earlier tests is the one the specimen had; the
-error of a test is then taken on its own window only.
+d = 0 (and again at each of the campaign's `from_rest` samples), so the memory each test
+inherits from earlier tests is the one the specimen had; the error of a test is then taken on
+its own window only.
 """
 
 from dataclasses import dataclass
@@ -32,9 +33,11 @@ def campaign_steps_s(campaign) -> np.ndarray:
 
 
 def model_forces(model, campaign) -> np.ndarray:
-    """Model force (N) at every sample of the continuous record, from rest before the first."""
-    dt = campaign_steps_s(campaign)
-    return BushingState(model).simulate_dt(dt, np.asarray(campaign.d, dtype=float))
+    """Model force (N) at every sample of the continuous record, from rest before the first
+    sample and at every `from_rest` index (any mix of sample steps)."""
+    campaign_steps_s(campaign)   # the stamps' check, with the campaign named
+    return BushingState(model).simulate_ns(campaign.t_ns, np.asarray(campaign.d, dtype=float),
+                                           getattr(campaign, "from_rest", None))
 
 
 def window_slice(campaign, test, window_s=None, start_offset_s=0.0) -> slice:

@@ -1,4 +1,4 @@
-"""Regressor columns of the model family over one continuous record with a constant step.
+"""Regressor columns of the model family over one continuous record, at its own stamps.
 
 Every member of the family the diagnosis fits is linear in its amplitudes once its few
 "shape" parameters are fixed (time constants, the shift factor, the friction element's yield
@@ -19,11 +19,11 @@ to a params file that `bushing_node` runs as it was fitted; the code is this mod
 """
 
 import numpy as np
-from scipy.signal import lfilter
 from scipy.special import erf
 
 from ..model.basis import get_basis
 from ..model.exact_kernels import decay
+from ..model.mode_columns import RecordSteps
 
 D_REF_M = 8e-3          # d_ref of the shift factor: the paper's largest d
 _BLOCK = 48             # block length of the time-varying first-order scan
@@ -34,32 +34,36 @@ def inverse_shift(d, c: float):
     return np.exp(np.log(10.0) * c * (np.asarray(d, dtype=float) / D_REF_M) ** 2)
 
 
-def hereditary_column(basis_name: str, tau: float, dt: float, d, d0: float = 0.0,
-                      shift_c: float | None = None):
+def hereditary_column(basis_name: str, tau: float, dt, d, from_rest=(0,),
+                      shift_c: float | None = None, steps: RecordSteps | None = None):
     """h_k over the record (m, s): the state of one Prony mode of basis f driven by d.
 
-    The specimen is at rest at d0 = 0 before the first sample, so the first sample is a step.
-    With `shift_c` each step lasts dpsi = int dt / a(d) in reduced time (Simpson on the linear
-    step, as the family's `ShiftFactor.reduced_step`).
+    dt: the step ending at each sample (an array; a number means a constant step). The
+    specimen is at rest at d = 0 before the first sample and every `from_rest` sample, so
+    those samples are steps from zero. Without a shift factor this is the core's own unit mode
+    (`model.mode_columns`, shared with the direct calibration; `steps` caches its tau-free
+    parts). With `shift_c` each step lasts dpsi = int dt / a(d) in reduced time (Simpson on the
+    linear step, as the family's `ShiftFactor.reduced_step`).
     """
-    basis = get_basis(basis_name)
     d = np.asarray(d, dtype=float)
-    dprev = np.concatenate(([d0], d[:-1]))
+    dt = np.broadcast_to(np.asarray(dt, dtype=float), d.shape)
     if shift_c is None or shift_c == 0.0:
-        x = dt / tau
-        w = [float(c) for c in basis.increment_coefficients(np.asarray(x))]
-        a = float(decay(x))
-        inc = basis.increment(dprev, d, w)
-        inc[0] = basis.value(d[0]) - basis.value(d0)   # the initial step
-        h = lfilter([1.0], [1.0, -a], inc)
-        return h
+        steps = RecordSteps(dt, d, from_rest) if steps is None else steps
+        return steps.column(basis_name, tau)
+    basis = get_basis(basis_name)
+    fresh = sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < d.size)})
+    dprev = np.concatenate(([0.0], d[:-1]))
+    dprev[fresh] = 0.0
     dpsi = dt * (inverse_shift(dprev, shift_c) + 4.0 * inverse_shift(0.5 * (dprev + d), shift_c)
                  + inverse_shift(d, shift_c)) / 6.0
     x = dpsi / tau
     w = basis.increment_coefficients(x)
-    inc = basis.increment(dprev, d, w)
-    inc[0] = basis.value(d[0]) - basis.value(d0)
-    return scan(decay(x), inc)
+    inc = basis.increment_array(dprev, d, w)
+    inc[fresh] = basis.value(d[fresh])
+    out = np.empty(d.size)
+    for i0, i1 in zip(fresh, fresh[1:] + [d.size]):   # each segment from rest
+        out[i0:i1] = scan(decay(x[i0:i1]), inc[i0:i1])
+    return out
 
 
 def scan(a, u):

@@ -21,6 +21,10 @@ from scipy.signal import lfilter
 
 from .basis import PAPER_BASIS, get_basis
 from .exact_kernels import decay
+from .step_runs import first_order, run_bounds
+
+# distinct steps in a record up to which every coefficient is the scalar step's own
+MAX_SCALAR_STEPS = 4096
 
 
 @dataclass(frozen=True)
@@ -266,9 +270,8 @@ class BushingState:
     def simulate(self, t, d) -> np.ndarray:
         """Run a whole record from the current state; returns forces (N) at every sample.
 
-        Bit-identical to calling `step` sample by sample. A constant step is vectorised
-        (one `lfilter` per mode); a variable step computes the weights vectorised and runs the
-        scalar recurrence in a loop.
+        Bit-identical to calling `step` sample by sample. A constant step is one `lfilter` per
+        mode; a variable step is filtered run by run of constant step (`step_runs`).
         """
         t = np.asarray(t, dtype=float)
         d = np.asarray(d, dtype=float)
@@ -304,8 +307,9 @@ class BushingState:
         constant = bool(np.all(dt == dt[0]))
         if constant:
             decays, weights = self._coeffs.get(float(dt[0]))
-        else:
-            decays, weights = _coefficients(self.model, dt)
+        else:   # runs of constant step, each filtered with the state carried in
+            bounds = run_bounds(dt)
+            decays_r, weights = self._run_coefficients(dt, bounds)
         states = []
         for ti, term in enumerate(self.model.terms):
             basis = term.basis
@@ -317,19 +321,75 @@ class BushingState:
                     a = decays[ti][k]
                     h, _ = lfilter([1.0], [1.0, -a], inc, zi=[a * h_prev])
                 else:
-                    h = _scan(decays[ti][k], inc, h_prev)
+                    h = first_order(decays_r[ti][k], inc, bounds, h_prev)
                 self.h[ti][k] = float(h[-1])
                 hs_out.append(h)
             states.append(hs_out)
-        t_end = self.t
-        elapsed = []
-        for step in dt.tolist():  # the same sum as repeated step_dt calls
-            t_end += step
-            elapsed.append(t_end - self.t_first)
+        # the same sums as repeated step_dt calls (accumulate adds in order)
+        times = np.add.accumulate(np.concatenate(([self.t], dt)))[1:]
+        t_end = float(times[-1])
         self.t = t_end
         self.d = float(d[-1])
         f = _output(self._plan, d, states)
-        return self._members_array(d0, d, f, elapsed) if self._post else f
+        return self._members_array(d0, d, f, times - self.t_first) if self._post else f
+
+    def _run_coefficients(self, dt, bounds):
+        """Per-sample increment weights and per-run decays for a record with several steps.
+
+        Each distinct step's coefficients come from the scalar cache, the very numbers
+        `step_dt` uses (bit-identical). A record with very many distinct steps (random jitter)
+        takes them vectorised instead: then a weight may differ from the scalar one in the
+        last bit (numpy's vector exp/log), so forces agree to ~1e-15 relative, not bitwise.
+        """
+        step_of_run = dt[[i0 for i0, _ in bounds]]
+        uniq, inv_run = np.unique(step_of_run, return_inverse=True)
+        lengths = np.array([b - a for a, b in bounds])
+        inv = np.repeat(inv_run, lengths)
+        if uniq.size <= MAX_SCALAR_STEPS:
+            per = [self._coeffs.get(float(u)) for u in uniq.tolist()]
+            decays_r, weights = [], []
+            for ti, term in enumerate(self.model.terms):
+                tdec, tw = [], []
+                for k in range(len(term.relaxation.tau)):
+                    dec_u = np.array([p[0][ti][k] for p in per])
+                    tdec.append(dec_u[inv_run])
+                    w_u = np.array([p[1][ti][k] for p in per])      # (n_uniq, n_weights)
+                    tw.append([w_u[:, j][inv] for j in range(w_u.shape[1])])
+                decays_r.append(tdec)
+                weights.append(tw)
+            return decays_r, weights
+        dec_u, w_u = _coefficients(self.model, uniq)
+        decays_r = [[np.asarray(a)[inv_run] for a in tdec] for tdec in dec_u]
+        weights = [[[np.asarray(c)[inv] for c in w] for w in tw] for tw in w_u]
+        return decays_r, weights
+
+    def simulate_ns(self, t_ns, d, from_rest=None) -> np.ndarray:
+        """A whole record with integer-ns stamps, from rest; forces (N) at every sample.
+
+        The state is reset at sample 0 and at every index in `from_rest` (a campaign's
+        `from_rest`: where the specimen starts fresh); between them the history carries through.
+        dt = (ns1 - ns0) * 1e-9 as in the node. Any mix of steps runs at filter speed and is
+        bit-identical to `step_dt` sample by sample (see `simulate_dt`).
+        """
+        t_ns = np.asarray(t_ns, dtype=np.int64)
+        d = np.asarray(d, dtype=float)
+        if t_ns.shape != d.shape or t_ns.ndim != 1:
+            raise ValueError("t_ns and d must be 1-D arrays of equal length")
+        n = t_ns.size
+        steps = np.diff(t_ns)
+        bad = np.flatnonzero(steps <= 0)
+        if bad.size:
+            i = int(bad[0]) + 1
+            raise ValueError(f"stamps must increase strictly: sample {i} ({int(t_ns[i])} ns) "
+                             f"after {int(t_ns[i - 1])} ns")
+        cuts = sorted({0, *(int(i) for i in (from_rest or ()) if 0 <= int(i) < n)})
+        out = np.empty(n)
+        dt = np.concatenate(([0.0], steps * 1e-9))
+        for i0, i1 in zip(cuts, cuts[1:] + [n]):
+            if i1 > i0:
+                self.reset()
+                out[i0:i1] = self.simulate_dt(dt[i0:i1], d[i0:i1])
+        return out
 
     def _members_array(self, d0, d1, f, elapsed):
         """`_members` over a record: the same float operations, sample by sample."""
@@ -351,16 +411,6 @@ class BushingState:
         if self._drift is not None:
             f = self._drift.apply(np.array(elapsed), f)
         return f
-
-
-def _scan(a, inc, h_prev):
-    """h[i] = a[i] h[i-1] + inc[i], the same float operations as the scalar step."""
-    out = np.empty(len(inc))
-    h = h_prev
-    for i, (ai, ii) in enumerate(zip(a.tolist(), inc.tolist())):
-        h = ai * h + ii
-        out[i] = h
-    return out
 
 
 def simulate(model: BushingModel, t, d) -> np.ndarray:
