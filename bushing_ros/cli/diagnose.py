@@ -26,7 +26,8 @@ def add_arguments(p):
                    "(comma-separated); default: a split chosen and reported")
     p.add_argument("--holdout", default=None, help="tests to hold out: ids, kinds or files")
     p.add_argument("--max-rate", type=float, default=20.0, metavar="HZ",
-                   help="analyse at most this sample rate (every k-th sample; default 20)")
+                   help="analyse at most this sample rate: every k-th sample inside each run "
+                        "of constant rate, stated in the output (default 20)")
     p.add_argument("--quiet", action="store_true", help="no per-candidate progress lines")
 
 
@@ -69,7 +70,12 @@ def run(args) -> dict:
     s["wall_time_s"] = time.perf_counter() - t0
     print(f"split: {s['split']}")
     print(f"method: {s['method']}")
-    print(f"noise: {s['noise_N']:.3g} N (from rests: {s['noise_from_rests_N']:.3g} N)")
+    print(f"noise: {s['noise_N']:.3g} N, from {s['noise_source']} (measured in the tests: "
+          f"{s['noise_from_tests_N']:.3g} N, in the rests: {s['noise_from_rests_N']:.3g} N)")
+    print("samples analysed: " + "; ".join(
+        f"{r['rate_hz']:.6g} Hz: {r['analysed']} of {r['samples']}"
+        + (f" (every {r['factor']}th, {r['analysed_hz']:.6g} Hz)" if r["factor"] > 1 else "")
+        for r in s["decimation"]) + "; nothing interpolated")
     print(f"{'held-out test':28s} {'paper %':>9s} {'extended %':>11s}")
     for row in s["per_test"]:
         print(f"{row['id']:28s} {row['paper_pct']:9.3f} {row['extended_pct']:11.3f}")

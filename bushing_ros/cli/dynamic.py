@@ -91,8 +91,8 @@ def _loops(campaign, results, model):
 
     f_model = None
     if model is not None:
-        dt = np.diff(campaign.t_ns).astype(float) * 1e-9
-        f_model = BushingState(model).simulate_dt(np.concatenate(([0.0], dt)), campaign.d)
+        f_model = BushingState(model).simulate_ns(campaign.t_ns, campaign.d,
+                                                  campaign.from_rest)
     pick = np.unique(np.linspace(0, len(results) - 1, min(MAX_LOOPS, len(results))).round())
     loops = []
     for i in pick.astype(int):

@@ -38,14 +38,17 @@ def add_arguments(p):
                    help="--live: samples in flight at most (<= node qos_depth) [32]")
 
 
-def offline_forces(model, t_ns, d) -> np.ndarray:
+def offline_forces(model, t_ns, d, from_rest=None) -> np.ndarray:
+    """The node's forces for the log's samples (dt from ns stamps as the node computes it),
+    fresh at the first sample and at every `from_rest` index; bit-identical to the node."""
     from ..model.pipkin_rogers import BushingState
 
-    dt = np.empty(len(t_ns))
-    if len(t_ns):
-        dt[0] = 0.0
-        dt[1:] = np.diff(np.asarray(t_ns, dtype=np.int64)) * 1e-9
-    return BushingState(model).simulate_dt(dt, d)
+    if not len(t_ns):
+        return np.empty(0)
+    try:
+        return BushingState(model).simulate_ns(t_ns, d, from_rest)
+    except ValueError as exc:
+        raise BadInput(f"replay: {exc}") from None
 
 
 def run(args) -> dict:
@@ -64,7 +67,7 @@ def run(args) -> dict:
                            "available in this install") from None
         forces = np.asarray(live.replay_forces(campaign, args), dtype=float)
     else:
-        forces = offline_forces(model, campaign.t_ns, campaign.d)
+        forces = offline_forces(model, campaign.t_ns, campaign.d, campaign.from_rest)
     recorded = campaign.f
     diff = np.abs(forces - recorded)
     max_diff = float(np.nanmax(diff)) if np.isfinite(diff).any() else float("nan")

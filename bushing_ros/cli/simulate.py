@@ -7,6 +7,7 @@ Same rig (actuator, load cell, limits), same samples and same core as `rig_emula
 import time
 from pathlib import Path
 
+from ..errors import BadInput
 from ..paths import config_path, default_params
 
 HELP = "run a campaign program through the model offline and record it as an MCAP log"
@@ -20,6 +21,8 @@ def add_arguments(p):
     p.add_argument("-o", "--output", type=Path, required=True, help="MCAP file to write")
     p.add_argument("--rate", type=float, default=None, metavar="HZ",
                    help="override the program's sample rate")
+    p.add_argument("--rest-rate", type=float, default=None, metavar="HZ",
+                   help="log the rests at this lower rate (e.g. 1 Hz between 50 Hz tests)")
     p.add_argument("--rig", type=Path, default=None,
                    help="rig settings YAML (actuator, load cell, limits; default: ideal)")
     p.add_argument("--seed", type=int, default=0, help="seed of the load-cell noise")
@@ -38,6 +41,10 @@ def run(args) -> dict:
     program_path = args.program or config_path("programs", "campaign.yaml")
     model = load_model(params)
     program = load_program(program_path, sample_rate_hz=args.rate)
+    if args.rest_rate is not None:
+        if not args.rest_rate > 0:
+            raise BadInput(f"--rest-rate: must be > 0 Hz, got {args.rest_rate}")
+        program = program.with_rest_rate(args.rest_rate)
     rig = load_rig_config(args.rig) if args.rig else RigConfig()
     t0 = time.perf_counter()
     runner = CampaignRunner(program, rig, seed=args.seed).run_offline(model)
@@ -51,11 +58,14 @@ def run(args) -> dict:
     wall = time.perf_counter() - t0
     aborted = [w.id for w in runner.windows if w.aborted]
     n = len(campaign.t_ns)
+    rests = (f" (rests logged at {program.rest_rate_hz:g} Hz)"
+             if program.rest_rate_hz is not None else "")
     print(f"simulated {program.name}: {len(runner.windows)} tests, {n} samples at "
-          f"{runner.timeline.sample_rate_hz:g} Hz in {t_model:.2f} s "
+          f"{runner.timeline.sample_rate_hz:g} Hz{rests} in {t_model:.2f} s "
           f"({n / max(t_model, 1e-9):.3g} samples/s); wrote {args.output} in {wall:.2f} s"
           + (f"; aborted: {', '.join(aborted)}" if aborted else ""))
     return {"output": str(args.output), "samples": n, "tests": len(runner.windows),
             "aborted": aborted, "program": program.name,
             "sample_rate_hz": runner.timeline.sample_rate_hz, "params": str(params),
+            "rest_rate_hz": program.rest_rate_hz,
             "model_s": t_model, "wall_s": wall}

@@ -88,22 +88,38 @@ def scan(a, u):
     return out
 
 
-def friction_column(d, slip_m: float):
-    """Dahl element normalised to +-1: z1 = s + (z0 - s) exp(-|dd| / slip), s = sgn(dd)."""
+def _fresh(n, from_rest):
+    return sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < n)})
+
+
+def friction_column(d, slip_m: float, from_rest=(0,)):
+    """Dahl element normalised to +-1: z1 = s + (z0 - s) exp(-|dd| / slip), s = sgn(dd);
+    z = 0 and d = 0 before the first sample and every from_rest sample."""
     d = np.asarray(d, dtype=float)
-    steps = np.diff(d, prepend=0.0)
+    fresh = _fresh(d.size, from_rest)
+    prev = np.concatenate(([0.0], d[:-1]))
+    prev[fresh] = 0.0
+    steps = d - prev
     sgn = np.sign(steps).tolist()
     dec = np.exp(-np.abs(steps) / slip_m).tolist()
     out = np.empty(len(d))
+    starts = set(fresh)
     z = 0.0
     for i, (s, e) in enumerate(zip(sgn, dec)):
+        if i in starts:
+            z = 0.0
         if s != 0.0:
             z = s + (z - s) * e
         out[i] = z
     return out
 
 
-def mullins_softness(d, width_m: float):
-    """erf((d_max - |d|) / width), d_max = largest |d| so far (the family's Mullins factor)."""
+def mullins_softness(d, width_m: float, from_rest=(0,)):
+    """erf((d_max - |d|) / width), d_max = largest |d| so far since the last fresh start (the
+    family's Mullins factor)."""
     ad = np.abs(np.asarray(d, dtype=float))
-    return erf((np.maximum.accumulate(ad) - ad) / width_m)
+    fresh = _fresh(ad.size, from_rest)
+    d_max = np.empty_like(ad)
+    for i0, i1 in zip(fresh, fresh[1:] + [ad.size]):
+        d_max[i0:i1] = np.maximum.accumulate(ad[i0:i1])
+    return erf((d_max - ad) / width_m)

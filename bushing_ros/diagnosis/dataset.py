@@ -1,60 +1,88 @@
-"""From a read campaign to the diagnosis record: a constant step, the tests, the split."""
+"""From a read campaign to the diagnosis record: the measured samples at their own stamps.
+
+Nothing is resampled or interpolated: a record logged at several rates (tests at 50 Hz, rests
+at 1 Hz) is analysed at those rates; the model is exact for piecewise-linear displacement at
+any step. Decimation (every k-th sample, to keep the analysis fast) happens only inside a run
+of constant step, keeps each run's first and last sample, every test's first and last sample
+and every from-rest sample, and is reported (`decimation`).
+"""
 
 import numpy as np
 
 from ..errors import BadInput
+from ..model.step_runs import run_bounds
 from .fit import Record
 
 DEFAULT_MAX_RATE_HZ = 20.0
+MAX_GAP_S = 3600.0     # a longer pause between samples is a stamp glitch or another session
+
+
+def _check_stamps(campaign, t_ns):
+    name = campaign.source or "campaign"
+    steps = np.diff(t_ns)
+    bad = np.flatnonzero(steps <= 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        what = "repeats" if steps[i - 1] == 0 else "goes backwards"
+        raise BadInput(f"{name}: the stamp of sample {i} (t = {(t_ns[i] - t_ns[0]) * 1e-9:.6g} "
+                       f"s) {what}: diagnose needs strictly increasing stamps")
+    i = int(np.argmax(steps)) if steps.size else 0
+    if steps.size and steps[i] * 1e-9 > MAX_GAP_S:
+        raise BadInput(f"{name}: a gap of {steps[i] * 1e-9:.6g} s between samples at t = "
+                       f"{(t_ns[i] - t_ns[0]) * 1e-9:.6g} s (longer than {MAX_GAP_S:g} s): "
+                       "cut the record at the gap")
+    return steps
 
 
 def to_record(campaign, max_rate_hz: float = DEFAULT_MAX_RATE_HZ) -> Record:
-    """Continuous record at a constant step no faster than max_rate_hz.
-
-    The model is exact for piecewise-linear displacement, so analysing every k-th sample keeps
-    the physics; it only drops noise samples. Jittered stamps are put on a uniform grid.
-    """
+    """The continuous record at its own stamps, each run of constant step thinned to at most
+    max_rate_hz (every k-th sample; runs slower than that are kept whole)."""
     t_ns = np.asarray(campaign.t_ns, dtype=np.int64)
     if len(t_ns) < 10 or not campaign.tests:
         raise BadInput(f"{campaign.source or 'campaign'}: too little data to diagnose "
                        f"({len(t_ns)} samples, {len(campaign.tests)} tests)")
-    steps = np.diff(t_ns)
-    dt_ns = int(np.median(steps))
-    if dt_ns <= 0:
-        raise BadInput(f"{campaign.source or 'campaign'}: stamps do not increase")
-    k = max(1, int(round(1e9 / max_rate_hz / dt_ns)))
-    t = (t_ns - t_ns[0]) * 1e-9
-    d, f = np.asarray(campaign.d, float), np.asarray(campaign.f, float)
-    if np.any(steps != dt_ns):
-        n_grid = int((t_ns[-1] - t_ns[0]) // dt_ns) + 1
-        if n_grid > 4 * len(t_ns) + 5_000_000:    # a long pause or a stamp glitch, not jitter
-            i = int(np.argmax(steps))
-            raise BadInput(f"{campaign.source or 'campaign'}: a gap of {steps[i] * 1e-9:.6g} s "
-                           f"between samples at t = {(t_ns[i] - t_ns[0]) * 1e-9:.6g} s (the "
-                           f"step is {dt_ns * 1e-9:.6g} s): diagnose needs one sample grid; "
-                           "cut the record at the gap")
-        grid = np.arange(0.0, t[-1] + 0.5e-9 * dt_ns, dt_ns * 1e-9)
-        d, f, t = np.interp(grid, t, d), np.interp(grid, t, f), grid
-    idx = np.arange(0, len(t), k)
-    t, d, f = t[idx], d[idx], f[idx]
-    dt = dt_ns * 1e-9 * k
+    steps = _check_stamps(campaign, t_ns)
+    n = len(t_ns)
+    from_rest = sorted({0, *(int(i) for i in getattr(campaign, "from_rest", [0])
+                             if 0 <= int(i) < n)})
+    keep = np.zeros(n, dtype=bool)
+    keep[from_rest] = True
+    keep[-1] = True
+    spans = [campaign.slice_of(test) for test in campaign.tests]
+    for sl in spans:
+        keep[sl.start] = True
+        keep[sl.stop - 1] = True
+    decimation = {}
+    dt_ns = np.concatenate(([steps[0] if steps.size else 0], steps))
+    for i0, i1 in run_bounds(dt_ns.astype(float), from_rest):
+        step = int(dt_ns[i1 - 1])
+        k = max(1, int(round(1e9 / max_rate_hz / step))) if step > 0 else 1
+        keep[i0:i1:k] = True
+        keep[i1 - 1] = True
+        row = decimation.setdefault(step, {"rate_hz": 1e9 / step, "factor": k,
+                                           "analysed_hz": 1e9 / step / k, "samples": 0,
+                                           "analysed": 0})
+        row["samples"] += i1 - i0
+        row["analysed"] += int(np.count_nonzero(keep[i0:i1]))
+    idx = np.flatnonzero(keep)
+    new_index = np.cumsum(keep) - 1
+    t_ns_k = t_ns[idx]
+    t = (t_ns_k - t_ns_k[0]) * 1e-9
+    d = np.asarray(campaign.d, float)[idx]
+    f = np.asarray(campaign.f, float)[idx]
     starts = []
-    for test in campaign.tests:
-        ts = (int(test.t_ns[0]) - int(t_ns[0])) * 1e-9
-        te = (int(test.t_ns[-1]) - int(t_ns[0])) * 1e-9
-        starts.append((test, int(np.searchsorted(t, ts - 1e-9)),
-                       int(np.searchsorted(t, te + 1e-9))))
+    for test, sl in zip(campaign.tests, spans):
+        starts.append((test, int(new_index[sl.start]), int(new_index[sl.stop - 1]) + 1))
     starts.sort(key=lambda x: x[1])
     segments, windows = [], {}
     for j, (test, i0, i1) in enumerate(starts):
         nxt = starts[j + 1][1] if j + 1 < len(starts) else len(t)
-        if j == 0:
-            i_from = 0
-        else:
-            i_from = i0
+        i_from = 0 if j == 0 else i0
         segments.append((test.id, test.kind, slice(i_from, max(nxt, i1)), dict(test.meta)))
         windows[test.id] = slice(i0, i1)
-    return Record(dt, t, d, f, segments, windows)
+    rows = sorted(decimation.values(), key=lambda r: -r["rate_hz"])
+    return Record.from_stamps(t_ns_k, d, f, segments, windows,
+                              [int(new_index[i]) for i in from_rest], rows)
 
 
 def _group_key(kind, meta):

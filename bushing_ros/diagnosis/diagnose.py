@@ -27,8 +27,6 @@ def paper_method_check(campaign, rec, baseline_pred, ho_ids) -> dict:
     Table-1-like ramp-holds (hold >= its 60 s window, one per amplitude and rise time), not on
     the alternating fit split; tests it used are left out of its score.
     """
-    import numpy as np
-
     from ..calibration.paper_method import PAPER_WINDOW_S, calibrate_paper
     from ..model.pipkin_rogers import BushingState
 
@@ -48,7 +46,7 @@ def paper_method_check(campaign, rec, baseline_pred, ho_ids) -> dict:
         # a side-by-side figure: when the paper's steps fail on these data, say so and go on
         return {"applicable": False, "why": str(exc).splitlines()[0] if str(exc) else
                 type(exc).__name__}
-    pred = BushingState(cal.model).simulate_dt(np.full(len(rec.d), rec.dt), rec.d)
+    pred = BushingState(cal.model).simulate_ns(rec.t_ns, rec.d, rec.from_rest)
     scored = [t for t in ho_ids if t not in cal.tests_used]
     if not scored:
         return {"applicable": False, "why": "every held-out test was used by the paper method"}
@@ -109,7 +107,10 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
                       f"(2 sigma ||delta prediction||) and >= {selection.MIN_EXCESS_SHARE:.0%} "
                       "of the held-out SSE above the noise; physically admissible values"),
         "noise_N": sel.sigma_n,
-        "noise_from_rests_N": evidence.noise_from_rests(rec),
+        "noise_source": sel.noise["source"],
+        "noise_from_tests_N": sel.noise["tests_N"],
+        "noise_from_rests_N": sel.noise["rests_N"],
+        "noise_floor_N": sel.noise["floor_N"],
         "force_at_rest_N": rest_mean,
         "per_test": evidence.per_test_errors(rec, base_pred, ext_pred, ho_ids),
         "phase_rms_N": {"paper": evidence.phase_rms(rec, rec.f - base_pred),
@@ -117,6 +118,8 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
         "tried": [{"name": s.name, "z": s.z, "excess_share": s.excess_share,
                    "accepted": s.accepted} for s in sel.tried],
         "analysis_rate_hz": 1.0 / rec.dt,
+        "decimation": rec.decimation,
+        "samples_analysed": len(rec.t),
     }
     paper = paper_method_check(campaign, rec, base_pred, ho_ids)
     summary["paper_method"] = {k: v for k, v in paper.items() if k != "prediction"}

@@ -31,9 +31,10 @@ def relative_error_pct(pred, meas) -> float:
     return 100.0 * float(np.sqrt((pred - meas) @ (pred - meas))) / den if den > 0 else 0.0
 
 
-def phases(d, dt, tol_m_per_s=1e-5):
-    """Per sample: 'rest' (d ~ 0, still), 'hold' (still), 'ramp' (|d| rising), 'unload'."""
-    v = np.gradient(d, dt)
+def phases(d, t, tol_m_per_s=1e-5):
+    """Per sample: 'rest' (d ~ 0, still), 'hold' (still), 'ramp' (|d| rising), 'unload'.
+    t: the samples' times (s; any spacing) or a constant step."""
+    v = np.gradient(d, t)
     out = np.full(len(d), "hold", dtype=object)
     still = np.abs(v) < tol_m_per_s
     out[still & (np.abs(d) < 1e-6)] = "rest"
@@ -61,25 +62,23 @@ def pooled_error_pct(rec, pred, ids) -> float:
 
 
 def phase_rms(rec, residual):
-    ph = phases(rec.d, rec.dt)
+    ph = phases(rec.d, rec.t)
     return {name: float(np.sqrt(np.mean(residual[ph == name] ** 2)))
             for name in ("ramp", "hold", "unload", "rest") if np.any(ph == name)}
 
 
 def force_at_rest(rec):
     """Mean and spread of the measured force where d = 0 and still, late in each rest."""
-    ph = phases(rec.d, rec.dt)
+    ph = phases(rec.d, rec.t)
     rest = ph == "rest"
     return (float(np.mean(rec.f[rest])), float(np.std(rec.f[rest]))) if rest.any() else (0., 0.)
 
 
 def noise_from_rests(rec) -> float:
-    ph = phases(rec.d, rec.dt)
-    f = rec.f[ph == "rest"]
-    if len(f) < 20:
-        return float("nan")
-    dd = np.diff(f, 2)
-    return float(1.4826 * np.median(np.abs(dd - np.median(dd))) / np.sqrt(6.0))
+    """Load-cell noise from the measured force at rest, at the rests' own rate (no model)."""
+    from .selection import second_difference_sigma
+
+    return second_difference_sigma(rec.f, rec.t_ns, phases(rec.d, rec.t) == "rest")
 
 
 def _aligned(d, f, amplitude_m):
@@ -145,7 +144,7 @@ def peak_force(rec, tid, force=None):
 
 def rest_trend(rec, force=None):
     """Force at rest: (t of rest samples, force there, fitted offset N, slope N/s)."""
-    rest = phases(rec.d, rec.dt) == "rest"
+    rest = phases(rec.d, rec.t) == "rest"
     f = (rec.f if force is None else force)[rest]
     t = rec.t[rest]
     if len(t) < 2:

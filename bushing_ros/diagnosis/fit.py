@@ -13,6 +13,7 @@ import numpy as np
 import scipy.linalg
 from scipy.optimize import least_squares
 
+from ..model.mode_columns import RecordSteps
 from . import columns
 
 
@@ -51,7 +52,9 @@ def _is_log(name):
 
 @dataclass
 class Record:
-    """A continuous record at a constant step, with the tests it holds as index ranges."""
+    """A continuous record of measured samples at their own stamps, with the tests it holds as
+    index ranges. `dt` is the shortest step (the finest time resolution); `steps[i]` is the
+    step ending at sample i (steps[0] = 0); at each `from_rest` index the specimen is fresh."""
 
     dt: float
     t: np.ndarray        # s from the first sample
@@ -59,7 +62,30 @@ class Record:
     f: np.ndarray        # N
     segments: list       # [(test_id, kind, slice, meta)] test window + the rest that follows
     windows: dict = field(default_factory=dict)   # test_id -> slice of the test itself
+    t_ns: np.ndarray | None = None                # int64 stamps of the samples
+    steps: np.ndarray | None = None
+    from_rest: list = field(default_factory=lambda: [0])
+    decimation: list = field(default_factory=list)   # per logged rate: factor, samples kept
     _cache: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self):
+        if self.t_ns is None:     # a constant step given as dt
+            self.t_ns = np.round(np.asarray(self.t, dtype=float) * 1e9).astype(np.int64)
+        if self.steps is None:
+            self.steps = np.concatenate(([0.0], np.diff(np.asarray(self.t_ns)) * 1e-9))
+
+    @classmethod
+    def from_stamps(cls, t_ns, d, f, segments, windows, from_rest=(0,), decimation=()):
+        t_ns = np.asarray(t_ns, dtype=np.int64)
+        steps = np.concatenate(([0.0], np.diff(t_ns) * 1e-9))
+        dt = float(np.min(steps[1:])) if len(steps) > 1 else 1.0
+        return cls(dt, (t_ns - t_ns[0]) * 1e-9, d, f, segments, windows, t_ns, steps,
+                   list(from_rest), list(decimation))
+
+    @property
+    def mode_steps(self) -> RecordSteps:
+        """The record prepared for hereditary columns (runs, distinct steps, parts)."""
+        return self.cached(("steps",), lambda: RecordSteps(self.steps, self.d, self.from_rest))
 
     def cached(self, key, make):
         """Columns by their shape key: a finite-difference step changes one shape at a time."""
@@ -100,16 +126,18 @@ def design(structure: Structure, shapes: dict, rec: Record):
         tau = shapes[f"tau[{gi}]"]
         for b in group:
             cols.append(rec.cached(("h", b, tau, shift_c), lambda b=b, tau=tau: (
-                columns.hereditary_column(b, tau, rec.dt, rec.d, shift_c=shift_c))))
+                columns.hereditary_column(b, tau, rec.steps, rec.d, rec.from_rest,
+                                          shift_c=shift_c, steps=rec.mode_steps))))
             names.append(f"{b}.g@tau[{gi}]")
     if structure.mullins:
         w = shapes["mullins_width_m"]
         soft = 1.0 - shapes["mullins_softening"] * rec.cached(
-            ("m", w), lambda: columns.mullins_softness(rec.d, w))
+            ("m", w), lambda: columns.mullins_softness(rec.d, w, rec.from_rest))
         cols = [c * soft for c in cols]
     if structure.friction:
         y = shapes["friction_slip_m"]
-        cols.append(rec.cached(("fr", y), lambda: columns.friction_column(rec.d, y)))
+        cols.append(rec.cached(("fr", y), lambda: columns.friction_column(rec.d, y,
+                                                                          rec.from_rest)))
         names.append("friction.force_N")
     if structure.drift:
         cols.append(np.ones_like(rec.t))

@@ -225,23 +225,42 @@ def true_force(truth: Truth, t_ns, d_actuator):
     """Noise-free force (N) the load cell sees, and the displacement the specimen saw."""
     eff = truth.effects
     d = _play(d_actuator, eff["backlash"]["gap_m"]) if "backlash" in eff else d_actuator
-    dt = np.diff(np.asarray(t_ns, dtype=np.int64), prepend=t_ns[0]) * 1e-9
-    dt[0] = 1.0   # the first sample only starts the history
-    return BushingState(truth_model(truth)).simulate_dt(dt, d), d
+    return BushingState(truth_model(truth)).simulate_ns(t_ns, d), d
 
 
-def generate(effects=(), seed=0, rate_hz=20.0, tests=None, noise_n=0.5, truth=None):
-    """A measured campaign (in memory) and the truth behind it."""
+def thin_rests(t_ns, d, windows, rate_hz, rest_rate_hz):
+    """The record with its rests logged at rest_rate_hz (every k-th sample of the test rate,
+    k = round(rate / rest_rate)); tests keep every sample. Windows are re-indexed."""
+    k = max(1, int(round(rate_hz / float(rest_rate_hz))))
+    keep = np.zeros(len(t_ns), dtype=bool)
+    keep[::k] = True
+    for _spec, i0, i1 in windows:
+        keep[i0:i1] = True
+    keep[-1] = True
+    new_index = np.cumsum(keep) - 1
+    windows = [(spec, int(new_index[i0]), int(new_index[i1 - 1]) + 1)
+               for spec, i0, i1 in windows]
+    return t_ns[keep], d[keep], windows
+
+
+def generate(effects=(), seed=0, rate_hz=20.0, tests=None, noise_n=0.5, truth=None,
+             rest_rate_hz=None):
+    """A measured campaign (in memory) and the truth behind it. rest_rate_hz: log the rests
+    at that lower rate (a mixed-rate record, as labs log them)."""
     rng = np.random.default_rng(seed)
     truth = truth or draw_truth(effects, rng, noise_n)
     tests = tests or reduced_program()
     t_ns, d_cmd, windows = render(tests, rate_hz)
+    if rest_rate_hz is not None:
+        t_ns, d_cmd, windows = thin_rests(t_ns, d_cmd, windows, rate_hz, rest_rate_hz)
     f_true, _ = true_force(truth, t_ns, d_cmd)
     f = f_true + rng.normal(0.0, truth.noise_n, len(f_true))
     records = [TestRecord(spec.id, spec.kind, t_ns[i0:i1], d_cmd[i0:i1], f[i0:i1],
                           dict(spec.meta)) for spec, i0, i1 in windows]
-    camp = Campaign(t_ns, d_cmd, f, records,
-                    meta={"program": "diagnosis_reduced", "sample_rate_hz": rate_hz})
+    meta = {"program": "diagnosis_reduced", "sample_rate_hz": rate_hz}
+    if rest_rate_hz is not None:
+        meta["rest_rate_hz"] = float(rest_rate_hz)
+    camp = Campaign(t_ns, d_cmd, f, records, meta=meta)
     return camp, truth
 
 

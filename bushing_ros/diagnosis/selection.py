@@ -12,7 +12,11 @@ Criterion for keeping a candidate (all three):
   2. it removes at least MIN_EXCESS_SHARE of the held-out excess SSE (SSE - n sigma^2) that is
      left: a real cause explains a large share of what is wrong, a stand-in only a little;
   3. it is the best such candidate of its round (greedy: add, refit, repeat).
-The noise std is floored at SIGMA_FLOOR_REL x the RMS force (noise-free simulated logs).
+The noise std is measured, at the samples' own rates: from the second differences of the
+baseline residual in the tests and of the measured force in the rests, each over equally
+spaced triples only (a robust scale, MAD); the tests' figure is used, the rests' is reported
+beside it. A resolution floor of SIGMA_FLOOR_REL x the RMS force applies only where the
+measured figure is below it (noise-free simulated logs), and is then reported as the source.
 After the last round: `none` if nothing was added and the held-out residual is at the noise
 level; `unexplained` if the residual left is still structured (RMS over AT_NOISE x sigma and
 lag-1 autocorrelation over STRUCTURED_RHO).
@@ -29,9 +33,11 @@ Z_MIN = 5.0
 MIN_EXCESS_SHARE = 0.25
 AT_NOISE = 1.15            # held-out RMS / sigma below this: at the noise level
 STRUCTURED_RHO = 0.3
-# Noise floor relative to the RMS force: noise-free (simulated) logs have sigma ~ 1e-11 N, and
-# then any round-off-level misfit would read as "structured"; no load cell resolves better.
+# Resolution floor relative to the RMS force: noise-free (simulated) logs measure sigma ~ 1e-11
+# N, and then any round-off-level misfit would read as "structured"; no load cell resolves
+# better than 1e-4 of its range. Used only when the measurement is below it, and said so.
 SIGMA_FLOOR_REL = 1e-4
+MIN_TRIPLES = 20
 MAX_ROUNDS = 3
 
 
@@ -59,6 +65,7 @@ class Selection:
     verdict: list               # effect names, or ['none'] / [..., 'unexplained']
     rho1_final: float
     rms_ratio_final: float
+    noise: dict = field(default_factory=dict)   # tests_N, rests_N, floor_N, source, triples
 
 
 def data_scales(rec: Record) -> cands.DataScales:
@@ -71,11 +78,49 @@ def data_scales(rec: Record) -> cands.DataScales:
     return cands.DataScales(rec.dt, shortest, longest, float(rec.t[-1]))
 
 
-def noise_sigma(residual) -> float:
-    """White-noise std from second differences (smooth model error cancels), robust (MAD)."""
-    dd = np.diff(residual, 2)
+def equal_triples(t_ns, mask=None) -> np.ndarray:
+    """Middle indices i of triples (i-1, i, i+1) with equal steps (integer ns), all in mask."""
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    if t_ns.size < 3:
+        return np.empty(0, dtype=int)
+    ok = (t_ns[1:-1] - t_ns[:-2]) == (t_ns[2:] - t_ns[1:-1])
+    if mask is not None:
+        m = np.asarray(mask, dtype=bool)
+        ok &= m[:-2] & m[1:-1] & m[2:]
+    return np.flatnonzero(ok) + 1
+
+
+def second_difference_sigma(x, t_ns, mask=None, min_triples=MIN_TRIPLES) -> float:
+    """White-noise std from second differences over equally spaced triples (a smooth signal
+    cancels; x[i-1] - 2 x[i] + x[i+1] of white noise has variance 6 sigma^2), robust (MAD).
+    NaN when fewer than min_triples triples are available."""
+    i = equal_triples(t_ns, mask)
+    if i.size < min_triples:
+        return float("nan")
+    x = np.asarray(x, dtype=float)
+    dd = x[i - 1] - 2.0 * x[i] + x[i + 1]
     mad = np.median(np.abs(dd - np.median(dd)))
     return float(1.4826 * mad / np.sqrt(6.0))
+
+
+def noise_estimates(rec: Record, baseline_prediction, used) -> dict:
+    """The load-cell noise measured two ways, and the sigma the criterion uses."""
+    from .evidence import noise_from_rests
+
+    tests = second_difference_sigma(rec.f - baseline_prediction, rec.t_ns, used)
+    rests = noise_from_rests(rec)
+    floor = SIGMA_FLOOR_REL * float(np.sqrt(np.mean(rec.f[used] ** 2)))
+    if np.isfinite(tests):
+        sigma, source = tests, "tests (baseline residual)"
+    elif np.isfinite(rests):
+        sigma, source = rests, "rests (measured force)"
+    else:
+        sigma, source = floor, "resolution floor (no equally spaced samples to measure it)"
+    if sigma < floor:
+        sigma, source = floor, (f"resolution floor {SIGMA_FLOOR_REL:g} x RMS force (the "
+                                f"measured {sigma:.3g} N is below it)")
+    return {"sigma_N": float(sigma), "tests_N": tests, "rests_N": rests, "floor_N": floor,
+            "source": source, "triples_tests": int(equal_triples(rec.t_ns, used).size)}
 
 
 def lag1(x) -> float:
@@ -112,8 +157,8 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
     bounds = cands.baseline_bounds(scales)
     base = _best_fit(structure, rec, fit_mask, cands.baseline_starts(scales), bounds, {})
     used = fit_mask | ho_mask
-    sigma = max(noise_sigma((base.prediction - rec.f)[used]),
-                SIGMA_FLOOR_REL * float(np.sqrt(np.mean(rec.f[used] ** 2))))
+    noise = noise_estimates(rec, base.prediction, used)
+    sigma = noise["sigma_N"]
     n_ho = int(ho_mask.sum())
     noise_sse = n_ho * sigma ** 2
 
@@ -167,4 +212,4 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
     elif not verdict:
         verdict = ["none"]
     return Selection(base, current, named, tried, sigma, base_sse, cur_sse, n_ho, verdict,
-                     rho, rms_ratio)
+                     rho, rms_ratio, noise)

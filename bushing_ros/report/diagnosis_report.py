@@ -36,7 +36,7 @@ def _residual_vs_time(out, rec, base, ext):
 
 
 def _residual_vs_d_and_rate(out, rec, base, ext):
-    v = np.gradient(rec.d, rec.dt)
+    v = np.gradient(rec.d, rec.t)
     moving = np.abs(v) > 1e-5
     fig, ax = figures.plt.subplots(1, 2, figsize=(11, 4), sharey=True)
     for pred, label in ((base, "paper model"), (ext, "extended model")):

@@ -7,6 +7,7 @@ A program file (yaml.safe_load; values carry their units, or bare numbers take t
     sample_rate: 100 Hz          # overridable (`bushing simulate --rate`)
     rest: 150 s                  # at zero displacement after each test (a test may override)
     lead_in: 1 s                 # zeros before the first test and after the last
+    rest_rate: 1 Hz              # optional: log rests at this lower rate (`--rest-rate`)
     units: {displacement: mm}    # optional: unit of bare numbers (displacement, time, ...)
     include: [other.yaml]        # optional: tests of other programs first, in order
     tests:
@@ -24,7 +25,10 @@ metadata records (`rise_time_s`, `rate_m_per_s`, ...). After a test's window the
 back to zero over `return_time` (default: the rise time for ramp_hold, 1 s otherwise), then rests.
 
 Stamps are integers: period_ns = round(1e9 / sample_rate), t_ns[i] = i * period_ns, so every
-step dt = period_ns * 1e-9 is the same float.
+step dt = period_ns * 1e-9 is the same float. With `rest_rate` the rig still runs every sample,
+but only every k-th sample of a rest (k = round(sample_rate / rest_rate)) and its last one are
+logged (`Timeline.logged`), as a lab's logger records rests between fast tests; tests and their
+returns to zero are logged at the full rate.
 """
 
 import csv
@@ -91,6 +95,7 @@ class Program:
     tests: tuple
     lead_in_s: float = DEFAULT_LEAD_IN_S
     source: str = ""
+    rest_rate_hz: float | None = None   # rests logged at this lower rate (None: full rate)
 
     @property
     def period_ns(self) -> int:
@@ -99,6 +104,11 @@ class Program:
     def with_rate(self, sample_rate_hz: float) -> "Program":
         _check_rate(sample_rate_hz, self.source or "<program>")
         return replace(self, sample_rate_hz=float(sample_rate_hz))
+
+    def with_rest_rate(self, rest_rate_hz: float | None) -> "Program":
+        if rest_rate_hz is not None:
+            _check_rest_rate(rest_rate_hz, self.sample_rate_hz, self.source or "<program>")
+        return replace(self, rest_rate_hz=None if rest_rate_hz is None else float(rest_rate_hz))
 
 
 @dataclass
@@ -150,6 +160,7 @@ class Timeline:
     d_command: np.ndarray           # m
     test_index: np.ndarray          # int32, index into `windows`, -1 between tests
     windows: list = field(default_factory=list)
+    logged: np.ndarray | None = None    # bool: samples the logger records (None: all)
 
     @property
     def dt_s(self) -> float:
@@ -200,7 +211,7 @@ def _load(path: Path, depth: int) -> Program:
 def program_from_dict(doc: dict, source: str = "<program>", base_dir=None,
                       _depth: int = 0) -> Program:
     known = {"name", "sample_rate", "rest", "lead_in", "units", "include", "tests",
-             "description"}
+             "description", "rest_rate"}
     for key in doc:
         if key not in known:
             raise BadInput(f"{source}: field '{key}': unknown; program fields are "
@@ -232,8 +243,18 @@ def program_from_dict(doc: dict, source: str = "<program>", base_dir=None,
         raise BadInput(f"{source}: field 'tests': expected a list of tests")
     for i, entry in enumerate(raw):
         tests.extend(_parse_test(entry, i, source, units, rest, base_dir))
+    rest_rate = None
+    if doc.get("rest_rate") is not None:
+        rest_rate = quantity(doc["rest_rate"], "frequency", source, "rest_rate", units)
+        _check_rest_rate(rest_rate, rate, source)
     return Program(name=name, sample_rate_hz=rate, tests=tuple(tests), lead_in_s=lead_in,
-                   source=source)
+                   source=source, rest_rate_hz=rest_rate)
+
+
+def _check_rest_rate(rest_rate, rate, source):
+    if not (rest_rate > 0 and math.isfinite(rest_rate)) or rest_rate > rate:
+        raise BadInput(f"{source}: field 'rest_rate': must be > 0 and at most the sample_rate "
+                       f"({rate:g} Hz), got {rest_rate!r}")
 
 
 def _check_rate(rate, source):
@@ -503,9 +524,11 @@ def render(program: Program) -> Timeline:
     period_ns = program.period_ns
     p = period_ns * 1e-9
     pieces, owners, windows = [], [], []
+    rests = []                       # (first, count) of each rest at zero
     n = _steps(program.lead_in_s, p, 1)
     pieces.append(np.zeros(n))
     owners.append(np.full(n, -1, dtype=np.int32))
+    rests.append((0, n))
     cursor = n
     for k, spec in enumerate(program.tests):
         window, meta = render_test(spec, period_ns)
@@ -519,11 +542,20 @@ def render(program: Program) -> Timeline:
         n_ret = _steps(default_return_time_s(spec), p, 1)
         n_rest = _steps(program.lead_in_s if last else spec.rest_s, p, 1)
         tail = np.concatenate((_ramp(window[-1], 0.0, n_ret), np.zeros(n_rest)))
+        rests.append((end + 1 + n_ret, n_rest))
         pieces += [window, tail]
         owners += [np.full(len(window), k, dtype=np.int32), np.full(len(tail), -1, np.int32)]
         cursor = end + 1 + len(tail)
     d = np.concatenate(pieces)
     d[d == 0.0] = 0.0  # no negative zeros in logs
     t_ns = np.arange(len(d), dtype=np.int64) * np.int64(period_ns)
+    logged = None
+    if program.rest_rate_hz is not None:
+        k = max(1, int(round(program.sample_rate_hz / program.rest_rate_hz)))
+        logged = np.ones(len(d), dtype=bool)
+        for first, count in rests:
+            logged[first:first + count] = False
+            logged[first:first + count:k] = True
+            logged[first + count - 1] = True     # the last sample before the next test
     return Timeline(program=program, period_ns=period_ns, t_ns=t_ns, d_command=d,
-                    test_index=np.concatenate(owners), windows=windows)
+                    test_index=np.concatenate(owners), windows=windows, logged=logged)

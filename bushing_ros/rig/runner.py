@@ -222,13 +222,18 @@ class CampaignRunner:
                 "period_ns": str(self.period_ns), "tests": str(len(self.windows)),
                 "seed": str(self.seed), "program_source": str(self.program.source),
                 "actuator": "on" if self._actuator is not None else "off"}
+        if self.program.rest_rate_hz is not None:
+            meta["rest_rate_hz"] = repr(float(self.program.rest_rate_hz))
         meta.update(self.rig.metadata())
         meta.update({k: str(v) for k, v in extra.items()})
         return meta
 
     def to_campaign(self, source: str = "") -> Campaign:
-        """What was recorded, as the log readers return it (SI, int64 ns)."""
+        """What was recorded, as the log readers return it (SI, int64 ns); with a rest rate,
+        only the rest samples the logger keeps (`Timeline.logged`)."""
         rec = self.recorded
+        if self.timeline.logged is not None:
+            rec = rec & self.timeline.logged
         tests = []
         for w in self.windows:
             sl = slice(w.start_index, w.end_index + 1)
