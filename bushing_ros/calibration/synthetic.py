@@ -86,17 +86,18 @@ def build_campaign(model, specs, sample_rate_hz=50.0, rest_s=300.0, unload_s=2.0
     knots_d.append(0.0)
     n = int(round(knots_t[-1] * fs)) + 1
     t_ns = np.arange(n, dtype=np.int64) * period_ns
+    kept = slice(None)
     if rest_rate_hz is not None:
-        t_ns = t_ns[_rest_thinned(n, fs, windows, unload_s, rest_rate_hz)]
-        n = t_ns.size
+        kept = _rest_thinned(n, fs, windows, unload_s, rest_rate_hz)
+        t_ns = t_ns[kept]
     t_s = t_ns * 1e-9
     d = _piecewise(t_s, np.array(knots_t), np.array(knots_d))
     if rest_rate_hz is None:
         f = BushingState(model).simulate_dt(np.full(n, period_ns * 1e-9), d)
     else:
         f = BushingState(model).simulate_ns(t_ns, d)
-    if noise_n > 0:
-        f = f + np.random.default_rng(seed).normal(0.0, noise_n, n)
+    if noise_n > 0:   # drawn on the full grid: the kept samples read as at the full rate
+        f = f + np.random.default_rng(seed).normal(0.0, noise_n, n)[kept]
     tests = []
     grid = np.round(t_ns / period_ns).astype(np.int64)   # index on the test-rate grid
     for test_id, kind, start, end, meta in windows:
@@ -120,7 +121,9 @@ def _rest_thinned(n, fs, windows, unload_s, rest_rate_hz):
     for _tid, _kind, start, end, _meta in windows:
         i0 = int(round(start * fs))
         i1 = min(n - 1, int(round((end + unload_s) * fs)))
-        keep[i0:i1 + 1] = True             # each test and its unload at the test rate
+        # each test and its unload at the test rate, and the rest sample just before the
+        # test (a test whose first sample is off zero starts with a step from it)
+        keep[max(i0 - 1, 0):i1 + 1] = True
     keep[-1] = True
     return keep
 

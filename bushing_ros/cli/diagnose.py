@@ -72,10 +72,11 @@ def run(args) -> dict:
     print(f"method: {s['method']}")
     print(f"noise: {s['noise_N']:.3g} N, from {s['noise_source']} (measured in the tests: "
           f"{s['noise_from_tests_N']:.3g} N, in the rests: {s['noise_from_rests_N']:.3g} N)")
-    print("samples analysed: " + "; ".join(
-        f"{r['rate_hz']:.6g} Hz: {r['analysed']} of {r['samples']}"
+    print("samples analysed, at their own stamps (nothing interpolated): " + "; ".join(
+        (f"{r['rate_hz']:.6g} Hz" if r["rate_hz"] else "other steps")
+        + f": {r['analysed']} of {r['samples']}"
         + (f" (every {r['factor']}th, {r['analysed_hz']:.6g} Hz)" if r["factor"] > 1 else "")
-        for r in s["decimation"]) + "; nothing interpolated")
+        for r in s["decimation"]))
     print(f"{'held-out test':28s} {'paper %':>9s} {'extended %':>11s}")
     for row in s["per_test"]:
         print(f"{row['id']:28s} {row['paper_pct']:9.3f} {row['extended_pct']:11.3f}")

@@ -80,9 +80,23 @@ def to_record(campaign, max_rate_hz: float = DEFAULT_MAX_RATE_HZ) -> Record:
         i_from = 0 if j == 0 else i0
         segments.append((test.id, test.kind, slice(i_from, max(nxt, i1)), dict(test.meta)))
         windows[test.id] = slice(i0, i1)
-    rows = sorted(decimation.values(), key=lambda r: -r["rate_hz"])
+    rows = _rate_rows(decimation, n)
     return Record.from_stamps(t_ns_k, d, f, segments, windows,
                               [int(new_index[i]) for i in from_rest], rows)
+
+
+def _rate_rows(decimation, n):
+    """Per logged rate: samples, decimation factor, samples analysed. Steps that hold under
+    1 % of the samples (the step from one rate to the next) are summed in one row."""
+    rows, odd = [], {"rate_hz": None, "factor": 1, "analysed_hz": None, "samples": 0,
+                     "analysed": 0, "note": "single steps between runs of one rate"}
+    for row in sorted(decimation.values(), key=lambda r: -r["rate_hz"]):
+        if row["samples"] >= 0.01 * n:
+            rows.append(row)
+        else:
+            odd["samples"] += row["samples"]
+            odd["analysed"] += row["analysed"]
+    return rows + ([odd] if odd["samples"] else [])
 
 
 def _group_key(kind, meta):

@@ -235,7 +235,7 @@ def thin_rests(t_ns, d, windows, rate_hz, rest_rate_hz):
     keep = np.zeros(len(t_ns), dtype=bool)
     keep[::k] = True
     for _spec, i0, i1 in windows:
-        keep[i0:i1] = True
+        keep[max(i0 - 1, 0):i1] = True     # with the rest sample just before the test
     keep[-1] = True
     new_index = np.cumsum(keep) - 1
     windows = [(spec, int(new_index[i0]), int(new_index[i1 - 1]) + 1)

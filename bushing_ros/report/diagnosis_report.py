@@ -276,8 +276,13 @@ def write_report(diag, out_dir) -> Path:
     pm = s.get("paper_method", {})
     lines = ["# bushing diagnose", "", f"- split: {s['split']}", f"- method: {s['method']}",
              f"- criterion: {s['criterion']}",
-             f"- noise: {s['noise_N']:.3g} N (rests: {s['noise_from_rests_N']:.3g} N); "
-             f"force at rest {s['force_at_rest_N']:+.3g} N", ""]
+             f"- noise: {s['noise_N']:.3g} N from {s.get('noise_source', 'tests')} (measured "
+             f"in the tests: {s.get('noise_from_tests_N', float('nan')):.3g} N, in the rests: "
+             f"{s['noise_from_rests_N']:.3g} N); force at rest {s['force_at_rest_N']:+.3g} N",
+             "- samples analysed at their own stamps, nothing interpolated: " + "; ".join(
+                 (f"{r['rate_hz']:.6g} Hz" if r["rate_hz"] else "other steps")
+                 + f" {r['analysed']} of {r['samples']}"
+                 for r in s.get("decimation", [])), ""]
     if pm.get("applicable"):
         lines += [f"- paper method (Eq. 7-17) held-out error {pm['heldout_error_pct']:.3f}% vs "
                   f"direct method {pm['direct_baseline_error_pct']:.3f}% on "
