@@ -403,7 +403,9 @@ def select_matrix(rh_tests, min_rise_times=3):
 
 
 def step_response_data(group, that_grid_s):
-    """F(T*_j + t-hat) for each test of a group on the t-hat grid (linear interpolation)."""
+    """F(T*_j + t-hat) for each test of a group on the t-hat grid: the measured sample
+    nearest to each time (no force is interpolated; on a rig whose corners fall on samples
+    the sample is the one at that time)."""
     rows = []
     for rt in group.tests:
         t = rt.test.t
@@ -412,7 +414,9 @@ def step_response_data(group, that_grid_s):
             raise BadInput(f"{rt.test.source}: test '{rt.test.id}': hold is "
                            f"{t[-1] - rt.hold_start_s:.3g} s, the t-hat grid needs "
                            f"{that_grid_s[-1]:.3g} s")
-        rows.append(np.interp(want, t, np.asarray(rt.test.f, dtype=float)))
+        i = np.clip(np.searchsorted(t, want), 1, len(t) - 1)
+        i = np.where(np.abs(t[i - 1] - want) <= np.abs(t[i] - want), i - 1, i)
+        rows.append(np.asarray(rt.test.f, dtype=float)[i])
     return np.array(rows)
 
 

@@ -114,9 +114,12 @@ def loop_widths(rec, preds=()):
 
 
 def _width_at_half(x, y, i0, ip, amplitude_m):
-    up = np.interp(0.5 * amplitude_m, x[i0:ip + 1], y[i0:ip + 1])
-    down = np.interp(0.5 * amplitude_m, x[ip:][::-1], y[ip:][::-1])
-    return float(up - down)
+    """Loading minus unloading force at the measured samples nearest to d = A/2 (no force
+    is interpolated; at the loop's rates the samples are ~0.01 mm apart)."""
+    half = 0.5 * amplitude_m
+    up = i0 + int(np.argmin(np.abs(x[i0:ip + 1] - half)))
+    down = ip + int(np.argmin(np.abs(x[ip:] - half)))
+    return float(y[up] - y[down])
 
 
 def repeats(rec):
