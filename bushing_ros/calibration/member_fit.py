@@ -168,13 +168,15 @@ def fit_members(campaign, model, members=None, fit_prony=False, test_ids=None,
     t_ns = np.asarray(campaign.t_ns, dtype=np.int64)
     if t_ns.size < 3:
         raise BadInput(f"{campaign.source or 'campaign'}: too few samples to fit ({t_ns.size})")
-    dt = np.diff(t_ns, prepend=t_ns[0]).astype(float) * 1e-9   # dt[0] unused (first sample)
+    if np.any(np.diff(t_ns) <= 0):
+        raise BadInput(f"{campaign.source or 'campaign'}: stamps must increase strictly")
+    from_rest = getattr(campaign, "from_rest", None)
     d = np.asarray(campaign.d, dtype=float)
     f_meas = np.asarray(campaign.f, dtype=float)
     idx = _windows(campaign, test_ids)
 
     def residual(x):
-        f = BushingState(mapping.model(x)).simulate_dt(dt, d)
+        f = BushingState(mapping.model(x)).simulate_ns(t_ns, d, from_rest)
         return f[idx] - f_meas[idx]
 
     start = np.array([s[6] for s in mapping.slots], dtype=float)

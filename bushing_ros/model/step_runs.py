@@ -70,7 +70,8 @@ def first_order(a_of_run, u, bounds, h0=0.0, fresh=()):
                 pend_i0 = i0
             pend_a.append(a_first)
             pend_a.extend([a] * (i1 - i0 - 1))
-    return out if not pend_a else (_flush(out, u, pend_a, pend_i0, h), out)[1]
+    _flush(out, u, pend_a, pend_i0, h)
+    return out
 
 
 def _flush(out, u, pend_a, i0, h):
