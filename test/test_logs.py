@@ -60,7 +60,7 @@ def test_raw_contract_profile_schemas_qos_metadata(smoke_log):
             assert ch.message_encoding == "cdr" and sc.encoding == "ros2msg"
             assert yaml.safe_load(ch.metadata["offered_qos_profiles"])[0]["reliability"] == \
                 "reliable"
-            assert ch.metadata["type_description_hash"].startswith("RIHS01_")
+            assert ch.metadata["topic_type_hash"].startswith("RIHS01_")  # rosbag2's key
         js = summary.schemas[topics["/displacement"].schema_id]
         assert js.name == "sensor_msgs/msg/JointState"
         text = js.data.decode()
@@ -233,8 +233,11 @@ def test_wrong_schema_and_missing_topic(tmp_path):
     with CampaignWriter(p, force_topic="/displacement_x") as w:
         for i in range(3):
             w.write_sample(i, 0.0, 0.0)
-    with pytest.raises(BadInput, match="no messages on /force"):
-        read_campaign(p)
+    # /force absent: the only WrenchStamped topic is the force; a named topic must exist
+    assert len(read_campaign(p).t_ns) == 3
+    with pytest.raises(BadInput, match="no topic /force .topics in the file: "
+                                       "/displacement, /displacement_x"):
+        read_campaign(p, force_topic="/force")
     with pytest.raises(BadInput, match="type sensor_msgs/msg/JointState.*expected "
                                        "geometry_msgs/msg/WrenchStamped"):
         read_campaign(p, force_topic="/displacement")

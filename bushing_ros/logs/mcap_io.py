@@ -19,7 +19,14 @@ API (stable; `nodes/rig_emulator.py` records through it sample by sample):
 
 - Profile `ros2`, message encoding `cdr`, schema encoding `ros2msg` (rosbag2's concatenated
   text, see msgdefs.py), channel metadata `offered_qos_profiles` (rosbag2's YAML form) and
-  `type_description_hash`; every message's log_time = publish_time = its header stamp in ns.
+  `topic_type_hash` (the key rosbag2 writes; readers also take the older
+  `type_description_hash`); every message's log_time = publish_time = its header stamp in ns.
+- Reading takes topics with or without the leading slash; with no topic given, the
+  displacement is `/displacement` if present, else the file's only JointState topic (the
+  command topic aside), and the force `/force`, else the only WrenchStamped topic; several
+  candidates -> BadInput listing them (choose with --displacement-topic / --force-topic).
+- Stamps follow the rule of `stamps.py` (exact repeats dropped, backwards / conflicting /
+  over-long gaps refused, naming the file, the sample and its time).
 - Small zstd chunks (64 KiB) written straight to an unbuffered file: after SIGKILL everything up
   to the last complete chunk is on disk; `read_campaign` recovers it and says so in
   `Campaign.recovered` ("" for a complete file).
@@ -196,7 +203,7 @@ class CampaignWriter:
         meta = {"offered_qos_profiles": qos}
         h = type_hash(type_name)
         if h:
-            meta["type_description_hash"] = h
+            meta["topic_type_hash"] = h
         self._channels[topic] = (self._mcap.register_channel(
             topic, "cdr", self._schemas[type_name], metadata=meta), type_name)
 
@@ -427,43 +434,82 @@ def _pair(ts_a, va, ts_b, vb):
     return t, va[ja], vb[jb]
 
 
-class _Collected:
-    """What a pass over a log yields, whichever engine made it."""
+def _norm_type(name: str) -> str:
+    return name.replace("/msg/", "/")
 
-    def __init__(self, keys):
-        self.parts = {k: ([], []) for k in keys}
+
+_DECODED = {_norm_type(JOINT_STATE): JOINT_STATE, _norm_type(WRENCH_STAMPED): WRENCH_STAMPED}
+
+
+def norm_topic(topic: str) -> str:
+    """A topic compared as ROS compares it: the leading slash (the root namespace) optional."""
+    return topic.lstrip("/")
+
+
+class _Collected:
+    """What a pass over a log yields, whichever engine made it: the samples of every
+    JointState and WrenchStamped channel by topic, in file order, and what the file says
+    about every channel."""
+
+    def __init__(self):
+        self.parts = {}           # topic -> ([stamps...], [values...])
         self.topics = {}          # channel id -> topic
+        self.types, self.encodings, self.hashes = {}, {}, {}   # topic -> ...
         self.tests_meta, self.campaign_meta = [], {}
         self.complete, self.error, self.n_messages = False, "", 0
+        self.files = []           # (path, {topic: number of samples}) per file read
+
+    def channel(self, topic, schema_name, encoding, metadata):
+        """The type this channel's messages are decoded as, or None."""
+        self.types.setdefault(topic, schema_name)
+        self.encodings.setdefault(topic, encoding)
+        h = metadata.get("topic_type_hash") or metadata.get("type_description_hash")
+        if h:
+            self.hashes.setdefault(topic, h)
+        need = _DECODED.get(_norm_type(schema_name))
+        if need is None or encoding != "cdr":
+            return None
+        self.parts.setdefault(topic, ([], []))
+        return need
 
     def metadata(self, name, meta):
         if name == TEST_RECORD:
             self.tests_meta.append(dict(meta))
-        elif name == CAMPAIGN_RECORD:
+        elif name == CAMPAIGN_RECORD and not self.campaign_meta:
             self.campaign_meta = dict(meta)
 
-    def arrays(self, key):
-        ts, vs = self.parts[key]
+    def arrays(self, topic):
+        ts, vs = self.parts.get(topic, ([], []))
         if not ts:
             return np.empty(0, dtype=np.int64), np.empty(0)
         if isinstance(ts[0], np.ndarray):
             return np.concatenate(ts), np.concatenate(vs)
         return np.asarray(ts, dtype=np.int64), np.asarray(vs, dtype=float)
 
-
-def _check_channel(path, topic, encoding, schema, want):
-    """The type a wanted topic must have; BadInput if it has another."""
-    need = JOINT_STATE if want in ("d", "c") else WRENCH_STAMPED
-    name = schema.name if schema is not None else "<no schema>"
-    if name.replace("/msg/", "/") != need.replace("/msg/", "/") or encoding != "cdr":
-        raise BadInput(f"{path}: topic {topic} has type {name} ({encoding}), "
-                       f"expected {need} (cdr)")
-    return need
+    def extend(self, other: "_Collected", path):
+        """Append another file's pass (the next split file of a bag)."""
+        for topic in other.types:
+            self.types.setdefault(topic, other.types[topic])
+            self.encodings.setdefault(topic, other.encodings[topic])
+            if topic in other.hashes:
+                self.hashes.setdefault(topic, other.hashes[topic])
+        counts = {}
+        for topic in other.parts:
+            ts, vs = other.arrays(topic)
+            mine = self.parts.setdefault(topic, ([], []))
+            mine[0].append(ts)
+            mine[1].append(vs)
+            counts[topic] = len(ts)
+        self.files.append((str(path), counts))
+        self.tests_meta += other.tests_meta
+        if not self.campaign_meta:
+            self.campaign_meta = other.campaign_meta
+        self.n_messages += other.n_messages
 
 
 class _FastScanner(Scanner):
-    def __init__(self, path, wanted, joint_name, out: _Collected):
-        self.path, self.wanted, self.joint, self.out = path, wanted, joint_name, out
+    def __init__(self, joint_name, out: _Collected):
+        self.joint, self.out = joint_name, out
         self.schemas, self.decoders = {}, {}
 
     def schema(self, rec):
@@ -473,16 +519,16 @@ class _FastScanner(Scanner):
         if rec.id in self.out.topics:
             return  # the summary repeats the channels
         self.out.topics[rec.id] = rec.topic
-        want = self.wanted.get(rec.topic)
-        if want is None:
-            return
         sc = self.schemas.get(rec.schema_id)
-        need = _check_channel(self.path, rec.topic, rec.message_encoding, sc, want)
+        need = self.out.channel(rec.topic, sc.name if sc is not None else "<no schema>",
+                                rec.message_encoding, rec.metadata)
+        if need is None:
+            return
         joint = self.joint
         layout = (lambda b: cdr_fast.joint_layout(b, joint)) if need == JOINT_STATE \
             else cdr_fast.wrench_layout
         slow = _LazySlow(sc.name, sc.data, joint)
-        self.decoders[rec.id] = (want, layout, slow)
+        self.decoders[rec.id] = (rec.topic, layout, slow)
 
     def metadata(self, name, meta):
         self.out.metadata(name, meta)
@@ -491,9 +537,9 @@ class _FastScanner(Scanner):
         return channel_id in self.decoders
 
     def messages(self, channel_id, buf, offsets):
-        key, layout, slow = self.decoders[channel_id]
+        topic, layout, slow = self.decoders[channel_id]
         stamps, values = cdr_fast.decode_batch(buf, offsets, layout, slow)
-        ts, vs = self.out.parts[key]
+        ts, vs = self.out.parts[topic]
         ts.append(stamps)
         vs.append(values)
         self.out.n_messages += len(stamps)
@@ -512,44 +558,44 @@ class _LazySlow:
         return self.fn(data)
 
 
-def _collect_fast(path, fh, size, wanted, joint_name) -> _Collected:
-    out = _Collected(wanted.values())
-    scanner = _FastScanner(path, wanted, joint_name, out)
+def _collect_fast(fh, size, joint_name) -> _Collected:
+    out = _Collected()
+    scanner = _FastScanner(joint_name, out)
     out.complete, out.error = scan_file(fh, size, scanner, min(RECORD_SIZE_LIMIT, size))
     return out
 
 
-def _collect_mcap(path, fh, size, wanted, joint_name) -> _Collected:
+def _collect_mcap(fh, size, joint_name) -> _Collected:
     """The mcap library's StreamReader, record by record (the reference path, and the
     path before cdr_fast: kept for benchmarks and equivalence tests)."""
-    out = _Collected(wanted.values())
+    out = _Collected()
     schemas, channels = {}, {}
     reader = StreamReader(fh, record_size_limit=min(RECORD_SIZE_LIMIT, size))
     try:
         for rec in reader.records:
             if isinstance(rec, McapMessage):
                 ch = channels.get(rec.channel_id)
-                key = ch[1] if ch else None
-                if key is None:
+                if ch is None:
                     continue
-                stamp, value = ch[2](rec.data)
-                ts, vs = out.parts[key]
+                stamp, value = ch[1](rec.data)
+                ts, vs = out.parts[ch[0]]
                 ts.append(stamp)
                 vs.append(value)
                 out.n_messages += 1
             elif isinstance(rec, Schema):
                 schemas[rec.id] = rec
             elif isinstance(rec, Channel):
-                out.topics.setdefault(rec.id, rec.topic)
-                want = wanted.get(rec.topic)
-                if want is None:
-                    channels[rec.id] = (rec.topic, None, None)
+                if rec.id in out.topics:
                     continue
-                need = _check_channel(path, rec.topic, rec.message_encoding,
-                                      schemas.get(rec.schema_id), want)
+                out.topics[rec.id] = rec.topic
+                sc = schemas.get(rec.schema_id)
+                need = out.channel(rec.topic, sc.name if sc is not None else "<no schema>",
+                                   rec.message_encoding, rec.metadata)
+                if need is None:
+                    continue
                 dec = (lambda b: _cdr_joint_position(b, joint_name)) if need == JOINT_STATE \
                     else _cdr_wrench_force_x
-                channels[rec.id] = (rec.topic, want, dec)
+                channels[rec.id] = (rec.topic, dec)
             elif isinstance(rec, Metadata):
                 out.metadata(rec.name, rec.metadata)
             elif isinstance(rec, Footer):
@@ -561,21 +607,14 @@ def _collect_mcap(path, fh, size, wanted, joint_name) -> _Collected:
     return out
 
 
-def read_campaign(path, displacement_topic: str = "/displacement", force_topic: str = "/force",
-                  command_topic: str = "/displacement_command", joint_name: str = "axial",
-                  extra_force_topics=(), engine: str = "fast") -> Campaign:
-    """A campaign log -> Campaign (tests from the records, else found from the signal).
-    engine "mcap" reads it with the mcap library's StreamReader instead (slower; same
-    result)."""
+def collect_file(path, joint_name: str = "axial", engine: str = "fast") -> _Collected:
+    """One MCAP file read once: every JointState / WrenchStamped channel's samples."""
     path = str(path)
     try:
         size = os.path.getsize(path)
         fh = open(path, "rb")
     except OSError as exc:
         raise BadInput(f"{path}: cannot read log ({exc.strerror})") from None
-    wanted = {displacement_topic: "d", force_topic: "f", command_topic: "c"}
-    for t in extra_force_topics:
-        wanted[t] = "x:" + t
     with fh:
         head = fh.read(len(MAGIC))
         if size == 0:
@@ -586,40 +625,129 @@ def read_campaign(path, displacement_topic: str = "/displacement", force_topic: 
         collect = {"fast": _collect_fast, "mcap": _collect_mcap}.get(engine)
         if collect is None:
             raise ValueError(f"unknown engine {engine!r}")
-        got = collect(path, fh, size, wanted, joint_name)
-    error = got.error
-    dts, dvs = got.arrays("d")
-    fts, fvs = got.arrays("f")
+        return collect(fh, size, joint_name)
+
+
+def _choose_topic(got: _Collected, path, given, default, need, flag, role, exclude=()):
+    """The topic of one role: the one given (slash optional), else the default name, else
+    the only topic of the role's type; BadInput when there is none or several."""
+    short = need.rsplit("/", 1)[-1]
+    listed = ", ".join(sorted(got.types)) or "none"
+    if given is not None:
+        match = [t for t in got.types if norm_topic(t) == norm_topic(given)]
+        if not match:
+            raise BadInput(f"{path}: no topic {given} (topics in the file: {listed})")
+        t = match[0]
+        if _norm_type(got.types[t]) != _norm_type(need) or got.encodings[t] != "cdr":
+            raise BadInput(f"{path}: topic {t} has type {got.types[t]} ({got.encodings[t]}), "
+                           f"expected {need} (cdr)")
+        return t
+    typed = [t for t in got.types if t in got.parts and _norm_type(got.types[t]) ==
+             _norm_type(need)]
+    match = [t for t in typed if norm_topic(t) == norm_topic(default)]
+    if match:
+        return match[0]
+    cands = [t for t in typed if norm_topic(t) not in {norm_topic(x) for x in exclude}]
+    if len(cands) == 1:
+        return cands[0]
+    if not cands:
+        raise BadInput(f"{path}: no {need} topic for the {role} (topics in the file: "
+                       f"{listed}); name it with {flag}")
+    raise BadInput(f"{path}: {len(cands)} {short} topics could be the {role} "
+                   f"({', '.join(sorted(cands))}): choose one with {flag}")
+
+
+def _clean(got: _Collected, topic, path, max_gap_s, notes):
+    """A topic's samples in file order after the stamp rule (stamps.py)."""
+    from .stamps import clean_stamps
+
+    ts, vs = got.arrays(topic)
+    where = f"{path}: {topic}"
+    locate = None
+    if len(got.files) > 1:
+        bounds = np.cumsum([0] + [c.get(topic, 0) for _, c in got.files])
+        names = [p for p, _ in got.files]
+
+        def locate(i):
+            k = int(np.searchsorted(bounds, i, side="right")) - 1
+            return f"{names[k]}: {topic}", i - int(bounds[k])
+    keep, dropped = clean_stamps(ts, (vs,), where, max_gap_s, locate=locate)
+    if dropped:
+        notes.append(f"{path}: {topic}: {dropped} exact repeat(s) of a sample dropped")
+        ts, vs = ts[keep], vs[keep]
+    return ts, vs
+
+
+def read_campaign(path, displacement_topic: str | None = None, force_topic: str | None = None,
+                  command_topic: str | None = None, joint_name: str = "axial",
+                  extra_force_topics=(), engine: str = "fast",
+                  max_gap_s: float | None = None) -> Campaign:
+    """A campaign log -> Campaign (tests from the records, else found from the signal).
+    Topics None: chosen as the module docstring says. engine "mcap" reads it with the mcap
+    library's StreamReader instead (slower; same result)."""
+    got = collect_file(path, joint_name, engine)
+    return campaign_from_collected(got, str(path), displacement_topic, force_topic,
+                                   command_topic, extra_force_topics, max_gap_s)
+
+
+def campaign_from_collected(got: _Collected, path, displacement_topic=None, force_topic=None,
+                            command_topic=None, extra_force_topics=(),
+                            max_gap_s=None) -> Campaign:
+    """The Campaign of one pass (one file, or a bag's split files in order)."""
+    if not got.parts and got.error:
+        raise BadInput(f"{path}: truncated or damaged MCAP file ({got.error.split(':')[0]}) "
+                       f"with no complete messages")
+    command = command_topic or "/displacement_command"
+    d_topic = _choose_topic(got, path, displacement_topic, "/displacement", JOINT_STATE,
+                            "--displacement-topic", "displacement", exclude=(command,))
+    f_topic = _choose_topic(got, path, force_topic, "/force", WRENCH_STAMPED, "--force-topic",
+                            "force")
+    notes = []
+    dts, dvs = _clean(got, d_topic, path, max_gap_s, notes)
+    fts, fvs = _clean(got, f_topic, path, max_gap_s, notes)
     if not len(dts) and not len(fts):
-        if error:
-            raise BadInput(f"{path}: truncated or damaged MCAP file ({error.split(':')[0]}) "
-                           f"with no complete messages on {displacement_topic} / "
-                           f"{force_topic}")
-        topics = sorted(set(got.topics.values()))
-        raise BadInput(f"{path}: no messages on {displacement_topic} and {force_topic} "
-                       f"(topics in the file: {', '.join(topics) or 'none'})")
+        if got.error:
+            raise BadInput(f"{path}: truncated or damaged MCAP file ({got.error.split(':')[0]}) "
+                           f"with no complete messages on {d_topic} / {f_topic}")
+        raise BadInput(f"{path}: no messages on {d_topic} and {f_topic}")
     if not len(dts) or not len(fts):
-        missing = displacement_topic if not len(dts) else force_topic
-        raise BadInput(f"{path}: no messages on {missing}")
+        raise BadInput(f"{path}: no messages on {d_topic if not len(dts) else f_topic}")
     t_ns, d, f = _pair(dts, dvs, fts, fvs)
     if len(t_ns) == 0:
-        raise BadInput(f"{path}: no {force_topic} stamp matches a {displacement_topic} stamp")
+        raise BadInput(f"{path}: no {f_topic} stamp matches a {d_topic} stamp")
+    for topic in (d_topic, f_topic):
+        want = type_hash(JOINT_STATE if topic == d_topic else WRENCH_STAMPED)
+        have = got.hashes.get(topic, "")
+        if want and have.startswith("RIHS01_") and have != want:
+            notes.append(f"{path}: {topic}: type hash {have[:20]}... differs from the standard "
+                         f"{got.types[topic]}'s; decoded with the file's own schema")
     recovered = ""
     if not got.complete:
         recovered = (f"recovered {len(t_ns)} samples ({got.n_messages} messages) up to "
                      f"t = {t_ns[-1] * 1e-9:.3f} s from an unfinished file"
-                     + (f" ({error} at the damaged tail)"
-                        if error and error != CUT_AT_RECORD else ""))
-    d_command = _on_stamps(*got.arrays("c"), t_ns)
+                     + (f" ({got.error} at the damaged tail)"
+                        if got.error and got.error != CUT_AT_RECORD else ""))
+    c_topic = next((t for t in got.parts if norm_topic(t) == norm_topic(command)), None)
+    d_command = _on_stamps(*got.arrays(c_topic), t_ns) if c_topic not in (None, d_topic) \
+        else None
     extra = {}
     for topic in extra_force_topics:
-        vals = _on_stamps(*got.arrays("x:" + topic), t_ns)
+        have = next((t for t in got.parts if norm_topic(t) == norm_topic(topic)), None)
+        vals = None if have is None else _on_stamps(*got.arrays(have), t_ns)
         if vals is not None:
             extra[topic] = vals
-    campaign = Campaign(t_ns=t_ns, d=d, f=f, tests=[], meta=got.campaign_meta, source=path,
+    meta = dict(got.campaign_meta)
+    campaign = Campaign(t_ns=t_ns, d=d, f=f, tests=[], meta=meta, source=path,
                         recovered=recovered, d_command=d_command, extra_forces=extra)
+    campaign.notes = notes
+    for given, topic, default, what in ((displacement_topic, d_topic, "displacement",
+                                         "JointState"),
+                                        (force_topic, f_topic, "force", "WrenchStamped")):
+        if given is None and norm_topic(topic) != default:
+            notes.append(f"{path}: {default} read from {topic}, the only {what} topic")
     if got.tests_meta:
-        campaign.tests = _tests_from_records(campaign, got.tests_meta, d_command, path)
+        campaign.tests = _tests_from_records(campaign, got.tests_meta, d_command, path,
+                                             complete=got.complete, notes=notes)
     else:
         from .segment import find_tests
 
@@ -640,8 +768,12 @@ def _on_stamps(ts, vs, t_ns):
     return out
 
 
-def _tests_from_records(campaign: Campaign, records, d_command, path):
-    tests = []
+def _tests_from_records(campaign: Campaign, records, d_command, path, complete=True,
+                        notes=None):
+    """TestRecords of the `bushing_ros.test` records. In a finished file a test that runs past
+    its first or last sample continues in another file (a split file read alone): left out,
+    with a note; in a recovered file the test cut by the crash keeps what was written."""
+    tests, outside = [], []
     for i, rec in enumerate(records):
         try:
             start, end = int(rec["start_ns"]), int(rec["end_ns"])
@@ -652,6 +784,9 @@ def _tests_from_records(campaign: Campaign, records, d_command, path):
         i1 = int(np.searchsorted(campaign.t_ns, end, side="right"))
         if i1 <= i0:
             continue  # the test lies beyond what the file holds (a recovered file)
+        if (start < campaign.t_ns[0] or (complete and end > campaign.t_ns[-1])):
+            outside.append(str(rec.get("id", i + 1)))
+            continue
         meta = {k: _parse_value(v) for k, v in rec.items()
                 if k not in ("id", "kind", "start_ns", "end_ns", "aborted")}
         tests.append(TestRecord(
@@ -659,4 +794,8 @@ def _tests_from_records(campaign: Campaign, records, d_command, path):
             t_ns=campaign.t_ns[i0:i1], d=campaign.d[i0:i1], f=campaign.f[i0:i1], meta=meta,
             source=path, aborted=rec.get("aborted") == "true",
             d_command=None if d_command is None else d_command[i0:i1]))
+    if outside and notes is not None:
+        notes.append(f"{path}: test(s) {', '.join(outside)} run past the samples of this "
+                     "file (continued in another split file?): left out; read the bag "
+                     "directory to have them")
     return tests

@@ -64,6 +64,9 @@ class Campaign:
     # continuous arrays resets the model state at these indices; between them the history is
     # carried as the record says.
     from_rest: list = field(default_factory=lambda: [0])
+    # What the reader did to the record that changes what the numbers mean (repeats dropped,
+    # topics chosen by type, tests left out, records laid end to end): said on stderr.
+    notes: list = field(default_factory=list)
 
     def test(self, test_id: str) -> TestRecord:
         for t in self.tests:
