@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BadInput
-from .log_input import add_log_options, read_input_logs
+from .log_input import add_log_options, read_input_logs, test_selection
 
 SANITY_LIMIT_PCT = 10.0    # above this the model's own fit errors say it does not fit the data
 HELP = "calibrate a bushing model (paper's method or a direct fit) from measured logs"
@@ -40,7 +40,8 @@ def add_arguments(p):
                    help="t-hat grid of the paper's method in s (default 0:60:0.1)")
     p.add_argument("--weights", choices=("relative", "none"), default="relative",
                    help="direct: weight each test by 1/rms force (relative, default) or not")
-    p.add_argument("--tests", default=None, help="only these test ids (comma-separated)")
+    p.add_argument("--tests", default=None,
+                   help="only these test ids (comma-separated), or a test table FILE")
     p.add_argument("--max-modes", type=int, default=4, help="direct: most modes per basis")
 
 
@@ -95,7 +96,7 @@ def run(args) -> dict:
 
     basis = parse_basis(args.basis)
     modes = parse_modes(args.modes, basis)
-    ids = set(x.strip() for x in args.tests.split(",")) if args.tests else None
+    ids = test_selection(args)  # ids, or None (all; a FILE is the test table)
     campaign = read_input_logs(args)
     campaigns = [campaign]
     t0 = time.perf_counter()

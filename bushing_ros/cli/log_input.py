@@ -1,15 +1,30 @@
 """The log-input options of every subcommand that reads logs (interfaces.md): topic names for
-MCAP, columns / units / encoding for CSV. One place, so that every reader takes the same ones."""
+MCAP, columns / units / encoding for CSV, a test table, history across records, the stamp
+gap limit. One place, so that every reader takes the same ones."""
 
 import sys
+from pathlib import Path
+
+from ..logs.stamps import DEFAULT_MAX_GAP_S
+
+TABLE_SUFFIXES = (".csv", ".yaml", ".yml", ".txt")
+
+
+def _table_of(args):
+    """The test table: calibrate's --tests only when it names a file; elsewhere always."""
+    value = getattr(args, "tests", None)
+    if getattr(args, "command", "") == "calibrate":
+        return _table(value)
+    return value or None
 
 
 def add_log_options(p):
     g = p.add_argument_group("log input")
     g.add_argument("--displacement-topic", default=None, metavar="TOPIC",
-                   help="MCAP: displacement topic [/displacement]")
+                   help="MCAP: displacement topic, leading slash optional [/displacement, "
+                        "else the only JointState topic]")
     g.add_argument("--force-topic", default=None, metavar="TOPIC",
-                   help="MCAP: force topic [/force]")
+                   help="MCAP: force topic [/force, else the only WrenchStamped topic]")
     g.add_argument("--joint-name", default=None, metavar="NAME",
                    help="MCAP: JointState joint to read [axial]")
     g.add_argument("--columns", default=None,
@@ -18,25 +33,65 @@ def add_log_options(p):
     g.add_argument("--units", default=None,
                    help="CSV units, e.g. mm/N/ms or displacement=mm,force=kN [m/N/s]")
     g.add_argument("--encoding", default=None, help="CSV text encoding [utf-8]")
+    if "--tests" not in p._option_string_actions:  # calibrate's --tests also takes ids
+        g.add_argument("--tests", default=None, metavar="FILE",
+                       help="test table (CSV or YAML: id, kind, start_s/end_s or "
+                            "start_ns/end_ns on the record's clock, meta columns) replacing "
+                            "the tests of the logs")
+    g.add_argument("--chain", action="store_true",
+                   help="carry the material history across separate files (and CSV tests "
+                        "whose time restarts) instead of starting each from rest")
+    g.add_argument("--max-gap", type=float, default=None, metavar="S",
+                   help=f"refuse a record whose stamps jump by more than S seconds "
+                        f"[{DEFAULT_MAX_GAP_S:g}]")
+
+
+def _table(value):
+    """The test table file an argument names (a .csv/.yaml/.yml name or an existing file)."""
+    if not value:
+        return None
+    v = str(value)
+    return v if Path(v).suffix.lower() in TABLE_SUFFIXES or Path(v).is_file() else None
+
+
+def test_selection(args):
+    """calibrate's `--tests`: a set of test ids, or None (all, or a test table was given)."""
+    value = getattr(args, "tests", None)
+    if not value or _table(value):
+        return None
+    return {x.strip() for x in str(value).split(",") if x.strip()}
 
 
 def read_input_logs(args, paths=None):
     """The Campaign of `paths` (default: args.logs) read with the options above; what the
-    reader had to do to the data (a damaged file recovered, records laid end to end) is said
-    on stderr, since it changes what the numbers mean."""
+    reader had to do to the data (a damaged file recovered, records laid end to end, history
+    reset or chained, repeats dropped, topics chosen) is said on stderr, since it changes
+    what the numbers mean."""
     from ..logs import read_logs
 
+    chain = bool(getattr(args, "chain", False))
     campaign = read_logs(args.logs if paths is None else paths,
                          displacement_topic=args.displacement_topic,
                          force_topic=args.force_topic, joint_name=args.joint_name,
-                         columns=args.columns, units=args.units, encoding=args.encoding)
+                         columns=args.columns, units=args.units, encoding=args.encoding,
+                         chain=chain, tests=_table_of(args),
+                         max_gap_s=getattr(args, "max_gap", None))
     prog = f"bushing {getattr(args, 'command', '')}".rstrip()
     if campaign.recovered:
         print(f"{prog}: note: {campaign.recovered}", file=sys.stderr)
+    for note in campaign.notes:
+        print(f"{prog}: note: {note}", file=sys.stderr)
     laid = int(campaign.meta.get("laid_end_to_end", 0) or 0)
-    if laid:
-        print(f"{prog}: note: {laid} record(s) whose time restarts laid end to end one sample "
-              "apart: the model carries each one's memory into the next (to rest the specimen "
-              "between tests, give the whole record, rests included, in one file)",
+    rests = len(campaign.from_rest) - 1
+    if laid and chain:
+        print(f"{prog}: note: --chain: {laid} record(s) whose time restarts laid end to end "
+              "one sample apart: the model carries each one's memory into the next",
               file=sys.stderr)
+    elif laid:
+        print(f"{prog}: note: {laid} record(s) whose time restarts laid end to end one sample "
+              "apart", file=sys.stderr)
+    if rests:
+        print(f"{prog}: note: {rests} record(s) after the first start from rest (separate "
+              "files, CSV tests whose time restarts): the model state is reset at their first "
+              "samples (--chain carries the history across instead)", file=sys.stderr)
     return campaign

@@ -17,13 +17,23 @@ def add_arguments(p):
                    help="bushing parameter file (default: the paper's Table 2)")
     p.add_argument("--program", type=Path, default=None,
                    help="campaign program YAML (default: config/programs/campaign.yaml)")
-    p.add_argument("-o", "--output", type=Path, required=True, help="MCAP file to write")
+    p.add_argument("-o", "--output", type=Path, required=True,
+                   help="MCAP file to write (a rosbag2 bag directory with --split-*)")
     p.add_argument("--rate", type=float, default=None, metavar="HZ",
                    help="override the program's sample rate")
     p.add_argument("--rig", type=Path, default=None,
                    help="rig settings YAML (actuator, load cell, limits; default: ideal)")
     p.add_argument("--seed", type=int, default=0, help="seed of the load-cell noise")
     p.add_argument("--clock", action="store_true", help="also record /clock")
+    p.add_argument("--split-bytes", type=int, default=None, metavar="N",
+                   help="write a rosbag2 bag directory, a new split file when one reaches N "
+                        "bytes")
+    p.add_argument("--split-tests", type=int, default=None, metavar="N",
+                   help="write a rosbag2 bag directory, a new split file before every N-th "
+                        "test")
+    p.add_argument("--no-test-records", action="store_true",
+                   help="leave out the bushing_ros.test records (a log as other programs "
+                        "write it: readers find the tests from the signal)")
 
 
 def run(args) -> dict:
@@ -44,16 +54,26 @@ def run(args) -> dict:
     t_model = time.perf_counter() - t0
     campaign = runner.to_campaign(source=str(args.output))
     meta = runner.campaign_meta(params=str(params), writer="bushing simulate")
+    windows = [] if args.no_test_records else runner.windows
+    split = args.split_bytes is not None or args.split_tests is not None
     with Progress(len(campaign.t_ns), "writing MCAP") as step:
-        write_campaign_file(args.output, campaign, windows=runner.windows,
-                            command=rig.actuator is not None, meta=meta, clock=args.clock,
-                            progress=step)
+        if split:
+            from ..logs.bag_dirs import write_bag
+
+            files = write_bag(args.output, campaign, windows, split_bytes=args.split_bytes,
+                              split_tests=args.split_tests, command=rig.actuator is not None,
+                              meta=meta, clock=args.clock, progress=step)
+        else:
+            write_campaign_file(args.output, campaign, windows=windows,
+                                command=rig.actuator is not None, meta=meta, clock=args.clock,
+                                progress=step)
     wall = time.perf_counter() - t0
     aborted = [w.id for w in runner.windows if w.aborted]
     n = len(campaign.t_ns)
     print(f"simulated {program.name}: {len(runner.windows)} tests, {n} samples at "
           f"{runner.timeline.sample_rate_hz:g} Hz in {t_model:.2f} s "
           f"({n / max(t_model, 1e-9):.3g} samples/s); wrote {args.output} in {wall:.2f} s"
+          + (f" ({len(files)} split files)" if split else "")
           + (f"; aborted: {', '.join(aborted)}" if aborted else ""))
     return {"output": str(args.output), "samples": n, "tests": len(runner.windows),
             "aborted": aborted, "program": program.name,

@@ -14,41 +14,84 @@ from .records import Campaign, TestRecord
 __all__ = ["Campaign", "TestRecord", "read_logs", "read_log"]
 
 MCAP_OPTIONS = ("displacement_topic", "force_topic", "command_topic", "joint_name",
-                "extra_force_topics")
-CSV_OPTIONS = ("columns", "units", "encoding")
+                "extra_force_topics", "max_gap_s")
+CSV_OPTIONS = ("columns", "units", "encoding", "chain", "max_gap_s")
 
 
 def read_log(path, **options) -> Campaign:
-    """One file: .mcap via mcap_io.read_campaign, .csv via csv_io.read_csv."""
+    """One record: a rosbag2 bag directory (or its metadata.yaml) via bag_dirs.read_bag,
+    .mcap via mcap_io.read_campaign, .csv via csv_io.read_csv."""
+    from .bag_dirs import is_bag_dir
+
+    mcap = {k: v for k, v in options.items() if k in MCAP_OPTIONS and v is not None}
+    if is_bag_dir(path):
+        from .bag_dirs import read_bag
+
+        return read_bag(path, **mcap)
     ext = Path(str(path)).suffix.lower()
     if ext == ".mcap":
         from .mcap_io import read_campaign
 
-        return read_campaign(path, **{k: v for k, v in options.items()
-                                      if k in MCAP_OPTIONS and v is not None})
+        return read_campaign(path, **mcap)
     if ext in (".csv", ".txt"):
         from .csv_io import read_csv
 
         return read_csv(path, **{k: v for k, v in options.items()
                                  if k in CSV_OPTIONS and v is not None})
-    raise BadInput(f"{path}: unknown log format '{ext or '(none)'}'; use .mcap or .csv")
+    raise BadInput(f"{path}: unknown log format '{ext or '(none)'}'; use a bag directory, "
+                   ".mcap or .csv")
 
 
-def read_logs(paths, **options) -> Campaign:
-    """Several files as one Campaign: tests in file order; the continuous records laid end to
-    end (later files shifted in time after earlier ones when their stamps overlap, counted in
-    meta["laid_end_to_end"]: the model then carries one record's memory into the next)."""
+def read_logs(paths, chain: bool = False, tests=None, **options) -> Campaign:
+    """Several records as one Campaign: tests in file order; the continuous records laid end
+    to end (later files shifted in time after earlier ones when their stamps overlap, counted
+    in meta["laid_end_to_end"]). Each file after the first starts from rest (its first sample
+    in `from_rest`) unless `chain`: then the model carries one record's memory into the next
+    and from_rest is [0]. `tests`: a test table (sidecar.py) that replaces the tests."""
     if isinstance(paths, (str, Path)):
         paths = [paths]
     paths = list(paths)
     if not paths:
         raise BadInput("no log files given")
-    parts = [read_log(p, **options) for p in paths]
+    parts = [read_log(p, chain=chain, **options) for p in paths]
     if len(parts) == 1:
-        return parts[0]
-    t_all, d_all, f_all, tests, recovered = [], [], [], [], []
+        campaign = parts[0]
+    else:
+        campaign = _join(parts, paths, chain)
+    if chain:
+        campaign.from_rest = [0]
+    if tests:
+        from .sidecar import apply_table
+
+        apply_table(campaign, tests)
+    _unique_ids(campaign)
+    return campaign
+
+
+def _unique_ids(campaign: Campaign):
+    """Test ids are keys: a later test with an id already taken (the same test id in two
+    files) is renamed `<id>@<file stem>` (then `#2`, ...), with a note."""
+    seen, renamed = set(), []
+    for t in campaign.tests:
+        if t.id in seen:
+            new = f"{t.id}@{Path(str(t.source)).stem}" if t.source else f"{t.id}#2"
+            k = 2
+            while new in seen:
+                k += 1
+                new = f"{t.id}@{Path(str(t.source)).stem}#{k}"
+            renamed.append(f"{t.id} -> {new}")
+            t.id = new
+        seen.add(t.id)
+    if renamed:
+        campaign.notes.append(f"test ids repeated across files renamed: {', '.join(renamed)}"
+                              [:400])
+
+
+def _join(parts, paths, chain) -> Campaign:
+    t_all, d_all, f_all, tests, recovered, from_rest, notes = [], [], [], [], [], [], []
     end = None
     laid = sum(int(c.meta.get("laid_end_to_end", 0)) for c in parts)
+    n = 0
     for c in parts:
         shift = 0
         if end is not None and len(c.t_ns) and c.t_ns[0] <= end:
@@ -61,10 +104,14 @@ def read_logs(paths, **options) -> Campaign:
         for t in c.tests:
             t.t_ns = t.t_ns + shift
             tests.append(t)
+        from_rest += [n + int(i) for i in c.from_rest]
+        notes += c.notes
         end = int(t_all[-1][-1])
+        n += len(c.t_ns)
         if c.recovered:
             recovered.append(f"{c.source}: {c.recovered}")
     return Campaign(t_ns=np.concatenate(t_all), d=np.concatenate(d_all),
                     f=np.concatenate(f_all), tests=tests,
                     meta={"sources": [c.source for c in parts], "laid_end_to_end": laid},
-                    source=",".join(str(p) for p in paths), recovered="; ".join(recovered))
+                    source=",".join(str(p) for p in paths), recovered="; ".join(recovered),
+                    from_rest=sorted(set(from_rest)), notes=notes)

@@ -8,9 +8,13 @@ and optionally `test_id`; other names and units by option.
 '/' or ',': "mm/N/ms" (each unit says its own dimension) or "displacement=mm,force=kN". One file
 per test (the test id is the file's stem) or one file holding several tests in a `test_id`
 column, each test's rows together; rows with an empty test id are the record between tests
-(rests): kept in the continuous record, not tests. If the time restarts in each test, the
-continuous record lays the tests end to end, each after the previous one's end plus one sample
-period. A test's kind (ramp-hold: amplitude, rise time, hold) comes from its displacement.
+(rests): kept in the continuous record, not tests. If the time restarts in a test, the
+continuous record lays it after the previous one's end plus one sample period, and (unless
+`chain`) the specimen starts it from rest: its first sample goes into `Campaign.from_rest`.
+A test's kind and meta come from its displacement (segment.describe_from_signal); a file
+without test ids is one test unless the signal shows several with rests between them
+(segment.find_tests: then `<stem>_01`, ...). Stamps follow the rule of stamps.py, with the
+data line named.
 """
 
 import csv
@@ -21,7 +25,8 @@ import numpy as np
 from ..errors import BadInput
 from ..rig.units import UNITS
 from .records import Campaign, TestRecord
-from .segment import describe_from_signal
+from .segment import describe_from_signal, find_tests
+from .stamps import DEFAULT_MAX_GAP_S, clean_stamps
 
 MAX_CSV_BYTES = 512 * 1024 * 1024
 DEFAULT_COLUMNS = {"time": "time_s", "displacement": "displacement_m", "force": "force_N",
@@ -78,7 +83,8 @@ def parse_units(spec) -> dict:
     return out
 
 
-def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaign:
+def read_csv(path, columns=None, units=None, encoding: str = "utf-8", chain: bool = False,
+             max_gap_s: float | None = None) -> Campaign:
     path = str(path)
     cols = parse_columns(columns)
     scale = parse_units(units)
@@ -115,7 +121,7 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaig
                            f"{','.join(header)[:200]} (use --columns)")
         idx[role] = header.index(cols[role])
     tid_col = header.index(cols["test_id"]) if cols["test_id"] in header else None
-    t, d, f, ids = [], [], [], []
+    t, d, f, ids, lines = [], [], [], [], []
     try:
         for line_no, row in enumerate(reader, start=2):
             if not row or all(not c.strip() for c in row):
@@ -130,6 +136,7 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaig
                                ) from None
             ids.append(row[tid_col].strip() if tid_col is not None and tid_col < len(row)
                        else "")
+            lines.append(line_no)
     except csv.Error as exc:
         raise BadInput(f"{path}: malformed CSV ({exc})") from None
     if len(t) < 2:
@@ -147,8 +154,8 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaig
             runs.append((keys[start], start, i))
             start = i
     named = any(k for k, _, _ in runs)
-    tests, all_t, all_d, all_f, seen = [], [], [], [], set()
-    offset_ns = None
+    tests, all_t, all_d, all_f, seen, from_rest, notes = [], [], [], [], set(), [0], []
+    offset_ns, n_done, dropped = None, 0, 0
     for k, a, b in runs:
         if k and k in seen:
             raise BadInput(f"{path}: test {k}: its rows are not together (they resume at "
@@ -156,16 +163,27 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaig
         seen.add(k)
         rows = np.arange(a, b)
         t_ns = np.round(t[rows] * 1e9).astype(np.int64)
-        if not np.all(np.diff(t_ns) > 0):
-            raise BadInput(f"{path}: test {k or '?'}: time must increase strictly "
-                           f"(at 1 ns resolution)")
+        keep, n_rep = clean_stamps(
+            t_ns, (d[rows], f[rows]), path, max_gap_s,
+            locate=lambda i, rows=rows, k=k: (path, f"line {lines[rows[i]]}"
+                                              + (f" (test {k})" if k else "")))
+        if n_rep:
+            dropped += n_rep
+            rows, t_ns = rows[keep], t_ns[keep]
         step = int(np.median(np.diff(t_ns))) if len(t_ns) > 1 else 1
         if offset_ns is None:
             shift = 0
         else:
             shift = 0 if t_ns[0] > offset_ns else offset_ns + step - int(t_ns[0])
+        if shift and not chain:
+            from_rest.append(n_done)
+        elif offset_ns is not None and (int(t_ns[0]) - offset_ns) * 1e-9 > (
+                max_gap_s if max_gap_s is not None else DEFAULT_MAX_GAP_S):
+            raise BadInput(f"{path}: line {lines[rows[0]]}: stamps jump by "
+                           f"{(int(t_ns[0]) - offset_ns) * 1e-9:.6g} s, over --max-gap")
         t_ns = t_ns + shift
         offset_ns = int(t_ns[-1])
+        n_done += len(t_ns)
         all_t.append(t_ns)
         all_d.append(d[rows])
         all_f.append(f[rows])
@@ -176,6 +194,19 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaig
         tests.append(TestRecord(id=k or f"test_{len(tests) + 1:02d}", kind=kind, t_ns=t_ns,
                                 d=d[rows], f=f[rows], meta=meta, source=path))
     restarts = sum(1 for t in tests if t.meta["time_shift_ns"])
-    return Campaign(t_ns=np.concatenate(all_t), d=np.concatenate(all_d),
-                    f=np.concatenate(all_f), tests=tests,
-                    meta={"format": "csv", "laid_end_to_end": restarts}, source=path)
+    if dropped:
+        notes.append(f"{path}: {dropped} exact repeat(s) of a row dropped")
+    campaign = Campaign(t_ns=np.concatenate(all_t), d=np.concatenate(all_d),
+                        f=np.concatenate(all_f), tests=tests,
+                        meta={"format": "csv", "laid_end_to_end": restarts}, source=path,
+                        from_rest=from_rest, notes=notes)
+    if tid_col is None:
+        # one file per test (the contract), unless the signal shows several tests with
+        # rests between them: then those, named after the file
+        found = find_tests(campaign)
+        if len(found) > 1:
+            for j, test in enumerate(found):
+                test.id = f"{stem}_{j + 1:02d}"
+                test.meta["time_shift_ns"] = 0
+            campaign.tests = found
+    return campaign

@@ -24,12 +24,14 @@ def clean_stamps(t_ns, values, where: str, max_gap_s: float | None = None, locat
     """(indices to keep, number of exact repeats dropped) of samples `t_ns` (int64, file order)
     with `values` (arrays of the same length, compared for repeats; NaN equals NaN).
     BadInput names `where` and the sample when the rule above is broken; `locate(i)` ->
-    (where, index in that file) names the file of sample i when several were joined."""
+    (where, index in that file, or a label such as "line 12") names the place of sample i
+    when several files were joined or the file counts lines."""
     t_ns = np.asarray(t_ns, dtype=np.int64)
 
     def fail(i, what):
         w, k = (where, i) if locate is None else locate(i)
-        raise BadInput(f"{w}: " + what.format(at=f"sample {k} (t = {int(t_ns[i]) * 1e-9:.9g} s)"))
+        label = f"sample {k}" if isinstance(k, int) else str(k)
+        raise BadInput(f"{w}: " + what.format(at=f"{label} (t = {int(t_ns[i]) * 1e-9:.9g} s)"))
 
     n = len(t_ns)
     if n < 2:
