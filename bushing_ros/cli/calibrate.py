@@ -40,8 +40,6 @@ def add_arguments(p):
                    help="t-hat grid of the paper's method in s (default 0:60:0.1)")
     p.add_argument("--weights", choices=("relative", "none"), default="relative",
                    help="direct: weight each test by 1/rms force (relative, default) or not")
-    p.add_argument("--tests", default=None,
-                   help="only these test ids (comma-separated), or a test table FILE")
     p.add_argument("--max-modes", type=int, default=4, help="direct: most modes per basis")
 
 

@@ -33,11 +33,11 @@ def add_log_options(p):
     g.add_argument("--units", default=None,
                    help="CSV units, e.g. mm/N/ms or displacement=mm,force=kN [m/N/s]")
     g.add_argument("--encoding", default=None, help="CSV text encoding [utf-8]")
-    if "--tests" not in p._option_string_actions:  # calibrate's --tests also takes ids
-        g.add_argument("--tests", default=None, metavar="FILE",
-                       help="test table (CSV or YAML: id, kind, start_s/end_s or "
-                            "start_ns/end_ns on the record's clock, meta columns) replacing "
-                            "the tests of the logs")
+    g.add_argument("--tests", default=None, metavar="FILE",
+                   help="test table (CSV or YAML: id, kind, start_s/end_s or start_ns/end_ns "
+                        "on the record's clock, meta columns) replacing the tests of the "
+                        "logs; calibrate also takes comma-separated test ids to fit only "
+                        "those")
     g.add_argument("--chain", action="store_true",
                    help="carry the material history across separate files (and CSV tests "
                         "whose time restarts) instead of starting each from rest")

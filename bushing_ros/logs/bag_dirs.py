@@ -191,8 +191,9 @@ def write_bag(directory, campaign: Campaign, windows=None, *, split_bytes: int |
                       "message_count": w.messages_written})
 
     writer, first = open_next()
+    block = BLOCK if not split_bytes else max(16, min(BLOCK, split_bytes // 256))
     while i < n:
-        nxt = min(n, i + BLOCK)
+        nxt = min(n, i + block)
         later = [c for c in cuts if i < c < nxt]
         if later:
             nxt = min(later)
@@ -206,6 +207,8 @@ def write_bag(directory, campaign: Campaign, windows=None, *, split_bytes: int |
         if progress is not None:
             progress(nxt - i)
         i = nxt
+        if split_bytes:
+            writer.flush()  # the size on disk is what rosbag2 compares with the limit
         if split_bytes and i < n and writer._file.tell() >= split_bytes:
             close(writer, first)
             writer, first = open_next()

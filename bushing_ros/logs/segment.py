@@ -1,9 +1,26 @@
 """Tests found from the displacement signal, for logs without `bushing_ros.test` records.
 
-A campaign rests at zero between tests: a test is a run of samples away from zero (|d| above a
-small threshold), widened by one sample each side so that it starts and ends at rest, and
-rests shorter than `min_rest_s` do not split a test. Its kind is guessed: `ramp_hold` when the
-displacement rises monotonically to a plateau and holds there, else `unknown`.
+Windows: a campaign rests at zero between tests; a test is a run of samples away from zero
+(|d| above a threshold of 1e-3 of the peak or 6 sigma of the read-out noise, whichever is
+larger), widened by one sample each side so that it starts and ends at rest; rests shorter
+than `min_rest_s` do not split a test. The noise sigma is estimated from the second differences
+of the whole record (median absolute deviation), so a few um of noise split nothing.
+
+Kinds, from the shape inside a window (`describe_window`); plateaus are runs of at least
+`MIN_PLATEAU_S` within 6 sigma of one level:
+- `ramp_hold`: a linear ramp from 0 to a plateau, then only the return to 0 (either sign):
+  amplitude_m, rise_time_s, hold_s; the test ends at the end of its hold;
+- `staircase`: ramps between two or more plateaus at different levels: levels_m,
+  rise_time_s, dwell_s (median plateau length);
+- `triangle`: linear legs of one |rate| between turning points at +a and 0 (or +a, 0, -a):
+  amplitude_m (signed, the first corner), rate_m_per_s, cycles, symmetric;
+- `sine`: oscillation about 0 (no preload) or about a plateau reached by a ramp (preload):
+  amplitude_m, frequency_hz, cycles, offset_m, preload_rise_time_s, preload_hold_s,
+  sine_start_s (from the test's first sample). One frequency per test: a sweep about a
+  preload splits into one test per frequency (ids `<id>_f01`, ...), and the ramp to the
+  preload with its hold is kept apart as its own `ramp_hold` test (`<id>_preload`);
+- `unknown` for the rest (meta: found_from_signal only).
+Every test found here has meta["found_from_signal"] = True.
 """
 
 import numpy as np
@@ -11,6 +28,18 @@ import numpy as np
 from .records import Campaign, TestRecord
 
 DEFAULT_MIN_REST_S = 2.0
+MIN_PLATEAU_S = 1.5
+RATE_TOL = 0.03          # legs of a triangle: |rate| equal within 3 %
+PERIOD_TOL = 0.03        # cycles of one frequency: periods equal within 3 %
+
+
+def noise_sigma(d) -> float:
+    """The read-out noise of d from its second differences (zero on rests, holds and ramps
+    alike, so the estimate does not depend on how much of the record is still)."""
+    d = np.asarray(d, dtype=float)
+    if len(d) < 4:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(np.diff(d, 2))) / np.sqrt(6.0))
 
 
 def find_windows(t_ns, d, threshold_m=None, min_rest_s: float = DEFAULT_MIN_REST_S):
@@ -20,9 +49,9 @@ def find_windows(t_ns, d, threshold_m=None, min_rest_s: float = DEFAULT_MIN_REST
     if len(d) == 0:
         return []
     if threshold_m is None:
-        peak = float(np.max(np.abs(d)))
-        threshold_m = max(1e-9, 1e-3 * peak)
-    active = np.abs(d) > threshold_m
+        peak = float(np.nanmax(np.abs(d))) if np.isfinite(d).any() else 0.0
+        threshold_m = max(1e-9, 1e-3 * peak, 6.0 * noise_sigma(d))
+    active = np.abs(np.nan_to_num(d)) > threshold_m
     if not active.any():
         return []
     edges = np.diff(np.concatenate(([0], active.astype(np.int8), [0])))
@@ -34,53 +63,286 @@ def find_windows(t_ns, d, threshold_m=None, min_rest_s: float = DEFAULT_MIN_REST
             runs[-1] = (runs[-1][0], e)
         else:
             runs.append((s, e))
+    # widen each run to where the motion leaves / reaches rest (a slow ramp crosses the
+    # threshold late), then by one sample: the test starts and ends on a sample at rest
     n = len(d)
-    return [(max(0, s - 1), min(n - 1, e)) for s, e in runs]
+    x = np.abs(np.nan_to_num(d))
+    floor = max(3.0 * noise_sigma(d), 1e-12 * float(np.max(x)))
+    out, last = [], -1
+    for s, e in runs:
+        while s - 1 > last + 1 and x[s - 1] > floor and x[s - 1] <= x[s]:
+            s -= 1
+        while e + 1 < n - 1 and x[e + 1] > floor and x[e + 1] <= x[e]:
+            e += 1
+        out.append((max(0, s - 1), min(n - 1, e + 1)))
+        last = e + 1
+    return out
 
 
-def guess_kind(d) -> tuple:
-    """('ramp_hold', meta) when d rises monotonically to a plateau and holds; else unknown."""
+# ---------------------------------------------------------------------------- shapes
+
+def _plateaus(t, d, tol, min_s):
+    """[(i0, i1, level)] runs of >= min_s seconds whose samples stay within tol of their
+    mean (greedy, left to right)."""
+    out, i, n = [], 0, len(d)
+    while i < n - 1:
+        j, lo, hi = i, d[i], d[i]
+        while j + 1 < n:
+            x = d[j + 1]
+            nlo, nhi = min(lo, x), max(hi, x)
+            if nhi - nlo > 2.0 * tol:
+                break
+            lo, hi, j = nlo, nhi, j + 1
+        if t[j] - t[i] >= min_s:
+            if out and i - out[-1][1] <= 2 and abs(np.mean(d[i:j + 1]) - out[-1][2]) <= tol:
+                i = out.pop()[0]  # the same level, broken by noise: one plateau
+            run = d[i:j + 1]
+            out.append((i, j, float(run[0]) if np.all(run == run[0]) else float(np.mean(run))))
+            i = j + 1
+        else:
+            i += 1
+    return out
+
+
+def _linear(t, d, tol) -> float | None:
+    """The slope of d over t if d is a straight line within tol, else None."""
+    if len(d) < 2:
+        return None
+    if len(d) == 2:
+        return float((d[1] - d[0]) / (t[1] - t[0])) if t[1] > t[0] else None
+    a, b = np.polyfit(t - t[0], d, 1)
+    if np.max(np.abs(d - (a * (t - t[0]) + b))) > 3.0 * tol + 1e-12:
+        return None
+    return float(a)
+
+
+def _turning_points(x, h):
+    """Indices of the extrema of x with hysteresis h (a turn counts once x has come back by
+    more than h), the first and last samples included."""
+    idx, direction, ext = [0], 0, 0
+    for i in range(1, len(x)):
+        if direction == 0:
+            if x[i] > x[0] + h:
+                direction, ext = 1, i
+            elif x[i] < x[0] - h:
+                direction, ext = -1, i
+        elif direction > 0:
+            if x[i] >= x[ext]:
+                ext = i
+            elif x[i] < x[ext] - h:
+                idx.append(ext)
+                direction, ext = -1, i
+        else:
+            if x[i] <= x[ext]:
+                ext = i
+            elif x[i] > x[ext] + h:
+                idx.append(ext)
+                direction, ext = 1, i
+    if direction != 0 and ext != idx[-1]:
+        idx.append(ext)
+    if idx[-1] != len(x) - 1:
+        idx.append(len(x) - 1)
+    return idx
+
+
+def _triangle(t, d, tol):
+    """(meta, None) of a triangle test over the whole window, or None."""
+    turns = _turning_points(d, max(4.0 * tol, 1e-3 * float(np.max(np.abs(d)))))
+    legs = []
+    for a, b in zip(turns[:-1], turns[1:]):
+        if b - a < 2:
+            continue
+        s = _linear(t[a:b + 1], d[a:b + 1], tol)
+        if s is None:
+            return None
+        legs.append((a, b, s))
+    # the return to rest at the end is no leg when the last corner is already 0
+    legs = [leg for leg in legs if abs(leg[2]) > 0]
+    if len(legs) < 2:
+        return None
+    rates = np.array([abs(s) for _, _, s in legs])
+    if np.max(np.abs(rates - np.median(rates))) > RATE_TOL * np.median(rates):
+        return None
+    peaks = [float(d[b]) for _, b, _ in legs]
+    amp = peaks[0]
+    tolv = max(6.0 * tol, 0.02 * abs(amp))
+    # one-sided: corners a, 0, a, 0, ...; symmetric: a, -a, a, ..., -a, 0 (0 is no corner
+    # on the way from +a to -a)
+    symmetric = any(abs(p + amp) <= tolv for p in peaks)
+    if symmetric:
+        want = [amp if k % 2 == 0 else -amp for k in range(len(peaks) - 1)] + [0.0]
+        cycles = sum(1 for p in peaks if abs(p + amp) <= tolv)
+    else:
+        want = [amp if k % 2 == 0 else 0.0 for k in range(len(peaks))]
+        cycles = len(peaks) // 2
+    if (not symmetric and len(peaks) % 2) or any(abs(p - w) > tolv
+                                                  for p, w in zip(peaks, want)):
+        return None
+    return {"amplitude_m": amp, "rate_m_per_s": float(np.median(rates)),
+            "cycles": cycles, "symmetric": symmetric}
+
+
+
+def _sine_blocks(t, x, tol):
+    """[(i_start, i_end, frequency_hz, cycles, amplitude)] of the oscillation x (about 0)
+    from its start: whole cycles grouped by period, each block starting on a crossing of 0
+    in the direction of the first motion."""
+    h = max(4.0 * tol, 0.05 * float(np.max(np.abs(x))))
+    first = np.flatnonzero(np.abs(x) > h)
+    if not first.size:
+        return []
+    sign = 1.0 if x[first[0]] > 0 else -1.0
+    y = sign * x
+    # crossings of 0 upwards (in y) with hysteresis: y below -h, then above +h
+    ups, armed = [float(t[0])], False
+    for i in range(1, len(y)):
+        if y[i] < -h:
+            armed = True
+        elif armed and y[i] > h:
+            k = i
+            while k > 0 and y[k - 1] > 0:
+                k -= 1
+            # y[k-1] <= 0 < y[k]: interpolate the crossing time
+            y0, y1 = y[k - 1], y[k]
+            ups.append(float(t[k - 1] + (t[k] - t[k - 1]) * (-y0) / (y1 - y0)))
+            armed = False
+    ups = np.array(ups)
+    # the end of the last whole cycle: the last time y comes back to ~0 from a trough (the
+    # return to rest after a preload stays below and does not count)
+    thr = max(tol, 1e-3 * h)
+    kend, armed = None, False
+    for i in range(len(y)):
+        if y[i] < -h:
+            armed = True
+        elif armed and y[i] >= -thr:
+            kend, armed = i, False
+    if kend is None:
+        return []
+    if kend > 0 and y[kend] > 0 and y[kend - 1] <= 0:
+        t_end = float(t[kend - 1] + (t[kend] - t[kend - 1]) * (-y[kend - 1]) /
+                      (y[kend] - y[kend - 1]))
+    else:
+        t_end = float(t[kend])
+    if t_end > ups[-1] + 1e-12:
+        ups = np.append(ups, t_end)
+    periods = np.diff(ups)
+    if len(periods) < 1:
+        return []
+    blocks, k0 = [], 0
+    for k in range(1, len(periods) + 1):
+        if k == len(periods) or abs(periods[k] - periods[k - 1]) > PERIOD_TOL * periods[k - 1]:
+            ta, tb = ups[k0], ups[k]
+            n = k - k0
+            ia = int(np.argmin(np.abs(t - ta)))
+            ib = int(np.argmin(np.abs(t - tb)))
+            amp = sign * 0.5 * float(np.max(y[ia:ib + 1]) - np.min(y[ia:ib + 1]))
+            blocks.append((ia, ib, float(n / (tb - ta)), n, amp))
+            k0 = k
+    return blocks
+
+
+def describe_window(t_ns, d, sigma: float = 0.0) -> list:
+    """[(kind, meta, i0, i1)] tests in one window of a record (indices inclusive, relative
+    to the window), found from the displacement alone."""
+    t_ns = np.asarray(t_ns, dtype=np.int64)
     d = np.asarray(d, dtype=float)
-    if len(d) < 3:
-        return "unknown", {}
-    peak_i = int(np.argmax(np.abs(d)))
-    amp = float(d[peak_i])
-    tol = 1e-6 * abs(amp) + 1e-12
-    plateau = np.abs(d - amp) <= tol
-    first = int(np.argmax(plateau))
-    # the hold may be followed by the return to zero: ignore the tail after the plateau
-    last = len(d) - 1 - int(np.argmax(plateau[::-1]))
-    rise = d[:first + 1] * np.sign(amp)
-    monotone = bool(np.all(np.diff(rise) >= -tol))
-    held = plateau[first:last + 1].all() and (last - first) >= max(2, (len(d) // 4))
-    if monotone and held and first > 0:
-        return "ramp_hold", {"amplitude_m": amp, "rise_index": first, "hold_end_index": last}
-    return "unknown", {}
+    n = len(d)
+    if n < 3 or not np.isfinite(d).all():
+        return [("unknown", {}, 0, n - 1)]
+    t = (t_ns - t_ns[0]) * 1e-9
+    peak = float(np.max(np.abs(d)))
+    tol = max(6.0 * sigma, 1e-6 * peak, 1e-12)
+    plats = [p for p in _plateaus(t, d, tol, MIN_PLATEAU_S)
+             if abs(p[2]) > max(6.0 * tol, 1e-3 * peak)]  # rests at 0 are not test plateaus
+    rise = _linear(t[:plats[0][0] + 1], d[:plats[0][0] + 1], tol) if plats else None
+    if rise is None or plats[0][0] == 0:
+        plats = []  # no ramp to a plateau: the peaks of a slow sine, or no plateau at all
+    if not plats:
+        tri = _triangle(t, d, tol)
+        if tri is not None:
+            return [("triangle", tri, 0, n - 1)]
+        blocks = _sine_blocks(t, d, tol)
+        if len(blocks) == 1:
+            ia, ib, fr, cyc, amp = blocks[0]
+            return [("sine", {"amplitude_m": amp, "frequency_hz": fr, "cycles": cyc,
+                              "offset_m": 0.0, "preload_rise_time_s": 0.0,
+                              "preload_hold_s": 0.0, "sine_start_s": float(t[ia])},
+                     0, min(n - 1, ib))]
+        if len(blocks) > 1:
+            return [("sine", {"amplitude_m": amp, "frequency_hz": fr, "cycles": cyc,
+                              "offset_m": 0.0, "preload_rise_time_s": 0.0,
+                              "preload_hold_s": 0.0, "sine_start_s": 0.0}, ia, ib)
+                    for ia, ib, fr, cyc, amp in blocks]
+        return [("unknown", {}, 0, n - 1)]
+    p0 = plats[0]
+    rise_s = float(t[p0[0]])
+    tail = slice(plats[-1][1], n)
+    back = n - plats[-1][1] < 3 or _linear(t[tail], d[tail], tol) is not None
+    if len(plats) == 1 and back:
+        return [("ramp_hold", {"amplitude_m": p0[2], "rise_time_s": rise_s,
+                               "hold_s": float(t[p0[1]] - t[p0[0]])}, 0, p0[1])]
+    levels = [p[2] for p in plats]
+    between = [(a[1], b[0]) for a, b in zip(plats[:-1], plats[1:])]
+    ramps = all(_linear(t[a:b + 1], d[a:b + 1], tol) is not None for a, b in between)
+    if len(plats) > 1 and ramps and back:
+        return [("staircase", {"levels_m": levels,
+                               "rise_time_s": rise_s,
+                               "dwell_s": float(np.median([t[b] - t[a] for a, b, _ in plats]))},
+                 0, plats[-1][1])]
+    # a preload: oscillation about the first plateau's level after it
+    off = p0[2]
+    blocks = _sine_blocks(t[p0[1]:], d[p0[1]:] - off, tol)
+    if not blocks:
+        return [("unknown", {}, 0, n - 1)]
+    base = p0[1]
+    hold_s = float(t[p0[1]] - t[p0[0]])
+    if len(blocks) == 1:
+        ia, ib, fr, cyc, amp = blocks[0]
+        return [("sine", {"amplitude_m": amp, "frequency_hz": fr, "cycles": cyc,
+                          "offset_m": off, "preload_rise_time_s": rise_s,
+                          "preload_hold_s": hold_s, "sine_start_s": float(t[base + ia])},
+                 0, base + ib)]
+    out = [("ramp_hold", {"amplitude_m": off, "rise_time_s": rise_s, "hold_s": hold_s,
+                          "preload_for": "sine"}, 0, base)]
+    for ia, ib, fr, cyc, amp in blocks:
+        out.append(("sine", {"amplitude_m": amp, "frequency_hz": fr, "cycles": cyc,
+                             "offset_m": off, "preload_rise_time_s": 0.0,
+                             "preload_hold_s": 0.0, "sine_start_s": 0.0},
+                    base + ia, base + ib))
+    return out
 
 
-def describe_from_signal(t_ns, d) -> tuple:
-    """(kind, meta, end) of one test's samples from its displacement alone: a ramp-hold gets
-    its amplitude, rise time and hold in meta, and `end` is the index after its hold (the
-    return to zero is not part of the test); any other test is ('unknown', meta, len(d))."""
-    kind, info = guess_kind(d)
-    meta = {"found_from_signal": True}
-    if kind != "ramp_hold":
-        return kind, meta, len(d)
-    rise_i, hold_end = info["rise_index"], info["hold_end_index"]
-    meta.update(amplitude_m=info["amplitude_m"],
-                rise_time_s=float((t_ns[rise_i] - t_ns[0]) * 1e-9),
-                hold_s=float((t_ns[hold_end] - t_ns[rise_i]) * 1e-9))
-    return kind, meta, hold_end + 1
+def describe_from_signal(t_ns, d, sigma: float | None = None) -> tuple:
+    """(kind, meta, end) of one test's samples from its displacement alone: the first test
+    describe_window finds, and `end` the index after it (the return to zero is not part of
+    the test)."""
+    d = np.asarray(d, dtype=float)
+    if sigma is None:
+        sigma = noise_sigma(d)
+    found = describe_window(t_ns, d, sigma)
+    kind, meta, _i0, i1 = found[0]
+    meta = dict(meta)
+    meta["found_from_signal"] = True
+    return kind, meta, i1 + 1
 
 
 def find_tests(campaign: Campaign, **options) -> list:
-    """TestRecords cut from a campaign's continuous arrays, ids test_01, test_02, ..."""
+    """TestRecords cut from a campaign's continuous arrays, ids test_01, test_02, ... (the
+    parts of a split test: test_05_preload, test_05_f01, ...)."""
     tests = []
-    for k, (i0, i1) in enumerate(find_windows(campaign.t_ns, campaign.d, **options)):
-        kind, meta, end = describe_from_signal(campaign.t_ns[i0:i1 + 1], campaign.d[i0:i1 + 1])
-        sl = slice(i0, i0 + end)
-        d_command = None if campaign.d_command is None else campaign.d_command[sl]
-        tests.append(TestRecord(id=f"test_{k + 1:02d}", kind=kind, t_ns=campaign.t_ns[sl],
-                                d=campaign.d[sl], f=campaign.f[sl], meta=meta,
-                                source=campaign.source, d_command=d_command))
+    sigma = noise_sigma(campaign.d)
+    for k, (w0, w1) in enumerate(find_windows(campaign.t_ns, campaign.d, **options)):
+        found = describe_window(campaign.t_ns[w0:w1 + 1], campaign.d[w0:w1 + 1], sigma)
+        base = f"test_{k + 1:02d}"
+        for j, (kind, meta, i0, i1) in enumerate(found):
+            tid = base
+            if len(found) > 1:
+                tid = f"{base}_preload" if meta.get("preload_for") else f"{base}_f{j:02d}"
+            sl = slice(w0 + i0, w0 + i1 + 1)
+            meta = dict(meta)
+            meta["found_from_signal"] = True
+            d_command = None if campaign.d_command is None else campaign.d_command[sl]
+            tests.append(TestRecord(id=tid, kind=kind, t_ns=campaign.t_ns[sl],
+                                    d=campaign.d[sl], f=campaign.f[sl], meta=meta,
+                                    source=campaign.source, d_command=d_command))
     return tests
