@@ -263,7 +263,9 @@ def test_pairing_by_stamp_and_tests_from_signal(tmp_path):
     c = read_campaign(p)
     assert c.meta == {} and len(c.t_ns) == sum(1 for i in range(n) if i % 7 != 3)
     assert np.array_equal(c.f, np.flatnonzero(np.arange(n) % 7 != 3).astype(float))
-    assert [x.kind for x in c.tests] == ["ramp_hold", "unknown"]
+    assert [x.kind for x in c.tests] == ["ramp_hold", "sine"]
+    # 3 cycles over 60 samples at 10 Hz (linspace end point: 59 steps for 6 pi)
+    assert c.tests[1].meta["frequency_hz"] == pytest.approx(3 / 5.9, rel=0.02)
     ramp = c.tests[0]
     assert ramp.meta["amplitude_m"] == 4e-3
     assert ramp.meta["rise_time_s"] == pytest.approx(1.0, abs=1.5 / fs)
@@ -302,7 +304,8 @@ def test_csv_variants(tmp_path):
         read_csv(r)
     for text, match in [("x,y\n1,2\n", "no column 'time_s'"),
                         ("time_s,displacement_m,force_N\n0,0,0\n1,abc,2\n", "line 3"),
-                        ("time_s,displacement_m,force_N\n1,0,0\n0,0,0\n", "increase"),
+                        ("time_s,displacement_m,force_N\n1,0,0\n0,0,0\n",
+                         "stamps go backwards at line 3"),
                         ("", "empty")]:
         bad = tmp_path / "bad.csv"
         bad.write_text(text)
