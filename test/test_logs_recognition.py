@@ -72,12 +72,11 @@ def test_displacement_noise_of_a_few_um_splits_nothing():
         tl = render(load_program(config_path("programs", f"{name}.yaml")))
         found = find_tests(_campaign(tl, noise_m=3e-6, seed=4))
         _check(found, tl.windows, rel=0.02, time_tol_ns=5 * tl.period_ns)
+    # slow ramps (0.1 mm/s = 1 um per sample) leave rest within the noise: their starts are
+    # found to noise / rate (here 3 sigma / 1 um per sample = 9 samples, allow 20)
     tl = render(load_program(config_path("programs", "validation.yaml")))
     found = find_tests(_campaign(tl, noise_m=3e-6, seed=4))
-    assert len(found) == len(tl.windows)
-    wrong = [w.id for g, w in zip(found, tl.windows) if g.kind != w.kind]
-    # known limit: a 0.05 Hz sine of 0.5 mm under 3 um of noise is not recognised
-    assert wrong == ["v_sine_free_01"]
+    _check(found, tl.windows, rel=0.02, time_tol_ns=20 * tl.period_ns)
 
 
 def test_sweep_about_a_preload_splits_per_frequency_and_negative_ramps():

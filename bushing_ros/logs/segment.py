@@ -183,6 +183,15 @@ def _triangle(t, d, tol):
 
 
 
+def _sine_amplitude(t, y, fr) -> float:
+    """|A| of the least-squares fit a sin + b cos + c at frequency fr (exact for a sampled
+    sine, unbiased under noise, unlike half the peak-to-peak)."""
+    w = 2.0 * np.pi * fr * t
+    basis = np.column_stack((np.sin(w), np.cos(w), np.ones_like(t)))
+    (a, b, _c), *_ = np.linalg.lstsq(basis, y, rcond=None)
+    return float(np.hypot(a, b))
+
+
 def _sine_blocks(t, x, tol):
     """[(i_start, i_end, frequency_hz, cycles, amplitude)] of the oscillation x (about 0)
     from its start: whole cycles grouped by period, each block starting on a crossing of 0
@@ -235,10 +244,28 @@ def _sine_blocks(t, x, tol):
             n = k - k0
             ia = int(np.argmin(np.abs(t - ta)))
             ib = int(np.argmin(np.abs(t - tb)))
-            amp = sign * 0.5 * float(np.max(y[ia:ib + 1]) - np.min(y[ia:ib + 1]))
+            amp = sign * _sine_amplitude(t[ia:ib + 1] - ta, y[ia:ib + 1], n / (tb - ta))
             blocks.append((ia, ib, float(n / (tb - ta)), n, amp))
             k0 = k
     return blocks
+
+
+def _oscillation(t, d, tol) -> list:
+    """A window without a preload: a triangle, a sine (several frequencies: one test each)
+    or unknown."""
+    n = len(d)
+    tri = _triangle(t, d, tol)
+    if tri is not None:
+        return [("triangle", tri, 0, n - 1)]
+    blocks = _sine_blocks(t, d, tol)
+    out = []
+    for ia, ib, fr, cyc, amp in blocks:
+        out.append(("sine", {"amplitude_m": amp, "frequency_hz": fr, "cycles": cyc,
+                             "offset_m": 0.0, "preload_rise_time_s": 0.0,
+                             "preload_hold_s": 0.0,
+                             "sine_start_s": float(t[ia]) if len(blocks) == 1 else 0.0},
+                    0 if len(blocks) == 1 else ia, min(n - 1, ib)))
+    return out or [("unknown", {}, 0, n - 1)]
 
 
 def describe_window(t_ns, d, sigma: float = 0.0) -> list:
@@ -258,22 +285,7 @@ def describe_window(t_ns, d, sigma: float = 0.0) -> list:
     if rise is None or plats[0][0] == 0:
         plats = []  # no ramp to a plateau: the peaks of a slow sine, or no plateau at all
     if not plats:
-        tri = _triangle(t, d, tol)
-        if tri is not None:
-            return [("triangle", tri, 0, n - 1)]
-        blocks = _sine_blocks(t, d, tol)
-        if len(blocks) == 1:
-            ia, ib, fr, cyc, amp = blocks[0]
-            return [("sine", {"amplitude_m": amp, "frequency_hz": fr, "cycles": cyc,
-                              "offset_m": 0.0, "preload_rise_time_s": 0.0,
-                              "preload_hold_s": 0.0, "sine_start_s": float(t[ia])},
-                     0, min(n - 1, ib))]
-        if len(blocks) > 1:
-            return [("sine", {"amplitude_m": amp, "frequency_hz": fr, "cycles": cyc,
-                              "offset_m": 0.0, "preload_rise_time_s": 0.0,
-                              "preload_hold_s": 0.0, "sine_start_s": 0.0}, ia, ib)
-                    for ia, ib, fr, cyc, amp in blocks]
-        return [("unknown", {}, 0, n - 1)]
+        return _oscillation(t, d, tol)
     p0 = plats[0]
     rise_s = float(t[p0[0]])
     tail = slice(plats[-1][1], n)
@@ -293,7 +305,8 @@ def describe_window(t_ns, d, sigma: float = 0.0) -> list:
     off = p0[2]
     blocks = _sine_blocks(t[p0[1]:], d[p0[1]:] - off, tol)
     if not blocks:
-        return [("unknown", {}, 0, n - 1)]
+        # the "plateaus" were the turning points of a slow oscillation about 0
+        return _oscillation(t, d, tol)
     base = p0[1]
     hold_s = float(t[p0[1]] - t[p0[0]])
     if len(blocks) == 1:
