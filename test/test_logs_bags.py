@@ -283,3 +283,62 @@ def test_test_table_overrides_recognition(tmp_path, smoke):
     bad.write_text("id,kind,start\nx,ramp_hold,1\n")
     with pytest.raises(BadInput, match="line 2: fields 'start_s'/'end_s'"):
         read_logs(p, tests=bad)
+
+
+def _bag(tmp_path, smoke, name="b"):
+    root = tmp_path / name
+    write_bag(root, smoke.to_campaign(), smoke.windows, split_tests=1)
+    return root
+
+
+@pytest.mark.parametrize("edit,match", [
+    (lambda s: s.replace("version: 9", "version: 12"), r"field 'version': 12"),
+    (lambda s: s.replace("storage_identifier: mcap", "storage_identifier: sqlite3"),
+     r"'storage_identifier': 'sqlite3'; only mcap"),
+    (lambda s: s.replace("- b_1.mcap", "- ../b_1.mcap", 1), r"not a path inside"),
+    (lambda s: s.replace("compression_mode: ''", "compression_mode: FILE"),
+     r"file-compressed bags are not read"),
+    (lambda s: "rosbag2_bagfile_information: [1, 2", r"not valid YAML"),
+    (lambda s: "other: 1\n", r"'rosbag2_bagfile_information': missing"),
+])
+def test_bad_bag_directories_one_line(tmp_path, smoke, edit, match):
+    root = _bag(tmp_path, smoke)
+    meta = root / "metadata.yaml"
+    meta.write_text(edit(meta.read_text()))
+    with pytest.raises(BadInput, match=match) as err:
+        read_logs(root)
+    assert "\n" not in str(err.value) and "metadata.yaml" in str(err.value)
+
+
+def test_bag_without_metadata_and_stamps_across_splits(tmp_path, smoke):
+    root = _bag(tmp_path, smoke)
+    whole = read_logs(root)
+    (root / "metadata.yaml").unlink()
+    got = read_logs(root)
+    assert np.array_equal(got.t_ns, whole.t_ns) and "order of their split index" in got.notes[0]
+    # metadata.yaml that lists the splits in the wrong order: the second file goes back in
+    # time, named with its own sample index
+    names = [p.name for p in sorted(root.glob("*.mcap"))]
+    (root / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: mcap\n"
+        "  relative_file_paths:\n" + "".join(f"  - {n}\n" for n in (names[1], names[0],
+                                                                     names[2])))
+    with pytest.raises(BadInput, match=rf"{names[0]}: /displacement: stamps go backwards at "
+                                       r"sample 0 "):
+        read_logs(root)
+
+
+def test_cli_notes_from_rest_and_chain(tmp_path, smoke, capsys):
+    from bushing_ros.cli import main
+    from bushing_ros.paths import default_params
+
+    files = write_bag(tmp_path / "s", smoke.to_campaign(), smoke.windows, split_tests=1)
+    cmd = ["validate", "--params", str(default_params())]
+    assert main(cmd + [str(f) for f in files]) == 0
+    err = capsys.readouterr().err
+    assert "2 record(s) after the first start from rest" in err
+    assert main(cmd + [str(f) for f in files] + ["--chain"]) == 0
+    err = capsys.readouterr().err
+    assert "start from rest" not in err
+    assert main(cmd + [str(files[0]), "--max-gap", "0.01"]) == 2
+    assert "over --max-gap 0.01 s" in capsys.readouterr().err
