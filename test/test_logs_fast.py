@@ -132,7 +132,7 @@ def test_fast_file_decoded_by_mcap_ros2_field_by_field_and_seekable(tmp_path, sm
             assert stamp.sec * 10**9 + stamp.nanosec == int(r.t_ns[i])
             if ch.topic == "/clock":
                 continue
-            assert m.header.frame_id == ""
+            assert m.header.frame_id == "bushing"
             if ch.topic == "/force":
                 w = m.wrench
                 assert (w.force.x, w.force.y, w.force.z) == (r.f_measured[i], 0.0, 0.0)

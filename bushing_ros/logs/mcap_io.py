@@ -17,6 +17,8 @@ API (stable; `nodes/rig_emulator.py` records through it sample by sample):
     campaign = read_campaign("out.mcap", displacement_topic="/displacement",
                              force_topic="/force")        # -> logs.records.Campaign
 
+- Every message's `header.frame_id` is `frame_id` (default `bushing`, as bushing_node's
+  parameter), not empty.
 - Profile `ros2`, message encoding `cdr`, schema encoding `ros2msg` (rosbag2's concatenated
   text, see msgdefs.py), channel metadata `offered_qos_profiles` (rosbag2's YAML form) and
   `topic_type_hash` (the key rosbag2 writes; readers also take the older
@@ -160,7 +162,8 @@ class CampaignWriter:
     def __init__(self, path, *, command: bool = False, clock: bool = False,
                  extra_force_topics=(), displacement_topic: str = "/displacement",
                  force_topic: str = "/force", command_topic: str = "/displacement_command",
-                 joint_name: str = "axial", frame_id: str = "", chunk_size: int = CHUNK_SIZE,
+                 joint_name: str = "axial", frame_id: str = "bushing",
+                 chunk_size: int = CHUNK_SIZE,
                  qos_depth: int = 1000, engine: str = "fast"):
         self.path = str(path)
         self.joint_name = joint_name
