@@ -342,3 +342,36 @@ def test_cli_notes_from_rest_and_chain(tmp_path, smoke, capsys):
     assert "start from rest" not in err
     assert main(cmd + [str(files[0]), "--max-gap", "0.01"]) == 2
     assert "over --max-gap 0.01 s" in capsys.readouterr().err
+
+
+def test_channel_type_hash_keys_old_and_new(tmp_path):
+    """rosbag2 writes `topic_type_hash`; older writers `type_description_hash`. Either is
+    read; a hash that is not the standard type's is said (the file's own schema decodes)."""
+    t = np.arange(20, dtype=np.int64) * 10_000_000
+    for key in ("topic_type_hash", "type_description_hash"):
+        for value, noted in ((type_hash(WS), False), ("RIHS01_" + "0" * 64, True)):
+            p = tmp_path / f"{key}_{noted}.mcap"
+            w = Writer(str(p))
+            w.start(profile="ros2", library="x")
+            ids = {}
+            for topic, tname in (("/displacement", JS), ("/force", WS)):
+                sid = w.register_schema(tname, "ros2msg", full_text(tname).encode())
+                meta = {"offered_qos_profiles": qos_yaml()}
+                meta[key] = value if tname == WS else type_hash(JS)
+                ids[topic] = (w.register_channel(topic, "cdr", sid, meta),
+                              serialize_dynamic(tname, full_text(tname))[tname])
+            for x in t.tolist():
+                st = {"sec": 0, "nanosec": x}
+                cid, enc = ids["/displacement"]
+                w.add_message(cid, x, enc({"header": {"stamp": st, "frame_id": ""},
+                                           "name": ["axial"], "position": [0.0],
+                                           "velocity": [], "effort": []}), x)
+                cid, enc = ids["/force"]
+                w.add_message(cid, x, enc({"header": {"stamp": st, "frame_id": ""},
+                                           "wrench": {"force": {"x": 1.0, "y": 0.0, "z": 0.0},
+                                                      "torque": {"x": 0.0, "y": 0.0,
+                                                                 "z": 0.0}}}), x)
+            w.finish()
+            c = read_campaign(p)
+            assert len(c.t_ns) == 20
+            assert any("type hash" in n for n in c.notes) == noted, (key, value)

@@ -129,3 +129,13 @@ def test_staircase_of_a_program_dict():
          "rise_time": "0.5 s", "dwell": "5 s"}]})
     tl = render(prog)
     _check(find_tests(_campaign(tl)), tl.windows)
+
+
+def test_recognition_on_a_mixed_rate_record():
+    """Rests at 1 Hz, tests at the program's 100 Hz: the same tests, at their own stamps."""
+    from mixed_rate import mixed_rate
+
+    tl = render(load_program(config_path("programs", "validation.yaml")))
+    m = mixed_rate(_campaign(tl), tl.windows, rest_rate_hz=1.0)
+    assert len(m.t_ns) < 0.6 * len(tl.t_ns)
+    _check(find_tests(m), tl.windows)

@@ -288,8 +288,12 @@ def describe_window(t_ns, d, sigma: float = 0.0) -> list:
         return _oscillation(t, d, tol)
     p0 = plats[0]
     rise_s = float(t[p0[0]])
-    tail = slice(plats[-1][1], n)
-    back = n - plats[-1][1] < 3 or _linear(t[tail], d[tail], tol) is not None
+    # the return to rest after the last plateau: straight up to its first sample at rest
+    # (where the record is sparse, e.g. rests logged slowly, the corner at 0 may be unsampled)
+    e = plats[-1][1]
+    at_rest = np.flatnonzero(np.abs(d[e:]) <= max(6.0 * tol, 1e-3 * peak))
+    k = e + int(at_rest[0]) if at_rest.size else n
+    back = k - e < 3 or _linear(t[e:k], d[e:k], tol) is not None
     if len(plats) == 1 and back:
         return [("ramp_hold", {"amplitude_m": p0[2], "rise_time_s": rise_s,
                                "hold_s": float(t[p0[1]] - t[p0[0]])}, 0, p0[1])]
