@@ -497,12 +497,14 @@ class _Collected:
             if topic in other.hashes:
                 self.hashes.setdefault(topic, other.hashes[topic])
         counts = {}
-        for topic in other.parts:
-            ts, vs = other.arrays(topic)
+        for topic, (ts, vs) in other.parts.items():
+            if ts and not isinstance(ts[0], np.ndarray):   # per-message lists (engine mcap)
+                ts = [np.asarray(ts, dtype=np.int64)]
+                vs = [np.asarray(vs, dtype=float)]
             mine = self.parts.setdefault(topic, ([], []))
-            mine[0].append(ts)
-            mine[1].append(vs)
-            counts[topic] = len(ts)
+            mine[0].extend(ts)
+            mine[1].extend(vs)
+            counts[topic] = sum(len(x) for x in ts)
         self.files.append((str(path), counts))
         self.tests_meta += other.tests_meta
         if not self.campaign_meta:
