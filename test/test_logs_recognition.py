@@ -139,3 +139,28 @@ def test_recognition_on_a_mixed_rate_record():
     m = mixed_rate(_campaign(tl), tl.windows, rest_rate_hz=1.0)
     assert len(m.t_ns) < 0.6 * len(tl.t_ns)
     _check(find_tests(m), tl.windows)
+
+
+def test_recognition_on_the_actual_position_of_a_lagging_actuator():
+    """A rig's measured position, not the command: a 15 Hz, damping 0.7 actuator rounds the
+    corners, overshoots, lags sines and settles after the command stops. Kinds as the
+    generator's, times within 0.25 s, meta within 3 % (a triangle's amplitude is the peak
+    reached, which the lag cuts)."""
+    from bushing_ros.model import paper_model
+    from bushing_ros.rig.config import RigConfig
+    from bushing_ros.rig.runner import simulate_campaign
+
+    for name in ("smoke", "validation"):
+        r = simulate_campaign(load_program(config_path("programs", f"{name}.yaml")),
+                              paper_model(), RigConfig(actuator_natural_frequency_hz=15.0),
+                              seed=1)
+        c = r.to_campaign()
+        c.tests = []
+        found = find_tests(c)
+        # known limit: 0.3 s legs (10 mm/s over 3 mm) are rounded beyond a straight line
+        keep = [k for k, w in enumerate(r.windows) if w.id != "v_tri_3mm_fast"]
+        assert found[keep[-1]] is not None and len(found) == len(r.windows)
+        assert found[[w.id for w in r.windows].index("v_tri_3mm_fast")].kind == "unknown" \
+            if name == "validation" else True
+        _check([found[k] for k in keep], [r.windows[k] for k in keep], rel=0.03,
+               time_tol_ns=int(0.25e9))

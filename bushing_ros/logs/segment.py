@@ -31,6 +31,10 @@ DEFAULT_MIN_REST_S = 2.0
 MIN_PLATEAU_S = 1.5
 RATE_TOL = 0.03          # legs of a triangle: |rate| equal within 3 %
 PERIOD_TOL = 0.03        # cycles of one frequency: periods equal within 3 %
+LINE_TRIM = 0.1          # a ramp's first and last 10 % of travel left out of its straightness
+#                          test (a real actuator rounds the corners)
+LINE_TOL = 0.01          # ... and its interior straight within 1 % of its span (+ noise)
+SINE_TOL = 0.1           # a sine block: rms misfit of the fitted sine below 10 % of A
 
 
 def noise_sigma(d) -> float:
@@ -70,9 +74,9 @@ def find_windows(t_ns, d, threshold_m=None, min_rest_s: float = DEFAULT_MIN_REST
     floor = max(3.0 * noise_sigma(d), 1e-12 * float(np.max(x)))
     out, last = [], -1
     for s, e in runs:
-        while s - 1 > last + 1 and x[s - 1] > floor and x[s - 1] <= x[s]:
+        while s - 1 > last + 1 and x[s - 1] > floor and x[s - 1] < x[s]:
             s -= 1
-        while e + 1 < n - 1 and x[e + 1] > floor and x[e + 1] <= x[e]:
+        while e + 1 < n - 1 and x[e + 1] > floor and x[e + 1] < x[e]:
             e += 1
         out.append((max(0, s - 1), min(n - 1, e + 1)))
         last = e + 1
@@ -104,16 +108,40 @@ def _plateaus(t, d, tol, min_s):
     return out
 
 
-def _linear(t, d, tol) -> float | None:
-    """The slope of d over t if d is a straight line within tol, else None."""
+def _line(t, d, tol):
+    """(slope, intercept at t[0]) of d over t if d is a straight line, else None. Only the
+    samples between LINE_TRIM and 1 - LINE_TRIM of the way from d[0] to d[-1] are tested and
+    fitted, since a real actuator rounds the corners (and overshoots, and settles); they must
+    lie within 3 tol + LINE_TOL of the span of the line."""
     if len(d) < 2:
         return None
     if len(d) == 2:
-        return float((d[1] - d[0]) / (t[1] - t[0])) if t[1] > t[0] else None
-    a, b = np.polyfit(t - t[0], d, 1)
-    if np.max(np.abs(d - (a * (t - t[0]) + b))) > 3.0 * tol + 1e-12:
+        if not t[1] > t[0]:
+            return None
+        return float((d[1] - d[0]) / (t[1] - t[0])), float(d[0])
+    d0, d1 = float(d[0]), float(d[-1])
+    span = abs(d1 - d0)
+    inner = np.ones(len(d), dtype=bool)
+    if len(d) >= 10 and span > 0:
+        u = (d - d0) / (d1 - d0)
+        inner = (u >= LINE_TRIM) & (u <= 1.0 - LINE_TRIM)
+        if inner.sum() < 3:
+            inner = np.ones(len(d), dtype=bool)
+    a, b = np.polyfit(t[inner] - t[0], d[inner], 1)
+    resid = d[inner] - (a * (t[inner] - t[0]) + b)
+    if np.max(np.abs(resid)) > 3.0 * tol + LINE_TOL * span + 1e-12:
         return None
-    return float(a)
+    # and on average no worse than the noise (tol = 6 sigma): an arc of a slow sine stays
+    # inside the max bound under noise, but its misfit is systematic
+    if np.sqrt(np.mean(resid ** 2)) > 0.25 * tol + LINE_TOL / 3.0 * span + 1e-12:
+        return None
+    return float(a), float(b)
+
+
+def _linear(t, d, tol) -> float | None:
+    """The slope of d over t if d is a straight line (see _line), else None."""
+    line = _line(t, d, tol)
+    return None if line is None else line[0]
 
 
 def _turning_points(x, h):
@@ -146,12 +174,14 @@ def _turning_points(x, h):
 
 
 def _triangle(t, d, tol):
-    """(meta, None) of a triangle test over the whole window, or None."""
+    """(meta, index of its last sample) of a triangle test from the window's start, or
+    None."""
     turns = _turning_points(d, max(4.0 * tol, 1e-3 * float(np.max(np.abs(d)))))
     legs = []
+    big = 0.05 * float(np.max(np.abs(d)))
     for a, b in zip(turns[:-1], turns[1:]):
-        if b - a < 2:
-            continue
+        if b - a < 2 or abs(d[b] - d[a]) < big:
+            continue  # the settling of a real actuator at rest, not a leg
         s = _linear(t[a:b + 1], d[a:b + 1], tol)
         if s is None:
             return None
@@ -178,18 +208,22 @@ def _triangle(t, d, tol):
     if (not symmetric and len(peaks) % 2) or any(abs(p - w) > tolv
                                                   for p, w in zip(peaks, want)):
         return None
+    # the test ends where its last leg gets back to 0 (a real actuator settles after)
+    a, b, _s = legs[-1]
+    end = int(np.searchsorted(t, _reach(t, d, a, b, 0.0) - 1e-9))
     return {"amplitude_m": amp, "rate_m_per_s": float(np.median(rates)),
-            "cycles": cycles, "symmetric": symmetric}
+            "cycles": cycles, "symmetric": symmetric}, min(end, len(d) - 1)
 
 
 
-def _sine_amplitude(t, y, fr) -> float:
-    """|A| of the least-squares fit a sin + b cos + c at frequency fr (exact for a sampled
-    sine, unbiased under noise, unlike half the peak-to-peak)."""
+def _sine_fit(t, y, fr) -> tuple:
+    """(|A|, rms misfit) of the least-squares fit a sin + b cos + c at frequency fr (exact for
+    a sampled sine, unbiased under noise, unlike half the peak-to-peak)."""
     w = 2.0 * np.pi * fr * t
     basis = np.column_stack((np.sin(w), np.cos(w), np.ones_like(t)))
-    (a, b, _c), *_ = np.linalg.lstsq(basis, y, rcond=None)
-    return float(np.hypot(a, b))
+    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+    misfit = float(np.sqrt(np.mean((y - basis @ coef) ** 2)))
+    return float(np.hypot(coef[0], coef[1])), misfit
 
 
 def _sine_blocks(t, x, tol):
@@ -218,36 +252,104 @@ def _sine_blocks(t, x, tol):
     ups = np.array(ups)
     # the end of the last whole cycle: the last time y comes back to ~0 from a trough (the
     # return to rest after a preload stays below and does not count)
-    thr = max(tol, 1e-3 * h)
+    # (within h / 2: a lagging actuator is still short of 0 when the command's last cycle
+    # ends), then on to where y reaches 0 within a quarter period, else (lag) to its maximum
     kend, armed = None, False
     for i in range(len(y)):
         if y[i] < -h:
             armed = True
-        elif armed and y[i] >= -thr:
+        elif armed and y[i] >= -0.5 * h:
             kend, armed = i, False
     if kend is None:
         return []
-    if kend > 0 and y[kend] > 0 and y[kend - 1] <= 0:
-        t_end = float(t[kend - 1] + (t[kend] - t[kend - 1]) * (-y[kend - 1]) /
-                      (y[kend] - y[kend - 1]))
+    period = float(np.median(np.diff(ups))) if len(ups) > 1 else float(t[-1] - t[0])
+    stop = int(np.searchsorted(t, t[kend] + 0.25 * period, side="right"))
+    ahead = y[kend:max(stop, kend + 1)]
+    eps = 1e-9 * float(np.max(np.abs(y)))
+    up = np.flatnonzero(ahead >= -eps)
+    if up.size:
+        kend += int(up[0])
+        if y[kend] > eps and y[kend - 1] < -eps:   # between samples: interpolate
+            t_end = float(t[kend - 1] + (t[kend] - t[kend - 1]) * (-y[kend - 1]) /
+                          (y[kend] - y[kend - 1]))
+        else:
+            t_end = float(t[kend])
     else:
+        kend += int(np.argmax(ahead))
         t_end = float(t[kend])
+    n_real = len(ups)            # crossings seen; the end of the last cycle is inferred
     if t_end > ups[-1] + 1e-12:
         ups = np.append(ups, t_end)
     periods = np.diff(ups)
     if len(periods) < 1:
         return []
-    blocks, k0 = [], 0
+    groups, k0 = [], 0          # [first crossing, last crossing] of each run of one period
     for k in range(1, len(periods) + 1):
         if k == len(periods) or abs(periods[k] - periods[k - 1]) > PERIOD_TOL * periods[k - 1]:
-            ta, tb = ups[k0], ups[k]
-            n = k - k0
-            ia = int(np.argmin(np.abs(t - ta)))
-            ib = int(np.argmin(np.abs(t - tb)))
-            amp = sign * _sine_amplitude(t[ia:ib + 1] - ta, y[ia:ib + 1], n / (tb - ta))
-            blocks.append((ia, ib, float(n / (tb - ta)), n, amp))
+            groups.append([k0, k])
             k0 = k
+    # a lone cycle is a start-up transient (a lagging actuator) or the seam between two
+    # frequencies, not a frequency of its own: it joins its neighbour
+    while len(groups) > 1 and min(b - a for a, b in groups) < 2:
+        j = min(range(len(groups)), key=lambda g: groups[g][1] - groups[g][0])
+        if j + 1 < len(groups):
+            groups[j + 1][0] = groups[j][0]
+        else:
+            groups[j - 1][1] = groups[j][1]
+        del groups[j]
+    blocks = []
+    for k0, k in groups:
+        ta, tb = ups[k0], ups[k]
+        n = k - k0
+        ia = int(np.argmin(np.abs(t - ta)))
+        ib = int(np.argmin(np.abs(t - tb)))
+        # the frequency from the crossings seen (two or more): the start of the record's
+        # first cycle and the inferred end of its last only count cycles, since a real
+        # actuator lags the command at the start and settles after it stops
+        fr = n / (tb - ta)
+        j0, j1 = max(k0, 1), min(k, n_real - 1)
+        if j1 - j0 >= 1:
+            seen = (j1 - j0) / (ups[j1] - ups[j0])
+            if abs(seen - fr) > 1e-6 * fr:
+                fr = seen
+        amp, misfit = _sine_fit(t[ia:ib + 1] - ta, y[ia:ib + 1], fr)
+        if misfit > SINE_TOL * amp:
+            return []   # periodic, but no sine (a rounded triangle, a wobbling hold)
+        blocks.append((ia, ib, float(fr), n, sign * amp))
     return blocks
+
+
+def _reach(t, d, i0, i1, level) -> float:
+    """When the ramp d[i0..i1] reaches `level`: t[i1] when the ramp is exactly straight to
+    its corner (a rendered program), else where its fitted line does (a real actuator rounds
+    the corner and settles late, after the line has got there)."""
+    seg_t, seg_d = t[i0:i1 + 1], d[i0:i1 + 1]
+    if i1 - i0 < 1:
+        return float(t[i1])
+    a, b = np.polyfit(seg_t - seg_t[0], seg_d, 1)
+    if np.allclose(seg_d, a * (seg_t - seg_t[0]) + b, rtol=0, atol=1e-9 * abs(level)):
+        return float(t[i1])
+    line = _line(seg_t, seg_d, 0.0) or (a, b)
+    if not line[0]:
+        return float(t[i1])
+    return float(min(t[i1], seg_t[0] + (level - line[1]) / line[0]))
+
+
+def _rise_time(t, d, p0) -> tuple:
+    """(rise time, time of the corner) of the ramp from rest to the plateau p0: the level
+    over the fitted rate, from where the line leaves 0 (exact samples for a rendered
+    program)."""
+    i = p0[0]
+    corner = _reach(t, d, 0, i, p0[2])
+    if corner == float(t[i]) and i >= 1:
+        a, b = np.polyfit(t[:i + 1], d[:i + 1], 1)
+        if np.allclose(d[:i + 1], a * t[:i + 1] + b, rtol=0, atol=1e-9 * abs(p0[2])):
+            return float(t[i]), float(t[i])
+    line = _line(t[:i + 1], d[:i + 1], 0.0)
+    if line is None or not line[0]:
+        return float(t[i]), float(t[i])
+    start = max(0.0, -line[1] / line[0])
+    return float(corner - start), corner
 
 
 def _oscillation(t, d, tol) -> list:
@@ -256,7 +358,7 @@ def _oscillation(t, d, tol) -> list:
     n = len(d)
     tri = _triangle(t, d, tol)
     if tri is not None:
-        return [("triangle", tri, 0, n - 1)]
+        return [("triangle", tri[0], 0, tri[1])]
     blocks = _sine_blocks(t, d, tol)
     out = []
     for ia, ib, fr, cyc, amp in blocks:
@@ -287,7 +389,7 @@ def describe_window(t_ns, d, sigma: float = 0.0) -> list:
     if not plats:
         return _oscillation(t, d, tol)
     p0 = plats[0]
-    rise_s = float(t[p0[0]])
+    rise_s, corner = _rise_time(t, d, p0)
     # the return to rest after the last plateau: straight up to its first sample at rest
     # (where the record is sparse, e.g. rests logged slowly, the corner at 0 may be unsampled)
     e = plats[-1][1]
@@ -296,14 +398,17 @@ def describe_window(t_ns, d, sigma: float = 0.0) -> list:
     back = k - e < 3 or _linear(t[e:k], d[e:k], tol) is not None
     if len(plats) == 1 and back:
         return [("ramp_hold", {"amplitude_m": p0[2], "rise_time_s": rise_s,
-                               "hold_s": float(t[p0[1]] - t[p0[0]])}, 0, p0[1])]
+                               "hold_s": float(t[p0[1]] - corner)}, 0, p0[1])]
     levels = [p[2] for p in plats]
     between = [(a[1], b[0]) for a, b in zip(plats[:-1], plats[1:])]
     ramps = all(_linear(t[a:b + 1], d[a:b + 1], tol) is not None for a, b in between)
     if len(plats) > 1 and ramps and back:
         return [("staircase", {"levels_m": levels,
                                "rise_time_s": rise_s,
-                               "dwell_s": float(np.median([t[b] - t[a] for a, b, _ in plats]))},
+                               "dwell_s": float(np.median(
+                                   [t[plats[0][1]] - corner] +
+                                   [t[q[1]] - _reach(t, d, p[1], q[0], q[2])
+                                    for p, q in zip(plats[:-1], plats[1:])]))},
                  0, plats[-1][1])]
     # a preload: oscillation about the first plateau's level after it
     off = p0[2]
@@ -312,7 +417,7 @@ def describe_window(t_ns, d, sigma: float = 0.0) -> list:
         # the "plateaus" were the turning points of a slow oscillation about 0
         return _oscillation(t, d, tol)
     base = p0[1]
-    hold_s = float(t[p0[1]] - t[p0[0]])
+    hold_s = float(t[p0[1]] - corner)
     if len(blocks) == 1:
         ia, ib, fr, cyc, amp = blocks[0]
         return [("sine", {"amplitude_m": amp, "frequency_hz": fr, "cycles": cyc,
