@@ -2,25 +2,36 @@
 
 Windows: a campaign rests at zero between tests; a test is a run of samples away from zero
 (|d| above a threshold of 1e-3 of the peak or 6 sigma of the read-out noise, whichever is
-larger), widened by one sample each side so that it starts and ends at rest; rests shorter
-than `min_rest_s` do not split a test. The noise sigma is estimated from the second differences
-of the whole record (median absolute deviation), so a few um of noise split nothing.
+larger), widened to where the motion leaves and reaches rest and then by one sample, so that
+it starts and ends on a sample at rest; rests shorter than `min_rest_s` do not split a test.
+The noise sigma is estimated from the second differences of the whole record (median absolute
+deviation: zero on rests, holds and ramps alike), so a few um of noise split nothing.
 
-Kinds, from the shape inside a window (`describe_window`); plateaus are runs of at least
-`MIN_PLATEAU_S` within 6 sigma of one level:
-- `ramp_hold`: a linear ramp from 0 to a plateau, then only the return to 0 (either sign):
-  amplitude_m, rise_time_s, hold_s; the test ends at the end of its hold;
+Kinds, from the shape inside a window (`describe_window`). A plateau is a run of at least
+`MIN_PLATEAU_S` within 6 sigma of one level; a ramp is straight when the inner 80 % of its
+travel fits a line to within the noise and 1 % of its span (a real actuator rounds corners,
+overshoots and settles: rise times, holds and dwells are taken from the fitted ramp lines,
+exact samples when the ramp is exactly straight, as in a rendered program):
+- `ramp_hold`: a ramp from 0 to a plateau, then only the return to 0 (either sign):
+  amplitude_m (the plateau's level), rise_time_s, hold_s; the test ends at the end of its
+  hold;
 - `staircase`: ramps between two or more plateaus at different levels: levels_m,
-  rise_time_s, dwell_s (median plateau length);
-- `triangle`: linear legs of one |rate| between turning points at +a and 0 (or +a, 0, -a):
-  amplitude_m (signed, the first corner), rate_m_per_s, cycles, symmetric;
+  rise_time_s, dwell_s (median); a last level of 0 is rest (the test ends at the plateau
+  before it);
+- `triangle`: straight legs of one |rate| between turning points a, 0, a, ... or a, -a, a, ...,
+  0 (symmetric): amplitude_m (signed, the first corner reached), rate_m_per_s, cycles,
+  symmetric; the test ends where its last leg gets back to 0;
 - `sine`: oscillation about 0 (no preload) or about a plateau reached by a ramp (preload):
-  amplitude_m, frequency_hz, cycles, offset_m, preload_rise_time_s, preload_hold_s,
-  sine_start_s (from the test's first sample). One frequency per test: a sweep about a
-  preload splits into one test per frequency (ids `<id>_f01`, ...), and the ramp to the
-  preload with its hold is kept apart as its own `ramp_hold` test (`<id>_preload`);
+  amplitude_m (least squares), frequency_hz (from the crossings of the centre), cycles,
+  offset_m, preload_rise_time_s, preload_hold_s, sine_start_s (from the test's first sample).
+  One frequency per test: a sweep about a preload splits into one test per frequency (ids
+  `<id>_f01`, ...) and the ramp to the preload with its hold is kept apart as its own
+  `ramp_hold` test (`<id>_preload`, meta preload_for = sine); a lone cycle of another period
+  (a start-up transient) joins its neighbour;
 - `unknown` for the rest (meta: found_from_signal only).
-Every test found here has meta["found_from_signal"] = True.
+Every test found here has meta["found_from_signal"] = True. Checked (test_logs_recognition)
+against the generator's own table for every shipped program: exact on rendered programs,
+within 2 % under 3 um of noise, within 3 % / 0.25 s on the position of a 15 Hz actuator.
 """
 
 import numpy as np
