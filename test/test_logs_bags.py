@@ -375,3 +375,22 @@ def test_channel_type_hash_keys_old_and_new(tmp_path):
             c = read_campaign(p)
             assert len(c.t_ns) == 20
             assert any("type hash" in n for n in c.notes) == noted, (key, value)
+
+
+def test_tests_option_is_a_table_or_calibrate_ids(tmp_path):
+    from argparse import Namespace
+
+    from bushing_ros.cli.log_input import _table_of, test_selection
+
+    table = tmp_path / "plan.yaml"
+    table.write_text("[]\n")
+    cal = Namespace(command="calibrate", tests="d4mm_T8s, d5mm_T8s")
+    assert test_selection(cal) == {"d4mm_T8s", "d5mm_T8s"} and _table_of(cal) is None
+    cal.tests = str(table)
+    assert test_selection(cal) is None and _table_of(cal) == str(table)
+    val = Namespace(command="validate", tests=str(table))
+    assert _table_of(val) == str(table)
+    with pytest.raises(BadInput, match="plan.yaml: expected a list of tests|has no tests"):
+        from bushing_ros.logs.sidecar import read_table
+
+        read_table(table)
