@@ -135,10 +135,11 @@ def test_recognition_on_a_mixed_rate_record():
     """Rests at 1 Hz, tests at the program's 100 Hz: the same tests, at their own stamps."""
     from mixed_rate import mixed_rate
 
-    tl = render(load_program(config_path("programs", "validation.yaml")))
-    m = mixed_rate(_campaign(tl), tl.windows, rest_rate_hz=1.0)
-    assert len(m.t_ns) < 0.6 * len(tl.t_ns)
-    _check(find_tests(m), tl.windows)
+    tl = render(load_program(config_path("programs", "campaign.yaml")))
+    for rest_hz in (1.0, 0.3):   # two rest grids: the return ramps sampled differently
+        m = mixed_rate(_campaign(tl), tl.windows, rest_rate_hz=rest_hz)
+        assert len(m.t_ns) < 0.6 * len(tl.t_ns)
+        _check(find_tests(m), tl.windows)
 
 
 def test_recognition_on_the_actual_position_of_a_lagging_actuator():

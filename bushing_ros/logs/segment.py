@@ -45,6 +45,7 @@ PERIOD_TOL = 0.03        # cycles of one frequency: periods equal within 3 %
 LINE_TRIM = 0.1          # a ramp's first and last 10 % of travel left out of its straightness
 #                          test (a real actuator rounds the corners)
 LINE_TOL = 0.01          # ... and its interior straight within 1 % of its span (+ noise)
+LINE_OVERSHOOT = 0.05    # ... and going beyond its ends by at most 5 % of its span
 SINE_TOL = 0.1           # a sine block: rms misfit of the fitted sine below 10 % of A
 
 
@@ -132,6 +133,8 @@ def _line(t, d, tol):
         return float((d[1] - d[0]) / (t[1] - t[0])), float(d[0])
     d0, d1 = float(d[0]), float(d[-1])
     span = abs(d1 - d0)
+    if float(np.max(d) - np.min(d)) > (1.0 + LINE_OVERSHOOT) * span + 3.0 * tol + 1e-12:
+        return None  # goes beyond its ends: no ramp (an overshoot of a few % is allowed)
     inner = np.ones(len(d), dtype=bool)
     if len(d) >= 10 and span > 0:
         u = (d - d0) / (d1 - d0)
