@@ -394,3 +394,19 @@ def test_tests_option_is_a_table_or_calibrate_ids(tmp_path):
         from bushing_ros.logs.sidecar import read_table
 
         read_table(table)
+
+
+def test_bag_with_an_unfinished_split_file(tmp_path, smoke):
+    root = _bag(tmp_path, smoke)
+    whole = read_logs(root)
+    last = root / "b_2.mcap"
+    data = last.read_bytes()
+    last.write_bytes(data[:len(data) // 2])       # the recorder killed: its last file cut
+    got = read_logs(root)
+    assert got.recovered and len(read_logs(root / "b_0.mcap").t_ns) < len(got.t_ns)
+    assert np.array_equal(got.t_ns, whole.t_ns[:len(got.t_ns)])
+    mid = root / "b_1.mcap"
+    data = mid.read_bytes()
+    mid.write_bytes(data[:len(data) // 2])        # a hole in the middle: refused
+    with pytest.raises(BadInput, match=r"b_1.mcap: split file 1 of 3 is unfinished"):
+        read_logs(root)
