@@ -97,8 +97,9 @@ def test_split_by_bytes_and_cli(tmp_path):
 
 
 def _rosbag2_metadata(files, counts, version=8):
-    """metadata.yaml laid out as rosbag2's metadata_io writes it (field order, nesting,
-    offered_qos_profiles as a string before version 9)."""
+    """metadata.yaml laid out as rosbag2 writes it (rosbag2_storage/yaml.hpp, convert<>
+    encode: field order, nesting, `nanoseconds` / `nanoseconds_since_epoch`, topic
+    metadata keys, offered_qos_profiles as a string before version 9)."""
     topics = "".join(
         f"    - topic_metadata:\n        name: {name}\n        type: {tname}\n"
         f"        serialization_format: cdr\n        offered_qos_profiles: "
