@@ -60,7 +60,7 @@ def test_raw_contract_profile_schemas_qos_metadata(smoke_log):
             assert ch.message_encoding == "cdr" and sc.encoding == "ros2msg"
             assert yaml.safe_load(ch.metadata["offered_qos_profiles"])[0]["reliability"] == \
                 "reliable"
-            assert ch.metadata["type_description_hash"].startswith("RIHS01_")
+            assert ch.metadata["topic_type_hash"].startswith("RIHS01_")  # rosbag2's key
         js = summary.schemas[topics["/displacement"].schema_id]
         assert js.name == "sensor_msgs/msg/JointState"
         text = js.data.decode()
@@ -233,8 +233,11 @@ def test_wrong_schema_and_missing_topic(tmp_path):
     with CampaignWriter(p, force_topic="/displacement_x") as w:
         for i in range(3):
             w.write_sample(i, 0.0, 0.0)
-    with pytest.raises(BadInput, match="no messages on /force"):
-        read_campaign(p)
+    # /force absent: the only WrenchStamped topic is the force; a named topic must exist
+    assert len(read_campaign(p).t_ns) == 3
+    with pytest.raises(BadInput, match="no topic /force .topics in the file: "
+                                       "/displacement, /displacement_x"):
+        read_campaign(p, force_topic="/force")
     with pytest.raises(BadInput, match="type sensor_msgs/msg/JointState.*expected "
                                        "geometry_msgs/msg/WrenchStamped"):
         read_campaign(p, force_topic="/displacement")
@@ -260,7 +263,9 @@ def test_pairing_by_stamp_and_tests_from_signal(tmp_path):
     c = read_campaign(p)
     assert c.meta == {} and len(c.t_ns) == sum(1 for i in range(n) if i % 7 != 3)
     assert np.array_equal(c.f, np.flatnonzero(np.arange(n) % 7 != 3).astype(float))
-    assert [x.kind for x in c.tests] == ["ramp_hold", "unknown"]
+    assert [x.kind for x in c.tests] == ["ramp_hold", "sine"]
+    # 3 cycles over 60 samples at 10 Hz (linspace end point: 59 steps for 6 pi)
+    assert c.tests[1].meta["frequency_hz"] == pytest.approx(3 / 5.9, rel=0.02)
     ramp = c.tests[0]
     assert ramp.meta["amplitude_m"] == 4e-3
     assert ramp.meta["rise_time_s"] == pytest.approx(1.0, abs=1.5 / fs)
@@ -299,7 +304,8 @@ def test_csv_variants(tmp_path):
         read_csv(r)
     for text, match in [("x,y\n1,2\n", "no column 'time_s'"),
                         ("time_s,displacement_m,force_N\n0,0,0\n1,abc,2\n", "line 3"),
-                        ("time_s,displacement_m,force_N\n1,0,0\n0,0,0\n", "increase"),
+                        ("time_s,displacement_m,force_N\n1,0,0\n0,0,0\n",
+                         "stamps go backwards at line 3"),
                         ("", "empty")]:
         bad = tmp_path / "bad.csv"
         bad.write_text(text)
