@@ -16,6 +16,7 @@ setup(
         ("share/" + package_name + "/config/programs", glob("config/programs/*.yaml")),
         ("share/" + package_name + "/config/examples", glob("config/examples/*.yaml")),
         ("share/" + package_name + "/config/rig", glob("config/rig/*.yaml")),
+        ("share/" + package_name + "/tools", ["tools/check_log_contract.py"]),
     ],
     package_data={"bushing_ros.logs": ["msg/*/*.msg", "msg/*/*.hash"]},
     install_requires=["setuptools"],

@@ -15,10 +15,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-# The contract checker ships in ../shared beside the checkout (CI lays a copy there).
-_CHECKERS = (ROOT.parent / "shared" / "tools" / "check_log_contract.py",
-             Path("/work/shared/tools/check_log_contract.py"))
-CONTRACT_CHECKER = next((p for p in _CHECKERS if p.is_file()), _CHECKERS[0])
+# The contract checker of docs/interfaces.md ships in the repository (and in the install).
+CONTRACT_CHECKER = ROOT / "tools" / "check_log_contract.py"
 TABLE2 = ROOT / "config" / "table2_axial.yaml"
 # the programs the tests start, as they run from a source checkout (ros2 run: test_colcon.py)
 NODE = [sys.executable, "-m", "bushing_ros.nodes.bushing_node"]

@@ -26,7 +26,7 @@ def test_demo_through_dds_records_checks_calibrates_and_says_none(tmp_path):
     summary = json.loads(stdout.strip().splitlines()[-1])
     assert summary["mode"] == "dds" and summary["node_exit"] == 0
     assert summary["tests"] == 6 and summary["samples"] > 5000
-    assert summary["contract"] in ("ok",) or summary["contract"].startswith("skipped")
+    assert summary["contract"] == "ok"   # tools/check_log_contract.py ran and passed
     assert summary["bit_identical_to_offline"] is True and summary["max_abs_diff_N"] == 0.0
     # the paper's method recovers the node's Table 2 bushing from the DDS log
     cal = load_model(summary["calibrated_params"])

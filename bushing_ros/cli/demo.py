@@ -208,9 +208,10 @@ def _check_log(log, prog, model, rig_config) -> dict:
 def _contract_check(log) -> str:
     from ..paths import share_dir
 
-    tool = share_dir().parent / "shared" / "tools" / "check_log_contract.py"
+    # tools/ in a checkout, share/bushing_ros/tools/ in an install: the package's own contract
+    tool = share_dir() / "tools" / "check_log_contract.py"
     if not tool.is_file():
-        return "skipped (../shared/tools/check_log_contract.py not found)"
+        return f"FAILED: the contract checker is missing ({tool})"
     res = subprocess.run([sys.executable, str(tool), str(log), "--require-test-records"],
                          capture_output=True, text=True, timeout=600)
     return "ok" if res.returncode == 0 else "FAILED: " + res.stdout.strip().splitlines()[-1]
