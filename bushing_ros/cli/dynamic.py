@@ -7,13 +7,20 @@ import numpy as np
 from .log_input import add_log_options, read_input_logs
 
 HELP = ("dynamic stiffness |K*| and loss angle of the sine tests in logs (first harmonic over "
-        "steady cycles), beside the model's prediction with --params")
+        "steady cycles), beside the model's prediction with --params; a data sheet of the "
+        "model with --datasheet")
 
 MAX_LOOPS = 4
+DEFAULT_FREQUENCIES_HZ = "0.01,0.03,0.1,0.3,1,3,10"
+DEFAULT_AMPLITUDES_MM = "0.1,0.5,1"
+DEFAULT_PRELOADS_MM = "0,2,4"
+MAX_VALUES = 50          # per axis of the data-sheet grid
+MAX_CELLS = 5000
 
 
 def add_arguments(p):
-    p.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="MCAP or CSV logs")
+    p.add_argument("logs", nargs="*", type=Path, metavar="LOG",
+                   help="MCAP or CSV logs with sine tests (optional with --datasheet)")
     add_log_options(p)
     p.add_argument("--params", type=Path, default=None,
                    help="bushing parameter file: add the model's |K*|, delta for each test")
@@ -24,22 +31,84 @@ def add_arguments(p):
                         "with --report)")
     p.add_argument("--skip-cycles", type=int, default=None, metavar="N",
                    help="start-up cycles left out of each test (default: a fifth, >= 1)")
+    g = p.add_argument_group("data sheet (the model of --params on a grid)")
+    g.add_argument("--datasheet", type=Path, default=None, metavar="DIR",
+                   help="write datasheet.csv, datasheet.json, datasheet.png and report.md: "
+                        "|K*|, storage K', loss K'' and loss angle per frequency x amplitude x "
+                        "preload, with uncertainties from --calibration")
+    g.add_argument("--calibration", type=Path, nargs="+", default=None, metavar="LOG",
+                   help="the logs the model was calibrated on: uncertainties (the Prony "
+                        "parameters' covariance propagated) and the calibrated range "
+                        "(displacement, frequency); read with the log options above")
+    g.add_argument("--frequencies", default=DEFAULT_FREQUENCIES_HZ, metavar="HZ,...",
+                   help=f"data-sheet frequencies in Hz (default {DEFAULT_FREQUENCIES_HZ})")
+    g.add_argument("--amplitudes", default=DEFAULT_AMPLITUDES_MM, metavar="MM,...",
+                   help=f"data-sheet amplitudes in mm (default {DEFAULT_AMPLITUDES_MM})")
+    g.add_argument("--preloads", default=DEFAULT_PRELOADS_MM, metavar="MM,...",
+                   help=f"data-sheet static preloads d0 in mm (default {DEFAULT_PRELOADS_MM})")
+
+
+def parse_values(text, option, positive=True):
+    """A comma-separated list of finite numbers (> 0, or >= 0 for preloads), at most
+    MAX_VALUES, sorted and unique."""
+    from ..errors import BadInput
+
+    try:
+        vals = [float(x) for x in str(text).split(",") if x.strip()]
+    except ValueError:
+        raise BadInput(f"{option}: expected comma-separated numbers, got {text!r}") from None
+    if not vals:
+        raise BadInput(f"{option}: give at least one value")
+    if len(vals) > MAX_VALUES:
+        raise BadInput(f"{option}: at most {MAX_VALUES} values, got {len(vals)}")
+    for v in vals:
+        if not np.isfinite(v) or (v <= 0 if positive else v < 0):
+            raise BadInput(f"{option}: {v:g} is not a finite number "
+                           + ("> 0" if positive else ">= 0"))
+    return sorted(set(vals))
 
 
 def run(args) -> dict:
-    from ..dynamic import linearised, measured
     from ..errors import BadInput
 
     if args.skip_cycles is not None and args.skip_cycles < 0:
         raise BadInput(f"--skip-cycles: must be >= 0, got {args.skip_cycles}")
-    campaign = read_input_logs(args)
-    results = measured.analyse_tests(campaign.tests, source=campaign.source or str(args.logs[0]),
-                                     skip_cycles=args.skip_cycles)
+    if not args.logs and args.datasheet is None:
+        raise BadInput("give LOG... (sine tests to analyse) and/or --datasheet DIR --params P")
+    if args.datasheet is not None and args.params is None:
+        raise BadInput("--datasheet: needs --params, the (calibrated) model to tabulate")
+    if args.calibration and args.datasheet is None:
+        raise BadInput("--calibration: only used with --datasheet DIR")
+    grid = None
+    if args.datasheet is not None:   # bad grid options fail before any log is read
+        grid = (parse_values(args.frequencies, "--frequencies"),
+                parse_values(args.amplitudes, "--amplitudes"),
+                parse_values(args.preloads, "--preloads", positive=False))
+        if len(grid[0]) * len(grid[1]) * len(grid[2]) > MAX_CELLS:
+            raise BadInput(f"--frequencies x --amplitudes x --preloads: at most {MAX_CELLS} "
+                           "cells")
     model = None
     if args.params is not None:
         from ..model.params import load_model
 
         model = load_model(args.params)
+    summary = {"tests": [], "logs": [str(p) for p in args.logs],
+               "params": str(args.params) if args.params else None,
+               "prediction": None, "by_simulation": [], "csv": None, "report": None,
+               "figures": []}
+    if args.logs:
+        summary.update(_measured(args, model))
+    if grid is not None:
+        summary["datasheet"] = _datasheet(args, model, *grid)
+    return summary
+
+
+def _measured(args, model) -> dict:
+    from ..dynamic import linearised, measured
+
+    campaign = read_input_logs(args)
+    results = measured.analyse_tests(campaign.tests, source=campaign.source or str(args.logs[0]),
+                                     skip_cycles=args.skip_cycles)
     rows = []
     for rec, est in results:
         row = {"id": rec.id, **est.summary()}
@@ -50,11 +119,9 @@ def run(args) -> dict:
             row["model_delta_deg"] = float(np.degrees(np.angle(k)))
         rows.append(row)
     _print_table(rows)
-    summary = {"tests": rows, "logs": [str(p) for p in args.logs],
-               "params": str(args.params) if args.params else None,
+    summary = {"tests": rows,
                "prediction": measured.prediction_method(model) if model is not None else None,
-               "by_simulation": linearised.by_simulation(model) if model is not None else [],
-               "csv": None, "report": None, "figures": []}
+               "by_simulation": linearised.by_simulation(model) if model is not None else []}
     if args.report is not None:
         from ..report.dynamic_report import write_dynamic_report
 
@@ -68,6 +135,52 @@ def run(args) -> dict:
 
         summary["csv"] = str(write_datasheet_csv(rows, args.csv))
     return summary
+
+
+def _datasheet(args, model, freqs_hz, amps_mm, preloads_mm) -> dict:
+    import sys
+
+    from ..dynamic import datasheet, linearised, measured
+    from ..report.datasheet_report import write_datasheet
+
+    cov, rng, notes = None, None, []
+    if args.calibration:
+        from ..dynamic.uncertainty import parameter_covariance
+
+        calib = read_input_logs(args, paths=args.calibration)
+        cov = parameter_covariance(model, calib)
+        rng = datasheet.CalibratedRange.from_campaign(calib)
+        uncertainty = (f"the covariance of the model's {int(cov.free.sum())} free Prony "
+                       f"parameters at its values, from the residual of {len(cov.tests)} "
+                       f"calibration tests ({cov.n_rows} samples), propagated to first order")
+    else:
+        rng = datasheet.CalibratedRange.from_model(model)
+        uncertainty = "none (no --calibration logs given)"
+        notes.append("no --calibration logs: no uncertainties; the calibrated range is only "
+                     "|d| <= calibrated_range of the params file, and its frequency range is "
+                     "unknown")
+    cells = datasheet.datasheet(model, freqs_hz, [a * 1e-3 for a in amps_mm],
+                                [d * 1e-3 for d in preloads_mm], cov, rng)
+    warnings = datasheet.range_warnings(cells, rng)
+    for line in notes + warnings:
+        print(f"bushing dynamic: warning: {line}", file=sys.stderr)
+    method = ("Values: the model's first harmonic in closed form (continuous sine, steady "
+              "state)." if measured.prediction_method(model) == "harmonic" else
+              "Values: the model's first harmonic by simulation of steady sines (members "
+              f"without a closed form: {', '.join(linearised.by_simulation(model))}).")
+    rows = [c.row() for c in cells]
+    info = {"params": str(args.params), "method": method, "uncertainty": uncertainty,
+            "covariance": cov is not None, "calibrated_range": rng.as_dict(),
+            "calibration_logs": [str(p) for p in args.calibration or []],
+            "warnings": warnings}
+    files = write_datasheet(args.datasheet, rows, info)
+    outside = sum(not r["in_calibrated_range"] for r in rows)
+    print(f"data sheet: {len(rows)} cells ({len(freqs_hz)} frequencies x {len(amps_mm)} "
+          f"amplitudes x {len(preloads_mm)} preloads), {outside} outside the calibrated range "
+          f"-> {args.datasheet}/")
+    return {**files, "cells": len(rows), "outside_calibrated_range": outside,
+            "uncertainty": uncertainty, "calibrated_range": rng.as_dict(),
+            "warnings": notes + warnings}
 
 
 def _print_table(rows):
