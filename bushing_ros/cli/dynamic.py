@@ -39,7 +39,8 @@ def add_arguments(p):
     g.add_argument("--calibration", type=Path, nargs="+", default=None, metavar="LOG",
                    help="the logs the model was calibrated on: uncertainties (the Prony "
                         "parameters' covariance propagated) and the calibrated range "
-                        "(displacement, frequency); read with the log options above")
+                        "(displacement, frequency); read with the log options above. Default: "
+                        "the params file's calibration.source, when those files exist")
     g.add_argument("--frequencies", default=DEFAULT_FREQUENCIES_HZ, metavar="HZ,...",
                    help=f"data-sheet frequencies in Hz (default {DEFAULT_FREQUENCIES_HZ})")
     g.add_argument("--amplitudes", default=DEFAULT_AMPLITUDES_MM, metavar="MM,...",
@@ -144,25 +145,31 @@ def _datasheet(args, model, freqs_hz, amps_mm, preloads_mm) -> dict:
     from ..report.datasheet_report import write_datasheet
 
     cov, rng, notes = None, None, []
-    if args.calibration:
+    logs, ids = _calibration_record(args, notes)
+    if logs:
         from ..dynamic.uncertainty import parameter_covariance
 
-        calib = read_input_logs(args, paths=args.calibration)
-        cov = parameter_covariance(model, calib)
-        rng = datasheet.CalibratedRange.from_campaign(calib)
+        calib = read_input_logs(args, paths=logs)
+        if ids is not None and not ids & {t.id for t in calib.tests}:
+            ids = None    # the file's test ids are not in these logs: take every test
+        cov = parameter_covariance(model, calib, ids)
+        rng = datasheet.CalibratedRange.from_campaign(calib, ids)
         uncertainty = (f"the covariance of the model's {int(cov.free.sum())} free Prony "
                        f"parameters at its values, from the residual of {len(cov.tests)} "
                        f"calibration tests ({cov.n_rows} samples), propagated to first order")
     else:
         rng = datasheet.CalibratedRange.from_model(model)
-        uncertainty = "none (no --calibration logs given)"
-        notes.append("no --calibration logs: no uncertainties; the calibrated range is only "
-                     "|d| <= calibrated_range of the params file, and its frequency range is "
-                     "unknown")
+        uncertainty = "none (no calibration logs: give --calibration LOG...)"
     cells = datasheet.datasheet(model, freqs_hz, [a * 1e-3 for a in amps_mm],
                                 [d * 1e-3 for d in preloads_mm], cov, rng)
     warnings = datasheet.range_warnings(cells, rng)
-    for line in notes + warnings:
+    if cov is None:
+        warnings.insert(0, "no --calibration logs: no uncertainties; the calibrated range is "
+                           "only |d| <= calibrated_range of the params file, its frequency "
+                           "range unknown")
+    for line in notes:
+        print(f"bushing dynamic: note: {line}", file=sys.stderr)
+    for line in warnings:
         print(f"bushing dynamic: warning: {line}", file=sys.stderr)
     method = ("Values: the model's first harmonic in closed form (continuous sine, steady "
               "state)." if measured.prediction_method(model) == "harmonic" else
@@ -171,7 +178,7 @@ def _datasheet(args, model, freqs_hz, amps_mm, preloads_mm) -> dict:
     rows = [c.row() for c in cells]
     info = {"params": str(args.params), "method": method, "uncertainty": uncertainty,
             "covariance": cov is not None, "calibrated_range": rng.as_dict(),
-            "calibration_logs": [str(p) for p in args.calibration or []],
+            "calibration_logs": [str(p) for p in logs],
             "warnings": warnings}
     files = write_datasheet(args.datasheet, rows, info)
     outside = sum(not r["in_calibrated_range"] for r in rows)
@@ -180,7 +187,28 @@ def _datasheet(args, model, freqs_hz, amps_mm, preloads_mm) -> dict:
           f"-> {args.datasheet}/")
     return {**files, "cells": len(rows), "outside_calibrated_range": outside,
             "uncertainty": uncertainty, "calibrated_range": rng.as_dict(),
-            "warnings": notes + warnings}
+            "notes": notes, "warnings": warnings}
+
+
+def _calibration_record(args, notes):
+    """(logs, test ids) the model was calibrated on: --calibration, else what `bushing
+    calibrate` wrote into the params file (calibration.source, calibration.tests_used) when
+    those files are here."""
+    from ..model.params import read_ros_params_yaml
+
+    flat = read_ros_params_yaml(args.params)
+    used = flat.get("calibration.tests_used")
+    ids = {str(x) for x in used} if isinstance(used, list) and used else None
+    if args.calibration:
+        return list(args.calibration), ids
+    source = flat.get("calibration.source")
+    if isinstance(source, str) and source.strip():
+        paths = [Path(x.strip()) for x in source.split(", ") if x.strip()]
+        if all(p.is_file() or p.is_dir() for p in paths):
+            notes.append(f"calibration logs from {args.params} (calibration.source): "
+                         + ", ".join(map(str, paths)))
+            return paths, ids
+    return [], None
 
 
 def _print_table(rows):

@@ -17,9 +17,10 @@ propagation (GUM); the figures draw +-2u (coverage about 95 %).
 Calibrated range (`CalibratedRange.from_campaign`), from the calibration's tests:
 - displacement: the lowest and highest displacement reached; a cell needs d0 - A and d0 + A in it;
 - frequency: from 1/(2 pi T) with T the longest test (slower than that, no test saw the
-  relaxation finish) up to the fastest excitation, the frequency of a sine with the same peak rate
-  and peak-to-peak range as the test (max|dd/dt| / (pi (max d - min d)): f for a sine, 1/(pi T*)
-  for a ramp of rise time T*).
+  relaxation finish) up to the fastest excitation (`fastest_half_cycle_hz`): the signal is cut
+  into monotone moves at its reversals, and each move's 10-90 % transition time is read as that
+  of a sine's half cycle (f exactly for a sine, 0.369/T* for a ramp of rise time T*, the
+  fundamental for a triangle; a preload ramp before a sine is a slower move of its own).
 Cells outside are kept, marked (`in_calibrated_range` false, `outside` says why) and warned about.
 """
 
@@ -35,6 +36,72 @@ from .uncertainty import parameter_vector, term_scale, with_parameters
 FD_STEP_G, FD_STEP_LOG_TAU = 1e-3, 1e-2
 OUTSIDE_KINDS = ("displacement_above", "displacement_below", "frequency_above",
                  "frequency_below")
+
+
+# A move must reverse by this fraction of the test's displacement span, and by NOISE_BAND times
+# the median |second difference| of d (1.65 sigma for white noise, ~0 on a smooth signal: 16
+# sigma clears the spread of noise about a hold), to count as a reversal.
+REVERSAL_FRACTION = 1e-3
+NOISE_BAND = 10.0
+# Phase a sine's half cycle (-cos, 0..pi) spends between 10 % and 90 % of its excursion.
+SINE_10_90_RAD = np.pi - 2.0 * np.arccos(0.8)
+
+
+def reversals(d, band):
+    """Indices of the turning points of d (each the last sample of its extreme) with a hysteresis
+    band: a reversal counts once d has come back by more than `band`. Starts with 0; ends with
+    the last extreme."""
+    turns, direction, ext = [0], 0, 0
+    for i in range(1, len(d)):
+        x = d[i]
+        if direction == 0:
+            if abs(x - d[0]) > band:
+                direction, ext = (1 if x > d[0] else -1), i
+        elif direction * (x - d[ext]) >= 0:
+            ext = i
+        elif direction * (d[ext] - x) > band:
+            turns.append(ext)
+            direction, ext = -direction, i
+    if direction != 0:
+        turns.append(ext)
+    return turns
+
+
+def _crossing_time(t, d, i0, i1, level, sign):
+    seg = sign * (d[i0:i1 + 1] - level)
+    k = int(np.argmax(seg >= 0))
+    if k == 0:
+        return float(t[i0])
+    a, b = seg[k - 1], seg[k]   # a < 0 <= b: linear interpolation between the two samples
+    return float(t[i0 + k - 1] + (t[i0 + k] - t[i0 + k - 1]) * (-a) / (b - a))
+
+
+def fastest_half_cycle_hz(t, d) -> float:
+    """The frequency of the sine whose half cycle moves as fast (10-90 %) as the fastest
+    monotone move of the record (0 for a record that does not move). Moves between two
+    reversals count where there are any (oscillations); else the whole record's (a ramp)."""
+    t, d = np.asarray(t, dtype=float), np.asarray(d, dtype=float)
+    span = float(d.max() - d.min()) if d.size else 0.0
+    if not span > 0:
+        return 0.0
+    band = REVERSAL_FRACTION * span
+    if d.size > 2:
+        band = max(band, NOISE_BAND * float(np.median(np.abs(np.diff(d, 2)))))
+    turns = reversals(d, band)
+    moves = list(zip(turns[:-1], turns[1:]))
+    if len(moves) > 2:
+        # the first and last moves may be cut short (a sine starting at its mean): moves
+        # between two reversals say it exactly
+        moves = moves[1:-1]
+    best = 0.0
+    for i0, i1 in moves:
+        d0, d1 = d[i0], d[i1]
+        sign = 1.0 if d1 > d0 else -1.0
+        t10 = _crossing_time(t, d, i0, i1, d0 + 0.1 * (d1 - d0), sign)
+        t90 = _crossing_time(t, d, i0, i1, d0 + 0.9 * (d1 - d0), sign)
+        if t90 > t10:
+            best = max(best, SINE_10_90_RAD / (2.0 * np.pi * (t90 - t10)))
+    return best
 
 
 @dataclass
@@ -61,10 +128,7 @@ class CalibratedRange:
             d, ts = np.asarray(t.d, dtype=float), t.t
             d_lo, d_hi = min(d_lo, float(d.min())), max(d_hi, float(d.max()))
             longest = max(longest, float(ts[-1] - ts[0]))
-            span = float(d.max() - d.min())
-            if d.size > 1 and span > 0:
-                rate = float(np.max(np.abs(np.diff(d) / np.diff(ts))))
-                fastest = max(fastest, rate / (np.pi * span))
+            fastest = max(fastest, fastest_half_cycle_hz(ts, d))
         return cls(d_lo, d_hi, 1.0 / (2.0 * np.pi * longest) if longest > 0 else None,
                    fastest or None, f"{len(tests)} calibration tests")
 
@@ -138,12 +202,14 @@ def harmonic_gradient(model, frequency_hz, amplitude_m, preload_m) -> np.ndarray
     return np.array(out)
 
 
-def numeric_gradient(model, frequency_hz, amplitude_m, preload_m) -> np.ndarray:
+def numeric_gradient(model, frequency_hz, amplitude_m, preload_m, step_g=FD_STEP_G,
+                     step_log_tau=FD_STEP_LOG_TAU) -> np.ndarray:
+    """dK*/dtheta by central differences of `stiffness` (any member of the family)."""
     names, theta = parameter_vector(model)
     out = np.zeros(theta.size, dtype=complex)
     for i in range(theta.size):
-        h = (FD_STEP_LOG_TAU if ".log_tau[" in names[i]
-             else FD_STEP_G * max(abs(theta[i]), term_scale(names, theta, i)))
+        h = (step_log_tau if ".log_tau[" in names[i]
+             else step_g * max(abs(theta[i]), term_scale(names, theta, i)))
         up, dn = theta.copy(), theta.copy()
         up[i] += h
         dn[i] -= h
