@@ -16,6 +16,8 @@ from ..errors import BadInput
 # Subcommand name -> module; a module that does not exist yet is left out of the tool.
 SUBCOMMANDS = ("simulate", "replay", "calibrate", "validate", "diagnose", "dynamic", "report",
                "demo")
+# Subcommands that write report.md files: `--html` adds report.html beside each.
+REPORTING = frozenset({"calibrate", "diagnose", "dynamic", "report", "demo"})
 
 
 def _modules():
@@ -38,11 +40,13 @@ def build_parser():
         p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
         p.add_argument("--json", action="store_true",
                        help="print one JSON object on stdout as the last output")
+        if name in REPORTING:
+            p.add_argument("--html", action="store_true",
+                           help="also write an HTML page beside every report .md written "
+                                "(same relative figure paths)")
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
     return parser
-
-
 
 
 def main(argv=None) -> int:
@@ -56,10 +60,29 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"bushing {args.command}: interrupted", file=sys.stderr)
         return 130
+    if getattr(args, "html", False):
+        try:
+            summary = _html(args, summary)
+        except BadInput as exc:
+            print(f"bushing {args.command}: error: {exc}", file=sys.stderr)
+            return 2
     if args.json:
         sys.stdout.flush()
         print(json.dumps(summary if summary is not None else {}, default=_jsonable))
     return 0
+
+
+def _html(args, summary):
+    from ..report.html import markdown_reports, write_html
+
+    reports = markdown_reports(summary or {})
+    if not reports:
+        print(f"bushing {args.command}: note: --html: no report was written (give the "
+              "command's report directory option)", file=sys.stderr)
+    pages = [str(write_html(md)) for md in reports]
+    for page in pages:
+        print(f"wrote {page}")
+    return dict(summary or {}, html=pages)
 
 
 def _jsonable(x):
