@@ -246,8 +246,9 @@ def _loops(campaign, results, model):
         if f_model is not None:
             cs = campaign.slice_of(rec)
             fm = f_model[cs][sl]
-        title = (f"{rec.id}: {est.frequency_hz:g} Hz, A = {est.amplitude_m * 1e3:.3g} mm, "
-                 f"d0 = {round(est.offset_m * 1e3, 6) + 0.0:.3g} mm")
+        preload_mm = round(est.offset_m * 1e3, 6) + 0.0
+        title = (f"Steady cycles of {rec.id}: {est.frequency_hz:g} Hz, amplitude "
+                 f"{est.amplitude_m * 1e3:.3g} mm, preload {preload_mm:.3g} mm")
         loops.append((title, rec.d[sl], rec.f[sl], fm))
     return loops
 

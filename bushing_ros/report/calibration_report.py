@@ -19,6 +19,15 @@ MAX_AMPLITUDE_FIGURES = 8
 UNIT_LABEL = {"d": "N/mm", "d2": "N/mm²", "d3": "N/mm³", "d5": "N/mm⁵", "d7": "N/mm⁷"}
 
 
+def _coefficient_name(basis):
+    """'linear coefficient (G1)' for d, 'cubic ... (G3)' for d3; the basis itself otherwise."""
+    words = {"d": ("linear", "G1"), "d2": ("quadratic", "G2"), "d3": ("cubic", "G3"),
+             "d5": ("fifth-power", "G5"), "d7": ("seventh-power", "G7")}
+    if basis in words:
+        return f"{words[basis][0]} coefficient ({words[basis][1]})"
+    return f"coefficient of {basis} (G[{basis}])"
+
+
 def _mm_scale(name):
     from ..model.basis import BASES
 
@@ -56,15 +65,18 @@ def _force_figures(out, campaigns, forces, rh):
         by_amp.setdefault(round(rt.amplitude_m * 1e3, 3), []).append(rt)
     figs = []
     for amp in sorted(by_amp)[:MAX_AMPLITUDE_FIGURES]:
-        fig, ax = new_figure(f"Force vs time, d = {amp:g} mm: measured (solid), model (dashed)",
-                             "time since test start (s)", "axial force (N)")
+        fig, ax = new_figure(f"Axial force after a ramp to {amp:g} mm, one colour per rise "
+                             "time: measured and model", "time since test start (s)",
+                             "axial force (N)")
         for rt in sorted(by_amp[amp], key=lambda r: -r.rise_time_s):
             camp = campaigns[rt.campaign]
             sl = camp.slice_of(rt.test)
             t = (camp.t_ns[sl] - camp.t_ns[sl][0]) * 1e-9
             tt, fm, fp = thin(t, camp.f[sl], forces[rt.campaign][sl])
-            line, = ax.plot(tt, fm, lw=1.2, label=f"T* = {rt.rise_time_s:.3g} s")
+            line, = ax.plot(tt, fm, lw=1.2, label=f"rise time {rt.rise_time_s:.3g} s (T*)")
             ax.plot(tt, fp, "--", lw=1.0, color=line.get_color())
+        ax.plot([], [], "-", color="grey", label="measured (solid)")
+        ax.plot([], [], "--", color="grey", label="model (dashed)")
         ax.legend(fontsize=8)
         name = "force_d" + f"{amp:g}".replace(".", "p") + "mm.png"
         save(fig, out / name)
@@ -77,29 +89,36 @@ def _extrapolation_figure(out, res):
     g = res.groups[-1]
     T = np.array([x.rise_time_s for x in g.tests])
     Tc = np.linspace(0.0, T.max() * 1.05, 200)
-    fig, ax = new_figure(f"Extrapolation to T* = 0 (Eq. 9-11), d = {g.amplitude_m * 1e3:.3g} mm",
-                         "rise time T* (s)", "force at T* + t̂ (N)")
+    amp_mm = g.amplitude_m * 1e3
+    fig, ax = new_figure(f"Force at fixed times after the ramp vs rise time, extrapolated to "
+                         f"an instant step\n(paper Eq. 9-11), ramp to {amp_mm:.3g} mm",
+                         "ramp rise time (T*), s", "axial force at a fixed time after the ramp "
+                         "(N)")
     for that in (0.0, 1.0, 10.0, 60.0):
         k = int(np.argmin(np.abs(res.that_grid_s - that)))
         if abs(res.that_grid_s[k] - that) > 1e-6 and that != 0.0:
             continue
         c1, c2, tau = g.fit.C1[k], g.fit.C2[k], g.fit.tau[k]
         x = np.maximum(Tc / tau, 1e-12)
-        line, = ax.plot(T, g.forces[:, k], "o", label=f"t̂ = {res.that_grid_s[k]:g} s")
+        line, = ax.plot(T, g.forces[:, k], "o",
+                        label=f"{res.that_grid_s[k]:g} s after the ramp (t̂)")
         ax.plot(Tc, c1 + c2 * (-np.expm1(-x)) / x, "-", color=line.get_color(), lw=1)
         ax.plot([0.0], [c1 + c2], "*", ms=12, color=line.get_color())
-    ax.legend(fontsize=8, title="data (o), fit (line), R = C1 + C2 (*)")
+    ax.legend(fontsize=8, title="measured (dots), fit (lines),\nstep force C1 + C2 (stars)",
+              title_fontsize=8)
     name = "fig3_extrapolation.png"
     save(fig, out / name)
     return name, "Eq. 9-11 fits at a few t̂ for the largest amplitude (paper Fig. 3)"
 
 
 def _relaxation_figure(out, model, amps, t, R):
-    fig, ax = new_figure("Force relaxation function R(d, t)" +
-                         (": extrapolated (points), model (lines)" if R is not None else
-                          " of the fitted model"), "time t (s)", "R(d, t) (N)")
+    fig, ax = new_figure("Force relaxation after a step displacement (R(d, t))" +
+                         (": extrapolated from the tests (dots), model (lines)" if R is not None
+                          else " of the fitted model"), "time since the step (s)",
+                         "relaxation force (R), N")
     for i, a in enumerate(amps):
-        line, = ax.plot(t, model.relaxation_function(a, t), lw=1.2, label=f"d = {a * 1e3:.3g} mm")
+        line, = ax.plot(t, model.relaxation_function(a, t), lw=1.2,
+                        label=f"step of {a * 1e3:.3g} mm (d)")
         if R is not None:
             tt, rr = thin(t, R[i], max_points=60)
             ax.plot(tt, rr, "o", ms=3, color=line.get_color())
@@ -114,27 +133,30 @@ def _g_figure(out, model, t, G, basis):
 
     n = len(model.terms)
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.6 * n + 0.6), dpi=100, squeeze=False)
-    fig.suptitle("Coefficients G_n(t) of R(d, t): Eq. 15 data (points), Prony fit (line)"
-                 if G is not None else "Coefficients G_n(t) of the fitted model")
+    fig.suptitle("Stiffness coefficients of the relaxation function vs time (G_n(t)): from the "
+                 "tests (dots, Eq. 15),\nfitted Prony series (line, Eq. 16)" if G is not None
+                 else "Stiffness coefficients of the fitted model's relaxation function vs "
+                 "time (G_n(t))")
     for i, term in enumerate(model.terms):
         ax = axes[i, 0]
         s = _mm_scale(term.basis_name)
-        ax.plot(t, term.relaxation(t) / s, lw=1.2, label="Prony series (Eq. 16)")
+        ax.plot(t, term.relaxation(t) / s, lw=1.2, label="fitted Prony series (Eq. 16)")
         if G is not None:
             tt, gg = thin(t, G[i], max_points=120)
-            ax.plot(tt, gg / s, "o", ms=3, label="G_n(t_a) (Eq. 15)")
-        ax.set_ylabel(f"G[{term.basis_name}] ({UNIT_LABEL.get(term.basis_name, '')})")
+            ax.plot(tt, gg / s, "o", ms=3, label="from the extrapolated relaxation (Eq. 15)")
+        ax.set_ylabel(f"{_coefficient_name(term.basis_name)}\n"
+                      f"{UNIT_LABEL.get(term.basis_name, '')}", fontsize=9)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-    axes[-1, 0].set_xlabel("time t (s)")
+    axes[-1, 0].set_xlabel("time since the step (t), s")
     name = "fig7_coefficients.png"
     save(fig, out / name)
     return name, "G_n data and the Prony fit (paper Fig. 7)"
 
 
 def _residual_figure(out, campaigns, forces, used):
-    fig, ax = new_figure("Residual model − measured per test", "time since test start (s)",
-                         "force residual (N)")
+    fig, ax = new_figure("Force residual (model minus measured) in every test",
+                         "time since test start (s)", "force residual, model − measured (N)")
     used = set(used)
     for ci, camp in enumerate(campaigns):
         for test in camp.tests:
@@ -157,9 +179,9 @@ def _table3_figure(out, table):
     cols = sorted({c for r in table.values() for c in r}, key=float)
     m = np.array([[table[r].get(c, np.nan) for c in cols] for r in rows])
     name = "table3_heatmap.png"
-    heat_map(out / name, "Eq. 20 relative error per test (Table 3 layout)", m,
-             [f"{r} mm" for r in rows], [f"{c} s" for c in cols], "rise time T*",
-             "amplitude d")
+    heat_map(out / name, "Relative error of the model force per ramp-hold test, 0-60 s "
+             "(Eq. 20, Table 3 layout)", m, [f"{r} mm" for r in rows],
+             [f"{c} s" for c in cols], "ramp rise time (T*)", "step amplitude (d)")
     return name, "Table 3: Eq. 20 error of the model per ramp-hold test, 0..60 s after start"
 
 

@@ -89,7 +89,7 @@ def plot_frequency_response(rows, path, model=None) -> Path:
     f_grid = np.geomspace(min(freqs) / 2.0, max(freqs) * 2.0, 60)
     for i, ((off, amp), group) in enumerate(_groups(rows).items()):
         c = colours[i % len(colours)]
-        label = f"d0 = {off:g} mm, A = {amp:g} mm"
+        label = f"preload d0 = {off:g} mm, amplitude A = {amp:g} mm"
         if model is not None:
             fm, k = model_curve(model, f_grid, amp * 1e-3, off * 1e-3)
             ax_k.plot(fm, np.abs(k) * 1e-3, color=c, lw=1.2)
@@ -106,13 +106,17 @@ def plot_frequency_response(rows, path, model=None) -> Path:
     ks = [r["K_abs_N_per_mm"] for r in rows]
     if min(ks) > 0 and max(ks) / min(ks) > 10.0:  # preloaded and free tests on one axis
         ax_k.set_yscale("log")
-    ax_k.set_ylabel("|K*| (N/mm)")
+    ax_k.set_ylabel("dynamic stiffness |K*| (N/mm)")
     ax_d.set_ylabel("loss angle δ (deg)")
     ax_d.set_xlabel("frequency (Hz)")
-    ax_k.set_title("Dynamic stiffness: measured (±2u) over model (lines)" if model is not None
-                   else "Dynamic stiffness: measured (±2u)")
+    ax_k.set_title("Dynamic stiffness and loss angle of the sine tests vs frequency:\nmeasured "
+                   "(points, ±2 standard uncertainties)"
+                   + (", model first harmonic (lines)" if model is not None else ""),
+                   fontsize=10)
     for ax in (ax_k, ax_d):
         ax.grid(True, which="both", alpha=0.3)
+    if model is not None:
+        ax_k.plot([], [], "-", color="grey", label="model (lines)")
     ax_k.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -138,6 +142,7 @@ def plot_amplitude_dependence(rows, path, model) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     offsets = sorted({_key(r["offset_mm"], 3) for r in rows})
     freqs = sorted({_key(r["frequency_hz"]) for r in rows})
@@ -164,14 +169,22 @@ def plot_amplitude_dependence(rows, path, model) -> Path:
                 ax_d.errorbar([r["amplitude_mm"] for r in pts], [r["delta_deg"] for r in pts],
                               yerr=[2 * r["delta_u_deg"] for r in pts], fmt="o", ms=4,
                               color=c, capsize=3)
-        ax_k.set_title(f"d0 = {off:g} mm", fontsize=10)
-        ax_d.set_xlabel("amplitude (mm)")
+        ax_k.set_title(f"preload d0 = {off:g} mm", fontsize=10)
+        ax_d.set_xlabel("sine amplitude A (mm)")
         for ax in (ax_k, ax_d):
             ax.set_xscale("log")
+            # plain numbers on the decades, none on the minor ticks (they overlap otherwise)
+            ax.xaxis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.xaxis.set_minor_formatter(NullFormatter())
             ax.grid(True, which="both", alpha=0.3)
         ax_k.legend(fontsize=8)
-    axes[0, 0].set_ylabel("|K*| (N/mm)")
+    axes[0, 0].set_ylabel("dynamic stiffness |K*| (N/mm)")
     axes[1, 0].set_ylabel("loss angle δ (deg)")
+    axes[0, 0].plot([], [], "o", color="grey", label="measured (±2u)")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Amplitude dependence of the dynamic stiffness and loss angle:\nmodel (lines, "
+                 "one colour per frequency), measured sine tests (points)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -197,8 +210,8 @@ def plot_hysteresis_loops(loops, path) -> Path:
         if f_model is not None:
             ax.plot(np.asarray(d) * 1e3, f_model, "-", lw=1.0, color="tab:red", label="model")
         ax.set_title(title, fontsize=9)
-        ax.set_xlabel("d (mm)")
-        ax.set_ylabel("F (N)")
+        ax.set_xlabel("displacement (mm)")
+        ax.set_ylabel("axial force (N)")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     for ax in list(axes.flat)[n:]:

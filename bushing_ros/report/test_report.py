@@ -13,6 +13,8 @@ import numpy as np
 from .figures import new_figure, plt, save, thin
 
 MAX_PANELS = 12
+KIND_NAMES = {"ramp_hold": "Ramp-and-hold", "triangle": "Triangle (load-unload)",
+              "sine": "Sine", "staircase": "Staircase", "hold": "Hold"}
 
 
 def _panels(n, height):
@@ -32,7 +34,7 @@ def _measured_and_model(ax, title, xlabel, lw, x, measured, model):
     ax.plot(x, model, color="tab:red", lw=lw, ls="--", label="model")
     ax.set_title(title, fontsize=9)
     ax.set_xlabel(xlabel, fontsize=8)
-    ax.set_ylabel("force (N)", fontsize=8)
+    ax.set_ylabel("axial force (N)", fontsize=8)
     ax.tick_params(labelsize=7)
     ax.grid(True, alpha=0.3)
 
@@ -43,11 +45,12 @@ def _overview(out, campaign, fm):
     td, dd = thin(t, campaign.d * 1e3, max_points=20000)
     ax_d.plot(td, dd, lw=0.6, color="tab:blue")
     ax_d.set_ylabel("displacement (mm)")
-    ax_d.set_title(f"Campaign {Path(campaign.source).name or 'log'}: displacement and force")
+    ax_d.set_title(f"Campaign {Path(campaign.source).name or 'log'}: displacement and axial "
+                   "force vs time, measured and model")
     tf, ff, mf = thin(t, campaign.f, fm, max_points=20000)
     ax_f.plot(tf, ff, lw=0.6, color="k", label="measured")
     ax_f.plot(tf, mf, lw=0.6, color="tab:red", alpha=0.8, label="model")
-    ax_f.set_ylabel("force (N)")
+    ax_f.set_ylabel("axial force (N)")
     ax_f.set_xlabel("time since campaign start (s)")
     ax_f.legend(loc="upper right")
     for ax in (ax_d, ax_f):
@@ -65,7 +68,8 @@ def _kind_figure(out, campaign, fm, kind, tests):
                             *thin(t, campaign.f[sl], fm[sl]))
     axes[0].legend(fontsize=7)
     more = f" (first {MAX_PANELS} of {len(tests)})" if len(tests) > MAX_PANELS else ""
-    fig.suptitle(f"{kind} tests: force vs time, measured and model{more}")
+    fig.suptitle(f"{KIND_NAMES.get(kind, kind)} tests: axial force vs time, measured and "
+                 f"model{more}")
     return save(fig, out / f"force_{kind}.png")
 
 
@@ -79,12 +83,14 @@ def _loops(out, campaign, fm, tests):
         _measured_and_model(ax, test.id, "displacement (mm)", 0.7,
                             *thin(campaign.d[sl] * 1e3, campaign.f[sl], fm[sl]))
     axes[0].legend(fontsize=7)
-    fig.suptitle("Force-displacement loops of the cyclic tests, measured and model")
+    fig.suptitle("Force-displacement loops of the cyclic tests (triangles, sines), measured "
+                 "and model")
     return save(fig, out / "hysteresis_loops.png")
 
 
 def _error_bars(out, errors):
-    fig, ax = new_figure("Eq. 20 relative error per test", "test", "relative error (%)",
+    fig, ax = new_figure("Relative error of the model force per test (Eq. 20)", "test",
+                         "relative L2 error of the model force (%)",
                          size=(max(8, 0.3 * len(errors)), 4.5))
     ids = [e.id for e in errors]
     vals = [e.error_pct for e in errors]
