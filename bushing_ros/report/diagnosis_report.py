@@ -26,11 +26,13 @@ def _residual_vs_time(out, rec, base, ext):
     t, rb, re_, d = figures.thin(rec.t, rec.f - base, rec.f - ext, rec.d)
     ax[0].plot(t, rb, lw=0.5, label="paper model")
     ax[0].plot(t, re_, lw=0.5, label="extended model")
-    ax[0].set_ylabel("residual (N)")
+    ax[0].set_ylabel("force residual, measured − model (N)")
+    ax[0].set_title("Force residual over the whole campaign (top) and the displacement that "
+                    "produced it (bottom)", fontsize=10)
     ax[0].legend()
-    ax[1].plot(t, d / MM, lw=0.7)
-    ax[1].set_ylabel("d (mm)")
-    ax[1].set_xlabel("t (s)")
+    ax[1].plot(t, d / MM, lw=0.7, label="displacement")
+    ax[1].set_ylabel("displacement (mm)")
+    ax[1].set_xlabel("time since campaign start (s)")
     figures.save(fig, out / "residual_vs_time.png")
     return "residual_vs_time.png", "residual (measured - model) over the whole campaign"
 
@@ -43,9 +45,11 @@ def _residual_vs_d_and_rate(out, rec, base, ext):
         r = rec.f - pred
         ax[0].plot(*figures.thin(rec.d / MM, r), ".", ms=1, label=label)
         ax[1].plot(*figures.thin(v[moving] / MM, r[moving]), ".", ms=1, label=label)
-    ax[0].set_xlabel("d (mm)")
-    ax[0].set_ylabel("residual (N)")
-    ax[1].set_xlabel("rate dd/dt (mm/s), moving samples")
+    ax[0].set_xlabel("displacement (mm)")
+    ax[0].set_ylabel("force residual, measured − model (N)")
+    ax[1].set_xlabel("displacement rate (mm/s), moving samples only")
+    ax[0].set_title("Force residual vs displacement", fontsize=10)
+    ax[1].set_title("Force residual vs displacement rate", fontsize=10)
     ax[0].legend(markerscale=8)
     figures.save(fig, out / "residual_vs_displacement_and_rate.png")
     return ("residual_vs_displacement_and_rate.png",
@@ -61,11 +65,11 @@ def _loops(out, rec, base, ext):
     for a, tid in zip(ax[0], tri):
         w = rec.windows[tid]
         a.plot(rec.d[w] / MM, rec.f[w], "k.", ms=1, label="measured")
-        a.plot(rec.d[w] / MM, base[w], lw=0.8, label="paper")
-        a.plot(rec.d[w] / MM, ext[w], lw=0.8, label="extended")
-        a.set_title(tid, fontsize=8)
-        a.set_xlabel("d (mm)")
-    ax[0][0].set_ylabel("F (N)")
+        a.plot(rec.d[w] / MM, base[w], lw=0.8, label="paper model")
+        a.plot(rec.d[w] / MM, ext[w], lw=0.8, label="extended model")
+        a.set_title(f"Load-unload loop of {tid}", fontsize=8)
+        a.set_xlabel("displacement (mm)")
+    ax[0][0].set_ylabel("axial force (N)")
     ax[0][0].legend(fontsize=7)
     figures.save(fig, out / "hysteresis_loops.png")
     return "hysteresis_loops.png", "load-unload loops of the triangle tests"
@@ -83,9 +87,9 @@ def _table3(out, rec, pred, name, label):
         w = rec.windows[tid]
         err = evidence.relative_error_pct(pred[w], rec.f[w])
         table[i, j] = err if np.isnan(table[i, j]) else max(table[i, j], err)
-    figures.heat_map(out / name, f"Eq. 20 error of the {label} per ramp-hold (Table 3 layout)",
-                     table, [f"{a:g} mm" for a in amps], [f"{r:g} s" for r in rises],
-                     "rise time T*", "amplitude d")
+    figures.heat_map(out / name, f"Relative error of the {label} force per ramp-and-hold test "
+                     "(Eq. 20, Table 3 layout)", table, [f"{a:g} mm" for a in amps],
+                     [f"{r:g} s" for r in rises], "ramp rise time (T*)", "step amplitude (d)")
     return name, (f"Eq. 20 error of the {label} by amplitude and rise time (fit and held-out "
                   "ramp-holds; the worst where a cell has several)")
 
@@ -121,11 +125,14 @@ def _separability(out, rec, base):
     if len(meas) < 2:
         return None
     _, model = _relaxation_curves(rec, base)
-    fig, ax = figures.new_figure(f"Separability check: ramp-holds with T* = {rise:g} s",
-                                 "time from hold start (s)", "F(t) / F(hold start)")
+    fig, ax = figures.new_figure(f"Separability check: force relaxation during the hold, "
+                                 f"normalised, ramp-holds with rise time {rise:g} s (T*)",
+                                 "time since the hold started (s)",
+                                 "force / force at the hold start (F(t) / F(0))")
     for (a, t, y), (_a, tm, ym) in zip(meas, model):
-        line, = ax.plot(t, y, lw=1.0, label=f"measured d = {a / MM:g} mm")
-        ax.plot(tm, ym, "--", lw=0.8, color=line.get_color(), label=f"paper model {a / MM:g} mm")
+        line, = ax.plot(t, y, lw=1.0, label=f"measured, step {a / MM:g} mm")
+        ax.plot(tm, ym, "--", lw=0.8, color=line.get_color(),
+                label=f"paper model, step {a / MM:g} mm")
     ax.legend(fontsize=7)
     figures.save(fig, out / "separability.png")
     ends = [y[-1] for _a, _t, y in meas]
@@ -145,11 +152,11 @@ def _overlay_tests(out, rec, base, ext, ids, name, title):
         w = rec.windows[tid]
         t = rec.t[w] - rec.t[w][0]
         a.plot(t, rec.f[w], "k.", ms=1, label="measured")
-        a.plot(t, base[w], lw=0.8, label="paper")
-        a.plot(t, ext[w], lw=0.8, label="extended")
+        a.plot(t, base[w], lw=0.8, label="paper model")
+        a.plot(t, ext[w], lw=0.8, label="extended model")
         a.set_title(tid, fontsize=8)
-        a.set_xlabel("t in test (s)")
-    ax[0][0].set_ylabel("F (N)")
+        a.set_xlabel("time since test start (s)")
+    ax[0][0].set_ylabel("axial force (N)")
     ax[0][0].legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
     figures.save(fig, out / name)
@@ -164,8 +171,9 @@ def _cause_figure(out, name, step, rec, base, ext, ho_ids):
         if not rows:
             return None
         rate = [r[1] / MM for r in rows]
-        fig, ax = figures.new_figure("Loop width at d = amplitude / 2 vs rate", "rate (mm/s)",
-                                     "loading - unloading force (N)")
+        fig, ax = figures.new_figure("Load-unload loop width at half the amplitude vs "
+                                     "displacement rate", "displacement rate (mm/s)",
+                                     "loading − unloading force at half amplitude (N)")
         ax.plot(rate, [r[2] for r in rows], "ko-", label="measured")
         ax.plot(rate, [r[3][0] for r in rows], "s--", label="paper model")
         ax.plot(rate, [r[3][1] for r in rows], "^--", label="extended model")
@@ -179,14 +187,15 @@ def _cause_figure(out, name, step, rec, base, ext, ho_ids):
         if not pairs:
             return None
         first, again = pairs[0]
-        fig, ax = figures.new_figure(f"Repeat vs first: {again} after larger tests",
-                                     "t in test (s)", "F (N)")
+        fig, ax = figures.new_figure(f"A test repeated after larger ones ({again}) against "
+                                     f"its first run ({first})", "time since test start (s)",
+                                     "axial force (N)")
         for tid, style in ((first, "-"), (again, "--")):
             w = rec.windows[tid]
             t = rec.t[w] - rec.t[w][0]
             ax.plot(t, rec.f[w], style, color="k", lw=1, label=f"measured {tid}")
-            ax.plot(t, base[w], style, color="C0", lw=0.8, label=f"paper {tid}")
-            ax.plot(t, ext[w], style, color="C1", lw=0.8, label=f"extended {tid}")
+            ax.plot(t, base[w], style, color="C0", lw=0.8, label=f"paper model {tid}")
+            ax.plot(t, ext[w], style, color="C1", lw=0.8, label=f"extended model {tid}")
         ax.legend(fontsize=7)
         figures.save(fig, out / fname)
         return fname, "the repeated test reads lower than the first one; the paper model cannot"
@@ -194,7 +203,9 @@ def _cause_figure(out, name, step, rec, base, ext, ho_ids):
         t, f, _o, _s = evidence.rest_trend(rec)
         _, fb, _, _ = evidence.rest_trend(rec, base)
         _, fe, _, _ = evidence.rest_trend(rec, ext)
-        fig, ax = figures.new_figure("Force at rest (d = 0, still) vs time", "t (s)", "F (N)")
+        fig, ax = figures.new_figure("Force read at rest (zero displacement, not moving) vs "
+                                     "time", "time since campaign start (s)",
+                                     "axial force at rest (N)")
         ax.plot(*figures.thin(t, f), "k.", ms=1, label="measured")
         ax.plot(*figures.thin(t, fb), ".", ms=1, label="paper model")
         ax.plot(*figures.thin(t, fe), ".", ms=1, label="extended model")
@@ -215,10 +226,11 @@ def _cause_figure(out, name, step, rec, base, ext, ho_ids):
             pts.append((m["amplitude_m"] / MM, rec.f[i], base[i], ext[i]))
         pts.sort()
         x = [p[0] for p in pts]
-        fig, ax = figures.new_figure("Force at the end of each hold vs d", "d (mm)",
-                                     "measured - paper model (N)")
-        ax.plot(x, [p[1] - p[2] for p in pts], "ko", label="measured - paper")
-        ax.plot(x, [p[3] - p[2] for p in pts], "s--", label="extended - paper")
+        fig, ax = figures.new_figure("Force at the end of each hold, relative to the paper "
+                                     "model, vs step displacement", "step displacement (mm)",
+                                     "force minus the paper model's (N)")
+        ax.plot(x, [p[1] - p[2] for p in pts], "ko", label="measured − paper model")
+        ax.plot(x, [p[3] - p[2] for p in pts], "s--", label="extended − paper model")
         ax.axhline(0.0, color="grey", lw=0.5)
         ax.legend()
         figures.save(fig, out / fname)
@@ -229,11 +241,14 @@ def _cause_figure(out, name, step, rec, base, ext, ho_ids):
         _, model = _relaxation_curves(rec, ext)
         if len(meas) < 2:
             return None
-        fig, ax = figures.new_figure(f"Relaxation at T* = {rise:g} s: measured vs extended",
-                                     "time from hold start (s)", "F(t) / F(hold start)")
+        fig, ax = figures.new_figure(f"Normalised force relaxation during the hold, rise time "
+                                     f"{rise:g} s (T*): measured and extended model",
+                                     "time since the hold started (s)",
+                                     "force / force at the hold start (F(t) / F(0))")
         for (a, t, y), (_a, tm, ym) in zip(meas, model):
-            line, = ax.plot(t, y, lw=1, label=f"measured {a / MM:g} mm")
-            ax.plot(tm, ym, "--", lw=0.8, color=line.get_color(), label=f"extended {a / MM:g} mm")
+            line, = ax.plot(t, y, lw=1, label=f"measured, step {a / MM:g} mm")
+            ax.plot(tm, ym, "--", lw=0.8, color=line.get_color(),
+                    label=f"extended model, step {a / MM:g} mm")
         ax.legend(fontsize=7)
         figures.save(fig, out / fname)
         return fname, "curves that do not collapse, and the shift factor that makes them fit"
@@ -242,7 +257,8 @@ def _cause_figure(out, name, step, rec, base, ext, ho_ids):
         evidence.relative_error_pct(base[rec.windows[t]], rec.f[rec.windows[t]])
         - evidence.relative_error_pct(ext[rec.windows[t]], rec.f[rec.windows[t]])))
     made = _overlay_tests(out, rec, base, ext, gains[:3], fname,
-                          f"{name}: held-out tests with the largest gain")
+                          f"{name.replace('_', ' ')}: axial force in the held-out tests "
+                          "where the extended model gains most")
     return (made, f"the held-out tests where {name} gains most") if made else None
 
 
@@ -250,7 +266,9 @@ def _gain_bars(out, s):
     rows = s["per_test"]
     if not rows:
         return None
-    fig, ax = figures.new_figure("Held-out error per test (Eq. 20)", "", "error (%)",
+    fig, ax = figures.new_figure("Relative error of the force in each held-out test (Eq. 20): "
+                                 "paper vs extended model", "held-out test",
+                                 "relative L2 error of the force (%)",
                                  size=(max(6, 0.5 * len(rows) + 2), 4.5))
     x = np.arange(len(rows))
     ax.bar(x - 0.2, [r["paper_pct"] for r in rows], 0.4, label="paper model")
