@@ -126,7 +126,7 @@ def _separability(out, rec, base):
         return None
     _, model = _relaxation_curves(rec, base)
     fig, ax = figures.new_figure(f"Separability check: force relaxation during the hold, "
-                                 f"normalised, ramp-holds with rise time {rise:g} s (T*)",
+                                 f"normalised,\nramp-holds with rise time {rise:g} s (T*)",
                                  "time since the hold started (s)",
                                  "force / force at the hold start (F(t) / F(0))")
     for (a, t, y), (_a, tm, ym) in zip(meas, model):
@@ -227,7 +227,7 @@ def _cause_figure(out, name, step, rec, base, ext, ho_ids):
         pts.sort()
         x = [p[0] for p in pts]
         fig, ax = figures.new_figure("Force at the end of each hold, relative to the paper "
-                                     "model, vs step displacement", "step displacement (mm)",
+                                     "model,\nvs step displacement", "step displacement (mm)",
                                      "force minus the paper model's (N)")
         ax.plot(x, [p[1] - p[2] for p in pts], "ko", label="measured − paper model")
         ax.plot(x, [p[3] - p[2] for p in pts], "s--", label="extended − paper model")
@@ -242,7 +242,7 @@ def _cause_figure(out, name, step, rec, base, ext, ho_ids):
         if len(meas) < 2:
             return None
         fig, ax = figures.new_figure(f"Normalised force relaxation during the hold, rise time "
-                                     f"{rise:g} s (T*): measured and extended model",
+                                     f"{rise:g} s (T*):\nmeasured and extended model",
                                      "time since the hold started (s)",
                                      "force / force at the hold start (F(t) / F(0))")
         for (a, t, y), (_a, tm, ym) in zip(meas, model):
