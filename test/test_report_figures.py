@@ -64,23 +64,31 @@ def problems(fig):
 
 
 @pytest.fixture(scope="module")
-def log(tmp_path_factory):
+def logs(tmp_path_factory):
+    """The program on the Table 2 bushing with a noisy load cell, and on the friction bushing
+    (so that diagnose names a cause and draws its figure)."""
     tmp = tmp_path_factory.mktemp("figs")
     (tmp / "p.yaml").write_text(PROGRAM)
-    path = tmp / "log.mcap"
-    assert bushing(["simulate", "--program", str(tmp / "p.yaml"), "--rig",
-                    str(config_path("rig", "loadcell_noise.yaml")), "-o", str(path)]) == 0
-    return path
+    out = {}
+    for name, params in (("log", default_params()),
+                         ("friction", config_path("examples", "friction.yaml"))):
+        out[name] = tmp / f"{name}.mcap"
+        assert bushing(["simulate", "--program", str(tmp / "p.yaml"), "--params", str(params),
+                        "--rig", str(config_path("rig", "loadcell_noise.yaml")), "-o",
+                        str(out[name])]) == 0
+    return out
 
 
 @pytest.mark.parametrize("command", [
     ["calibrate", "{log}", "--method", "paper", "-o", "{out}/p.yaml", "--report", "{out}/cal"],
     ["report", "{log}", "-o", "{out}/rep"],
     ["diagnose", "{log}", "-o", "{out}/x.yaml", "--report", "{out}/diag", "--quiet"],
+    ["diagnose", "{friction}", "-o", "{out}/x.yaml", "--report", "{out}/diag", "--quiet"],
     ["dynamic", "{log}", "--params", "{params}", "--report", "{out}/dyn"],
     ["dynamic", "--params", "{params}", "--datasheet", "{out}/sheet", "--calibration", "{log}"],
 ])
-def test_every_report_figure_is_readable_without_the_paper(monkeypatch, log, tmp_path, command):
+def test_every_report_figure_is_readable_without_the_paper(monkeypatch, logs, tmp_path,
+                                                          command):
     seen = {}
     save = matplotlib.figure.Figure.savefig
 
@@ -89,9 +97,11 @@ def test_every_report_figure_is_readable_without_the_paper(monkeypatch, log, tmp
         return save(fig, fname, *a, **kw)
 
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", checked_savefig)
-    args = [a.format(log=log, out=tmp_path, params=default_params()) for a in command]
+    args = [a.format(out=tmp_path, params=default_params(), **logs) for a in command]
     assert bushing(args) == 0
     assert seen, "no figure written"
+    if "{friction}" in command:
+        assert "cause_friction.png" in seen
     assert {name: p for name, p in seen.items() if p} == {}
 
 
