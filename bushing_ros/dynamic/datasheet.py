@@ -129,8 +129,9 @@ class CalibratedRange:
             d_lo, d_hi = min(d_lo, float(d.min())), max(d_hi, float(d.max()))
             longest = max(longest, float(ts[-1] - ts[0]))
             fastest = max(fastest, fastest_half_cycle_hz(ts, d))
-        return cls(d_lo, d_hi, 1.0 / (2.0 * np.pi * longest) if longest > 0 else None,
-                   fastest or None, f"{len(tests)} calibration tests")
+        return cls(float(d_lo), float(d_hi),
+                   float(1.0 / (2.0 * np.pi * longest)) if longest > 0 else None,
+                   float(fastest) or None, f"{len(tests)} calibration tests")
 
     def outside(self, frequency_hz, amplitude_m, preload_m) -> list:
         """[(kind, why)] for a cell outside the range (empty when it is inside); kind is one

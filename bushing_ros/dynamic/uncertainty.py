@@ -89,11 +89,13 @@ def parameter_covariance(model: BushingModel, campaign, ids=None) -> ParameterCo
         raise BadInput(f"{campaign.source}: no test with non-zero force to take the "
                        "calibration's uncertainty from")
     rows, w = np.concatenate(rows), np.concatenate(weights)
-    residual = (model_forces(model, campaign)[rows] - np.asarray(campaign.f)[rows]) * w
+    f_model = model_forces(model, campaign)[rows]
+    residual = (f_model - np.asarray(campaign.f)[rows]) * w
     names, theta = parameter_vector(model)
-    # Central differences through the model's own forward run over the whole record: exact to
-    # rounding for the g's (the force is linear in them), O(step^2) for log tau, and right for
-    # any member of the family that is on (a shift factor changes what tau does).
+    # Differences through the model's own forward run over the whole record, so that any member
+    # of the family that is on is in the columns (a shift factor changes what tau does): one
+    # forward step for a g (the force is linear in it: exact to rounding), central in log tau
+    # (O(step^2)).
     free = np.array([not (n.split(".")[1].startswith(("g[", "log_tau["))
                          and theta[_g_index(names, i)] <= 0) for i, n in enumerate(names)])
     cols = []
@@ -105,10 +107,14 @@ def parameter_covariance(model: BushingModel, campaign, ids=None) -> ParameterCo
             step = LOG_TAU_STEP
         else:
             step = G_STEP * max(abs(theta[i]), term_scale(names, theta, i))
-        up, dn = theta.copy(), theta.copy()
+        up = theta.copy()
         up[i] += step
-        dn[i] -= step
         f_up = model_forces(with_parameters(model, up), campaign)[rows]
+        if ".log_tau[" not in name:
+            cols.append((f_up - f_model) / step * w)
+            continue
+        dn = theta.copy()
+        dn[i] -= step
         f_dn = model_forces(with_parameters(model, dn), campaign)[rows]
         cols.append((f_up - f_dn) / (2 * step) * w)
     J = np.column_stack(cols)
