@@ -11,6 +11,7 @@ import time
 
 from bushing_ros.calibration.validation import model_forces
 from bushing_ros.dynamic import datasheet as ds
+from bushing_ros.dynamic.calibrated_range import CalibratedRange
 from bushing_ros.dynamic.uncertainty import parameter_covariance
 from bushing_ros.model import paper_model
 from bushing_ros.paths import config_path
@@ -35,7 +36,7 @@ def main():
     t0 = time.perf_counter()
     cov = parameter_covariance(model, campaign)
     t_cov = time.perf_counter() - t0
-    rng = ds.CalibratedRange.from_campaign(campaign)
+    rng = CalibratedRange.from_campaign(campaign)
     t_rng = time.perf_counter() - t0 - t_cov
     ds.datasheet(model, FREQS_HZ, AMPS_M, PRELOADS_M)     # warm-up (imports, caches)
     t0 = time.perf_counter()

@@ -11,6 +11,7 @@ import pytest
 from matplotlib import image as mpimg
 
 from bushing_ros.calibration.direct_method import calibrate_direct
+from bushing_ros.dynamic import calibrated_range as cr
 from bushing_ros.dynamic import datasheet as ds
 from bushing_ros.dynamic.uncertainty import parameter_covariance, parameter_vector, with_parameters
 from bushing_ros.model import paper_model
@@ -134,11 +135,11 @@ def test_fastest_move_of_a_ramp_a_sine_and_a_noisy_hold():
     rng = np.random.default_rng(3)
     noisy = ramp + rng.normal(0, 2e-6, t.size)                          # 2 um of sensor noise
     for d in (ramp, noisy):
-        f = ds.fastest_half_cycle_hz(t, d)
-        assert f == pytest.approx(ds.SINE_10_90_RAD / (2 * np.pi * 0.8 * 0.5), rel=2e-3)
+        f = cr.fastest_half_cycle_hz(t, d)
+        assert f == pytest.approx(cr.SINE_10_90_RAD / (2 * np.pi * 0.8 * 0.5), rel=2e-3)
     sine = 4e-3 + 0.2e-3 * np.sin(2 * np.pi * 3.0 * t)                  # about a preload
-    assert ds.fastest_half_cycle_hz(t, sine) == pytest.approx(3.0, rel=1e-4)
-    assert ds.fastest_half_cycle_hz(t, np.zeros_like(t)) == 0.0
+    assert cr.fastest_half_cycle_hz(t, sine) == pytest.approx(3.0, rel=1e-4)
+    assert cr.fastest_half_cycle_hz(t, np.zeros_like(t)) == 0.0
 
 
 def test_calibrated_range_from_the_tests():
@@ -149,7 +150,7 @@ def test_calibrated_range_from_the_tests():
          "hold": "5 s"},
         {"id": "sine", "kind": "sine", "amplitude": "1 mm", "frequency": "2 Hz", "cycles": 4,
          "offset": "3 mm", "preload_rise_time": "1 s", "preload_hold": "5 s"}]}
-    rng = ds.CalibratedRange.from_campaign(campaign(doc))
+    rng = cr.CalibratedRange.from_campaign(campaign(doc))
     assert rng.d_min_m == pytest.approx(-2e-3, abs=1e-12)
     assert rng.d_max_m == pytest.approx(6e-3, abs=1e-12)
     # the sine's own frequency: the fastest excitation (the 0.5 s ramp reads 0.369/0.5 s =

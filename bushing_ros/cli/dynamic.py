@@ -142,6 +142,7 @@ def _datasheet(args, model, freqs_hz, amps_mm, preloads_mm) -> dict:
     import sys
 
     from ..dynamic import datasheet, linearised, measured
+    from ..dynamic.calibrated_range import CalibratedRange, range_warnings
     from ..report.datasheet_report import write_datasheet
 
     cov, rng, notes = None, None, []
@@ -153,16 +154,16 @@ def _datasheet(args, model, freqs_hz, amps_mm, preloads_mm) -> dict:
         if ids is not None and not ids & {t.id for t in calib.tests}:
             ids = None    # the file's test ids are not in these logs: take every test
         cov = parameter_covariance(model, calib, ids)
-        rng = datasheet.CalibratedRange.from_campaign(calib, ids)
+        rng = CalibratedRange.from_campaign(calib, ids)
         uncertainty = (f"the covariance of the model's {int(cov.free.sum())} free Prony "
                        f"parameters at its values, from the residual of {len(cov.tests)} "
                        f"calibration tests ({cov.n_rows} samples), propagated to first order")
     else:
-        rng = datasheet.CalibratedRange.from_model(model)
+        rng = CalibratedRange.from_model(model)
         uncertainty = "none (no calibration logs: give --calibration LOG...)"
     cells = datasheet.datasheet(model, freqs_hz, [a * 1e-3 for a in amps_mm],
                                 [d * 1e-3 for d in preloads_mm], cov, rng)
-    warnings = datasheet.range_warnings(cells, rng)
+    warnings = range_warnings(cells, rng)
     if cov is None:
         warnings.insert(0, "no --calibration logs: no uncertainties; the calibrated range is "
                            "only |d| <= calibrated_range of the params file, its frequency "
