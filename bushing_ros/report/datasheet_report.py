@@ -105,7 +105,7 @@ def plot(rows, path, title) -> Path:
         ax.set_xlabel("frequency (Hz)")
     fig.suptitle(title, fontsize=11)
     fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.04 + 0.025 * ((len(handles) + 1) // 2), 1, 0.97))
+    fig.tight_layout(rect=(0, 0.02 + 0.022 * ((len(handles) + 1) // 2), 1, 0.97))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
@@ -118,7 +118,7 @@ def _num(v, fmt):
 def write_markdown(rows, info, figure, path) -> Path:
     lines = ["# Data sheet: dynamic stiffness of the bushing", "",
              f"Model: `{info['params']}`. {info['method']}", "",
-             f"Uncertainty: {info['uncertainty']}", "",
+             f"Uncertainty: {info['uncertainty']}.", "",
              f"Calibrated range ({info['calibrated_range']['from']}): displacement "
              f"{_range(info['calibrated_range']['displacement_mm'], 'mm')}, frequency "
              f"{_range(info['calibrated_range']['frequency_hz'], 'Hz')}.", ""]
