@@ -2,8 +2,16 @@
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..errors import BadInput
-from . import dataset, evidence, selection
+from . import dataset, evidence, selection, split, verdicts
+from .fit import Fit, Structure, design
+
+# Fewer fit samples than this per baseline parameter (10: g_inf and two modes on d and d^3,
+# four time constants) cannot fit the paper's model at all: a bad input, not a verdict.
+MIN_SAMPLES_PER_PARAMETER = 5
+BASELINE_PARAMETERS = 10
 
 
 @dataclass
@@ -19,118 +27,160 @@ class Diagnosis:
     paper_prediction: object = None     # the paper method's forces, where it applies
 
 
-def paper_method_check(campaign, rec, baseline_pred, ho_ids) -> dict:
-    """The paper's own calibration (Eq. 7-17) where the data allow it, scored beside the
-    direct-method baseline on the held-out tests it did not use.
+def paper_fit(model, rec, fit_mask) -> Fit:
+    """The paper method's model as a fit of the family (same columns as every candidate)."""
+    elastic, modes, shapes, amps = [], [], {}, {}
+    for term in model.terms:
+        b, pr = term.basis_name, term.relaxation
+        elastic.append(b)
+        amps[f"{b}.g_inf"] = float(pr.g_inf)
+        for g, tau in zip(pr.g, pr.tau):
+            k = len(modes)
+            modes.append((b,))
+            shapes[f"tau[{k}]"] = float(tau)
+            amps[f"{b}.g@tau[{k}]"] = float(g)
+    structure = Structure(elastic=tuple(elastic), modes=tuple(modes))
+    x, names = design(structure, shapes, rec)
+    pred = x @ np.array([amps[n] for n in names])
+    r = (pred - rec.f)[fit_mask]
+    return Fit(structure, shapes, amps, pred, float(r @ r), len(shapes) + len(amps))
 
-    The paper's extrapolation needs every rise time at an amplitude, so it is calibrated on the
-    Table-1-like ramp-holds (hold >= its 60 s window, one per amplitude and rise time), not on
-    the alternating fit split; tests it used are left out of its score.
-    """
-    import numpy as np
 
-    from ..calibration.paper_method import PAPER_WINDOW_S, calibrate_paper
-    from ..model.pipkin_rogers import BushingState
+def paper_baseline(campaign, rec, fit_ids, fit_mask):
+    """(summary dict, Fit or None): the paper's calibration (Eq. 7-17) of the fit tests."""
+    from ..calibration.paper_method import calibrate_paper
 
-    seen, ids = set(), []
-    for t in campaign.tests:
-        m = t.meta
-        hold, a, r = m.get("hold_s"), m.get("amplitude_m"), m.get("rise_time_s")
-        if t.kind != "ramp_hold" or not all(isinstance(v, (int, float)) for v in (hold, a, r)):
-            continue
-        key = (round(float(a), 6), round(float(r), 3))
-        if hold >= PAPER_WINDOW_S - 1e-6 and key not in seen:
-            seen.add(key)
-            ids.append(t.id)
+    ids = [t for t in split.paper_matrix(rec.segments) if t in set(fit_ids)]
+    if not ids:
+        return {"applicable": False, "why": "no ramp-hold matrix among the fit tests (3+ rise "
+                "times per amplitude, hold >= 60 s)"}, None
     try:
         cal = calibrate_paper([campaign], ids=ids)
-    except (BadInput, ValueError, FloatingPointError) as exc:
+    except (BadInput, ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
         # a side-by-side figure: when the paper's steps fail on these data, say so and go on
         return {"applicable": False, "why": str(exc).splitlines()[0] if str(exc) else
-                type(exc).__name__}
-    pred = BushingState(cal.model).simulate_dt(np.full(len(rec.d), rec.dt), rec.d)
-    scored = [t for t in ho_ids if t not in cal.tests_used]
-    if not scored:
-        return {"applicable": False, "why": "every held-out test was used by the paper method"}
-    return {"applicable": True, "tests_used": list(cal.tests_used), "heldout_tests": scored,
-            "heldout_error_pct": evidence.pooled_error_pct(rec, pred, scored),
-            "direct_baseline_error_pct": evidence.pooled_error_pct(rec, baseline_pred, scored),
-            "prediction": pred}
+                type(exc).__name__}, None
+    return {"applicable": True, "tests_used": list(cal.tests_used)}, paper_fit(cal.model, rec,
+                                                                              fit_mask)
+
+
+def _user_split(fit, holdout, rec):
+    all_ids = [s[0] for s in rec.segments]
+    fit_ids = dataset.resolve(fit, rec, "fit") if fit else None
+    ho_ids = dataset.resolve(holdout, rec, "holdout") if holdout else None
+    if fit_ids is None:
+        fit_ids = [t for t in all_ids if t not in ho_ids]
+    if ho_ids is None:
+        ho_ids = [t for t in all_ids if t not in fit_ids]
+    if set(fit_ids) & set(ho_ids):
+        raise BadInput("--fit and --holdout name the same test(s): "
+                       f"{sorted(set(fit_ids) & set(ho_ids))}")
+    return fit_ids, ho_ids, "user split (--fit/--holdout)"
+
+
+def _effects(sel, rec, base_pred, base_label):
+    out = []
+    for step in sel.named:
+        text, figs = evidence.describe(step.name, step, rec, base_pred, base_label)
+        out.append({"name": step.name, "evidence": text, "figures": figs,
+                    "parameters": step.parameters})
+    for name in sel.verdict:
+        if name == "none":
+            out.append({"name": name, "parameters": {}, "figures": [],
+                        "evidence": f"held-out residual RMS {sel.rms_ratio_final:.2f} x noise: "
+                                    "at the noise level; no catalogue entry passes"})
+        elif name == "unexplained":
+            out.append({"name": name, "parameters": {}, "figures": [],
+                        "evidence": f"held-out residual RMS {sel.rms_ratio_final:.2f} x noise, "
+                                    f"lag-1 autocorrelation {sel.rho1_final:.2f}: structured, "
+                                    "and no catalogue entry explains it"})
+        elif name == "inconclusive":
+            q = sel.open_question
+            out.append({"name": name, "parameters": {}, "figures": [],
+                        "candidates": q["candidates"], "decide_with": q["decide_with"],
+                        "evidence": f"{q['reason']}: {q['decide_with']}."})
+    return out
 
 
 def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_HZ,
         progress=None) -> Diagnosis:
     rec = dataset.to_record(campaign, max_rate_hz)
     if fit or holdout:
-        all_ids = [s[0] for s in rec.segments]
-        fit_ids = dataset.resolve(fit, rec, "fit") if fit else None
-        ho_ids = dataset.resolve(holdout, rec, "holdout") if holdout else None
-        if fit_ids is None:
-            fit_ids = [t for t in all_ids if t not in ho_ids]
-        if ho_ids is None:
-            ho_ids = [t for t in all_ids if t not in fit_ids]
-        split = "user split (--fit/--holdout)"
+        fit_ids, ho_ids, how = _user_split(fit, holdout, rec)
     else:
-        fit_ids, ho_ids = dataset.default_split(rec)
-        split = ("fixed calibration/validation split: like tests (kind, sign, hold) alternate "
-                 "fit / held out; lone tests are fitted")
-    if not fit_ids or not ho_ids:
-        raise BadInput("diagnose needs at least one test to fit and one to hold out "
-                       f"(fit: {len(fit_ids)}, held out: {len(ho_ids)})")
-    if set(fit_ids) & set(ho_ids):
-        raise BadInput("--fit and --holdout name the same test(s): "
-                       f"{sorted(set(fit_ids) & set(ho_ids))}")
-    sel = selection.select(rec, rec.mask_of(fit_ids), rec.mask_of(ho_ids), progress=progress)
+        fit_ids, ho_ids, how = split.choose(rec.segments)
+    fit_mask, ho_mask = rec.mask_of(fit_ids), rec.mask_of(ho_ids)
+    need = MIN_SAMPLES_PER_PARAMETER * BASELINE_PARAMETERS
+    if int(fit_mask.sum()) < need:
+        raise BadInput(f"{campaign.source or 'campaign'}: {int(fit_mask.sum())} samples in the "
+                       f"fit tests; the paper's model ({BASELINE_PARAMETERS} parameters) needs "
+                       f"at least {need}")
+    paper, paper_model_fit = paper_baseline(campaign, rec, fit_ids, fit_mask)
+    baselines = [("paper method", paper_model_fit)] if paper_model_fit else []
+    pairs = evidence.repeats(rec)
+    fit_facts, ho_facts = verdicts.facts(rec, fit_ids, pairs), verdicts.facts(rec, ho_ids, pairs)
+    if ho_ids:
+        sel = selection.select(rec, fit_mask, ho_mask, progress=progress, baselines=baselines,
+                               fit_facts=fit_facts, ho_facts=ho_facts)
+        scored, scored_on = ho_ids, "held-out tests"
+    else:
+        q = {"candidates": [], "reason": f"{how}, so no model can be checked on data it was "
+             "not fitted to", "decide_with": "a second test of the same kind (or the same "
+             "history repeated) would let the model be checked on data it was not fitted to"}
+        sel = selection.baseline_only(rec, fit_mask, baselines, q)
+        scored, scored_on = fit_ids, "fit tests (nothing held out)"
     base_pred, ext_pred = sel.baseline.prediction, sel.final.prediction
-    effects = []
-    for step in sel.named:
-        effects.append({"name": step.name,
-                        "evidence": evidence.sentence(step.name, step, rec, base_pred, ho_ids),
-                        "parameters": step.parameters})
-    for name in sel.verdict:
-        if name in ("none", "unexplained"):
-            why = ("held-out residual at the noise level" if name == "none" else
-                   f"held-out residual RMS {sel.rms_ratio_final:.2f} x noise, lag-1 "
-                   f"autocorrelation {sel.rho1_final:.2f}: structured, and no catalogue "
-                   "entry explains it")
-            effects.append({"name": name, "evidence": why, "parameters": {}})
-    base_err = evidence.pooled_error_pct(rec, base_pred, ho_ids)
-    ext_err = evidence.pooled_error_pct(rec, ext_pred, ho_ids)
+    base_label = "paper model" if sel.baseline_label == "paper method" else \
+        "paper-structure model"
+    base_err = evidence.pooled_error_pct(rec, base_pred, scored)
+    ext_err = evidence.pooled_error_pct(rec, ext_pred, scored)
     rest_mean, _ = evidence.force_at_rest(rec)
+    if paper_model_fit is not None:
+        paper["heldout_tests"] = scored
+        paper["heldout_error_pct"] = evidence.pooled_error_pct(rec, paper_model_fit.prediction,
+                                                               scored)
     summary = {
-        "effects": effects,
+        "verdict": sel.verdict,
+        "effects": _effects(sel, rec, base_pred, base_label),
+        "baseline": sel.baseline_label,
         "baseline_error_pct": base_err,
         "extended_error_pct": ext_err,
         "gain_pct": 100.0 * (base_err - ext_err) / base_err if base_err > 0 else 0.0,
+        "scored_on": scored_on,
         "heldout_tests": ho_ids,
         "fit_tests": fit_ids,
-        "split": split,
+        "split": how,
         "criterion": (f"held-out SSE gain >= {selection.Z_MIN:g} noise standard errors "
                       f"(2 sigma ||delta prediction||) and >= {selection.MIN_EXCESS_SHARE:.0%} "
-                      "of the held-out SSE above the noise; physically admissible values"),
+                      "of the held-out SSE above the noise; physically admissible values; the "
+                      "tests excite what it changes; it beats every other passing candidate by "
+                      f"{selection.Z_MIN:g} noise standard errors"),
         "noise_N": sel.sigma_n,
         "noise_from_rests_N": evidence.noise_from_rests(rec),
         "force_at_rest_N": rest_mean,
-        "per_test": evidence.per_test_errors(rec, base_pred, ext_pred, ho_ids),
+        "per_test": evidence.per_test_errors(rec, base_pred, ext_pred, scored),
         "phase_rms_N": {"paper": evidence.phase_rms(rec, rec.f - base_pred),
                         "extended": evidence.phase_rms(rec, rec.f - ext_pred)},
         "tried": [{"name": s.name, "z": s.z, "excess_share": s.excess_share,
-                   "accepted": s.accepted} for s in sel.tried],
+                   "accepted": s.accepted, "separation": s.separation} for s in sel.tried],
+        "excitation": {"fit": fit_facts, "heldout": ho_facts},
         "analysis_rate_hz": 1.0 / rec.dt,
     }
-    paper = paper_method_check(campaign, rec, base_pred, ho_ids)
-    summary["paper_method"] = {k: v for k, v in paper.items() if k != "prediction"}
-    if paper["applicable"]:
-        summary["method"] = (
-            f"paper method applied (Eq. 7-17 on {len(paper['tests_used'])} ramp-holds): "
-            f"held-out error {paper['heldout_error_pct']:.3f}% on the "
-            f"{len(paper['heldout_tests'])} held-out tests it did not use, vs "
-            f"{paper['direct_baseline_error_pct']:.3f}% for the direct method (same structure "
-            "d, d^3, two Prony modes each, fitted to the fit tests), which is the baseline "
-            "the candidates are scored against")
-    else:
-        summary["method"] = ("paper method not applicable (" + paper["why"] + "): only the "
-                             "direct method is used")
+    summary["paper_method"] = paper
+    summary["direct_baseline_error_pct"] = evidence.pooled_error_pct(
+        rec, sel.direct.prediction, scored)
+    summary["method"] = _method_text(paper, sel.baseline_label, summary, scored_on)
     model = evidence.family_model(sel.final)
-    return Diagnosis(rec, sel, fit_ids, ho_ids, split, summary["method"], summary, model,
-                     paper.get("prediction"))
+    return Diagnosis(rec, sel, fit_ids, ho_ids, how, summary["method"], summary, model,
+                     paper_model_fit.prediction if paper_model_fit else None)
+
+
+def _method_text(paper, label, s, scored_on):
+    if not paper["applicable"]:
+        return ("paper method not applicable (" + paper["why"] + "): the baseline is the "
+                f"direct fit of the paper's structure (d, d^3, two Prony modes each), "
+                f"{s['baseline_error_pct']:.3f}% on the {scored_on}")
+    return (f"paper method (Eq. 7-17) on the {len(paper['tests_used'])} fit ramp-holds: "
+            f"{paper['heldout_error_pct']:.3f}% on the {scored_on}; direct fit of the same "
+            f"structure to the fit tests: {s['direct_baseline_error_pct']:.3f}%; the search "
+            f"starts from the {'paper method' if label == 'paper method' else 'direct fit'}")

@@ -154,42 +154,100 @@ def rest_trend(rec, force=None):
     return t, f, float(offset), float(slope)
 
 
-def sentence(name, step, rec, baseline_pred, ho_ids) -> str:
-    """One sentence a test engineer can check against the plots."""
+def figure(what, value, unit, source) -> dict:
+    """One number of the evidence: what it is, its value (signed, in `unit`), where from."""
+    return {"what": what, "value": float(value), "unit": unit, "source": source}
+
+
+def fmt(fig) -> str:
+    """How a figure is written in the evidence text (the test reads it back)."""
+    v = fig["value"]
+    body = f"{v:+.3g}" if fig["unit"] not in ("%", "s") else f"{v:.3g}"
+    return f"{body} {fig['unit']}"
+
+
+def _rest_trend(rec, residual):
+    """Residual at rest: mean (N) and its straight-line slope (N/s) over the record."""
+    t, r, _off, slope = rest_trend(rec, residual)
+    return (float(np.mean(r)) if len(r) else 0.0), slope
+
+
+def describe(name, step, rec, baseline_pred, base_label="paper model"):
+    """(sentence, figures): every number of the sentence is one of the figures, computed from
+    the fitted extension (step.parameters) or from the residual of the model it names."""
     r = rec.f - baseline_pred
-    base = f"The paper model misses {WHERE.get(name, name)}"
+    who = f"the {base_label} residual"
+    figs, parts = [], []
+
+    def add(what, value, unit, source, text, same_clause=False):
+        figs.append(figure(what, value, unit, source))
+        if same_clause:
+            parts[-1] += " " + text.format(fmt(figs[-1]))
+        else:
+            parts.append(text.format(fmt(figs[-1])))
+
+    p = step.parameters
     if name == "sensor_drift":
-        m, _ = force_at_rest(rec)
-        _t, _f, off, slope = rest_trend(rec)
-        base += (f" (mean force at rest {m:+.2f} N where the model predicts ~0; at rest it "
-                 f"reads {off:+.2f} N at the start and drifts {slope * 60:+.3f} N/min)")
+        mean_r, slope_r = _rest_trend(rec, r)
+        add("fitted offset", p["offset_N"], "N", "fitted model", "fitted offset {}")
+        add("fitted drift", 60.0 * p["rate_N_per_s"], "N/min", "fitted model",
+            "fitted drift {}")
+        add("residual at rest, mean", mean_r, "N", who, f"{who} at rest: mean {{}}")
+        add("residual at rest, trend", 60.0 * slope_r, "N/min", who, "trend {}")
     elif name == "asymmetry":
-        neg = [s for _t, _k, s, meta in rec.segments if meta.get("amplitude_m", 0) < 0]
-        if neg:
+        neg = [rec.windows[t] for t, _k, _s, _m in rec.segments
+               if len(rec.d[rec.windows[t]]) and rec.d[rec.windows[t]].min() < 0]
+        pos = [rec.windows[t] for t, _k, _s, _m in rec.segments
+               if len(rec.d[rec.windows[t]]) and rec.d[rec.windows[t]].min() >= 0]
+        add("fitted even term g_inf_d2", p["g_inf_d2_SI"], "N/m^2", "fitted model",
+            "fitted d^2 term {}")
+        if neg and pos:
             rn = np.concatenate([r[s] for s in neg])
-            base += f" (negative tests: mean residual {np.mean(rn):+.1f} N)"
+            rp = np.concatenate([r[s] for s in pos])
+            add("residual on negative-displacement tests, mean", np.mean(rn), "N", who,
+                f"{who} on negative-displacement tests: mean {{}}")
+            add("residual on positive-displacement tests, mean", np.mean(rp), "N", who,
+                "on positive ones {} (opposite signs: an even term)")
+    elif name == "elastic_nonlinearity":
+        add("fitted d^5 term g_inf_d5", p["g_inf_d5_SI"], "N/m^5", "fitted model",
+            "fitted d^5 term {}")
     elif name == "friction":
+        add("fitted friction force", p["force_N"], "N", "fitted model", "fitted friction {}")
         rows = loop_widths(rec, (baseline_pred, step.fit.prediction))
-        if rows:
-            tid, rate, wm, (wb, we) = rows[0]
-            base += (f" (at the slowest rate, {rate * 1e3:.2g} mm/s in {tid}, the loop is "
-                     f"{wm:.1f} N wide = 2 x {wm / 2:.1f} N; the paper model gives {wb:.1f} N, "
-                     f"the extended one {we:.1f} N)")
+        if len(rows) >= 2:
+            (t0, v0, w0, (b0, _e0)), (t1, v1, w1, _pair1) = rows[0], rows[-1]
+            add(f"measured loop width at {v0 * 1e3:.3g} mm/s ({t0})", w0, "N", "measured",
+                f"loop width at {v0 * 1e3:.3g} mm/s {{}}")
+            add(f"measured loop width at {v1 * 1e3:.3g} mm/s ({t1})", w1, "N", "measured",
+                f"at {v1 * 1e3:.3g} mm/s {{}}")
+            add(f"{base_label} loop width at {v0 * 1e3:.3g} mm/s ({t0})", b0, "N",
+                base_label, f"the {base_label} gives {{}} at the slow rate")
     elif name == "mullins":
+        add("fitted softening", 100.0 * p["softening"], "%", "fitted model",
+            "fitted softening {}")
         pairs = repeats(rec)
         if pairs:
             first, again = pairs[0]
-            p0, p1 = peak_force(rec, first), peak_force(rec, again)
-            pb = peak_force(rec, again, baseline_pred) / peak_force(rec, first, baseline_pred)
-            base += (f" ({again} peaks {100 * (1 - p1 / p0):.1f}% lower than {first} "
-                     f"({p1:.0f} N vs {p0:.0f} N); the paper model predicts "
-                     f"{100 * (1 - pb):+.1f}%)")
-    elif name == "fast_relaxation":
-        base += f" (extra mode tau = {step.parameters['tau_s']:.3g} s)"
-    elif name == "slow_relaxation":
-        base += f" (extra mode tau = {step.parameters['tau_s']:.3g} s)"
-    return (base + f"; adding {name} cuts the held-out SSE by {100 * step.excess_share:.0f}% of "
-            f"what lies above the noise ({step.z:.0f} noise standard errors).")
+            rf = np.mean(r[rec.windows[again]])
+            add(f"residual on {again} (repeat of {first}), mean", rf, "N", who,
+                f"{who} on the repeat {again}: mean {{}}")
+    elif name in ("fast_relaxation", "slow_relaxation"):
+        add("fitted extra mode tau", p["tau_s"], "s", "fitted model", "extra mode tau {}")
+    elif name == "amplitude_dependent_relaxation":
+        add("fitted shift-factor constant c", p["c"], "", "fitted model", "fitted c {}")
+    add("held-out SSE removed, share of the excess over noise", 100.0 * step.excess_share, "%",
+        "held-out residuals", "it removes {} of the held-out SSE above the noise")
+    add("held-out gain in noise standard errors", step.z, "sigma", "held-out residuals",
+        "({} wide)", same_clause=True)
+    for rival, z in step.separation.items():
+        add(f"held-out margin over {rival}", z, "sigma", "held-out residuals",
+            f"and beats {rival} by {{}}", same_clause=True)
+    text = (f"The {base_label} misses {WHERE.get(name, name)}: " + "; ".join(parts) + ".")
+    return text, figs
+
+
+def sentence(name, step, rec, baseline_pred, ho_ids=None, base_label="paper model") -> str:
+    return describe(name, step, rec, baseline_pred, base_label)[0]
 
 
 def family_model(fit, calibrated_range_m=8e-3) -> BushingModel:

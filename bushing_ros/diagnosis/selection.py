@@ -1,9 +1,9 @@
 """Naming causes from held-out evidence: greedy forward selection over the catalogue.
 
-Split: a fixed calibration/validation split of the tests (chosen here unless the user gives one):
-within each group of like tests (kind, sign of d, hold length) in time order, tests alternate
-fit / held out; a test with no like test is fitted. Every model is run over the whole record and
-fitted on the fit tests' samples only; it is scored on the held-out tests' samples.
+Split: split.py (or the user's). Every model is run over the whole record and fitted on the fit
+tests' samples only; it is scored on the held-out tests' samples. The search starts from the
+better, on the held-out tests, of the direct fit of the paper's structure and the paper method's
+own calibration of the fit tests (where it applies).
 
 Criterion for keeping a candidate (all three):
   1. held-out SSE falls by dSSE > 0, and dSSE is Z_MIN noise standard errors wide: with white
@@ -11,11 +11,13 @@ Criterion for keeping a candidate (all three):
      with std 2 sigma ||a - b||, so z = dSSE / (2 sigma ||a - b||) >= Z_MIN;
   2. it removes at least MIN_EXCESS_SHARE of the held-out excess SSE (SSE - n sigma^2) that is
      left: a real cause explains a large share of what is wrong, a stand-in only a little;
-  3. it is the best such candidate of its round (greedy: add, refit, repeat).
+  3. it is the best such candidate of its round (greedy: add, refit, repeat), the tests excite
+     what it changes, and it beats every other passing candidate by Z_MIN noise standard errors
+     (verdicts.py); otherwise the verdict is `inconclusive`, with the test that would decide.
 The noise std is floored at SIGMA_FLOOR_REL x the RMS force (noise-free simulated logs).
 After the last round: `none` if nothing was added and the held-out residual is at the noise
 level; `unexplained` if the residual left is still structured (RMS over AT_NOISE x sigma and
-lag-1 autocorrelation over STRUCTURED_RHO).
+lag-1 autocorrelation over STRUCTURED_RHO); `inconclusive` as in 3.
 """
 
 from dataclasses import dataclass, field
@@ -23,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import candidates as cands
+from . import verdicts
 from .fit import Record, evaluate, fit
 
 Z_MIN = 5.0
@@ -44,6 +47,7 @@ class Step:
     excess_share: float
     accepted: bool
     parameters: dict = field(default_factory=dict)
+    separation: dict = field(default_factory=dict)   # rival name -> z by which this one wins
 
 
 @dataclass
@@ -56,9 +60,12 @@ class Selection:
     sse_baseline_ho: float
     sse_final_ho: float
     n_holdout: int
-    verdict: list               # effect names, or ['none'] / [..., 'unexplained']
+    verdict: list               # effect names, or ['none'] / [..., 'unexplained' | 'inconclusive']
     rho1_final: float
     rms_ratio_final: float
+    baseline_label: str = "direct"   # which baseline the search started from
+    open_question: dict | None = None   # what makes the verdict `inconclusive`
+    direct: object = None            # the direct fit of the paper's structure (any baseline)
 
 
 def data_scales(rec: Record) -> cands.DataScales:
@@ -106,11 +113,16 @@ def _best_fit(structure, rec, mask, starts, bounds, base_shapes, prescan=False):
 
 
 def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
-           progress=None) -> Selection:
+           progress=None, baselines=(), fit_facts=None, ho_facts=None) -> Selection:
+    """Greedy forward selection from the better (held-out) of the direct baseline and the
+    `baselines` given as (label, Fit), e.g. the paper method's calibration of the fit tests."""
     scales = data_scales(rec)
     structure = cands.baseline_structure()
     bounds = cands.baseline_bounds(scales)
-    base = _best_fit(structure, rec, fit_mask, cands.baseline_starts(scales), bounds, {})
+    starts = cands.baseline_starts(scales) + [dict(b.shapes) for _l, b in baselines
+                                              if b.structure == structure]
+    direct = base = _best_fit(structure, rec, fit_mask, starts, bounds, {})
+    base, base_label = _better_baseline(base, baselines, rec, ho_mask)
     used = fit_mask | ho_mask
     sigma = max(noise_sigma((base.prediction - rec.f)[used]),
                 SIGMA_FLOOR_REL * float(np.sqrt(np.mean(rec.f[used] ** 2))))
@@ -123,7 +135,7 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
 
     current, cur_sse = base, sse_ho(base)
     base_sse = cur_sse
-    named, tried = [], []
+    named, tried, open_question = [], [], None
     for _round in range(MAX_ROUNDS):
         excess = cur_sse - noise_sse
         if excess <= 0 or np.sqrt(cur_sse / n_ho) <= AT_NOISE * sigma:
@@ -149,22 +161,91 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
                 progress(f"  {cand.name:32s} held-out SSE {sse2:12.1f}  z {z:8.1f}  "
                          f"share {gain / excess:6.2f}")
         tried += steps
-        ok = [s for s in steps if s.z >= Z_MIN and s.excess_share >= MIN_EXCESS_SHARE
-              and cands.by_name(s.name).admissible(s.parameters)]
-        if not ok:
+        best, open_question = decide_round(steps, rec, ho_mask, sigma, fit_facts, ho_facts)
+        if best is None:
             break
-        best = max(ok, key=lambda s: s.excess_share)
         best.accepted = True
         named.append(best)
         current, cur_sse, bounds = best.fit, best.sse_holdout, best._bounds
     r_final = (current.prediction - rec.f)[ho_mask]
     rms_ratio = float(np.sqrt(cur_sse / n_ho) / sigma) if sigma > 0 else float("inf")
     rho = lag1(r_final)
-    verdict = [s.name for s in named]
-    structured = rms_ratio > AT_NOISE and rho > STRUCTURED_RHO
-    if structured:
+    verdict = final_verdict([s.name for s in named], rms_ratio, rho, open_question)
+    return Selection(base, current, named, tried, sigma, base_sse, cur_sse, n_ho, verdict,
+                     rho, rms_ratio, base_label, open_question, direct)
+
+
+def _better_baseline(direct, baselines, rec, ho_mask):
+    """The direct fit, or a given baseline when it predicts the held-out tests better."""
+    best, label = direct, "direct"
+    for name, alt in baselines:
+        ra, rb = (alt.prediction - rec.f)[ho_mask], (best.prediction - rec.f)[ho_mask]
+        if float(ra @ ra) < float(rb @ rb):
+            best, label = alt, name
+    return best, label
+
+
+def passes(step) -> bool:
+    return (step.z >= Z_MIN and step.excess_share >= MIN_EXCESS_SHARE
+            and cands.by_name(step.name).admissible(step.parameters))
+
+
+def decide_round(steps, rec, ho_mask, sigma, fit_facts=None, ho_facts=None):
+    """(the step to accept or None, None or the open question that makes it `inconclusive`).
+
+    The best passing candidate is accepted only if the tests excite what it changes and no
+    other passing candidate explains the held-out data as well (verdicts.py).
+    """
+    ok = sorted((s for s in steps if passes(s)), key=lambda s: -s.excess_share)
+    if not ok:
+        return None, None
+    best = ok[0]
+    if fit_facts is not None and ho_facts is not None:
+        why = verdicts.missing_excitation(best.name, best.parameters, fit_facts, ho_facts)
+        if why:
+            return None, {"candidates": [best.name], "decide_with": why,
+                          "reason": f"{best.name} passes the held-out criterion (z "
+                                    f"{best.z:.1f}, {best.excess_share:.0%} of the excess) "
+                                    "but the tests do not excite what it changes"}
+    for rival in ok[1:]:
+        z_sep = verdicts.separation_z(best.fit.prediction, rival.fit.prediction, rec.f,
+                                      ho_mask, sigma)
+        best.separation[rival.name] = z_sep
+        if z_sep < Z_MIN:
+            return None, {"candidates": [best.name, rival.name],
+                          "decide_with": verdicts.what_separates(best.name, rival.name),
+                          "reason": f"{best.name} and {rival.name} both pass the held-out "
+                                    f"criterion and the held-out data tell them apart by "
+                                    f"only {z_sep:.1f} noise standard errors (< {Z_MIN:g})"}
+    return best, None
+
+
+def final_verdict(named, rms_ratio, rho, open_question):
+    """Named effects, then `inconclusive` (an open question), `unexplained` (structure left
+    that no entry removes) or, with nothing named and the residual at the noise, `none`."""
+    verdict = list(named)
+    if open_question:
+        verdict.append("inconclusive")
+    elif rms_ratio > AT_NOISE and rho > STRUCTURED_RHO:
         verdict.append("unexplained")
     elif not verdict:
         verdict = ["none"]
-    return Selection(base, current, named, tried, sigma, base_sse, cur_sse, n_ho, verdict,
-                     rho, rms_ratio)
+    return verdict
+
+
+def baseline_only(rec: Record, fit_mask, baselines=(), open_question=None) -> Selection:
+    """Nothing held out: the baseline fitted and scored on the fit tests, verdict
+    `inconclusive` (a search scored on the samples it was fitted to would name noise)."""
+    scales = data_scales(rec)
+    structure = cands.baseline_structure()
+    starts = cands.baseline_starts(scales) + [dict(b.shapes) for _l, b in baselines
+                                              if b.structure == structure]
+    direct = _best_fit(structure, rec, fit_mask, starts, cands.baseline_bounds(scales), {})
+    base, label = _better_baseline(direct, baselines, rec, fit_mask)
+    r = (base.prediction - rec.f)[fit_mask]
+    sigma = max(noise_sigma(r), SIGMA_FLOOR_REL * float(np.sqrt(np.mean(rec.f[fit_mask] ** 2))))
+    n = int(fit_mask.sum())
+    sse = float(r @ r)
+    rms_ratio = float(np.sqrt(sse / n) / sigma)
+    return Selection(base, base, [], [], sigma, sse, sse, 0, ["inconclusive"], lag1(r),
+                     rms_ratio, label, open_question, direct)
