@@ -1,7 +1,7 @@
 """`bushing diagnose` on generated campaigns with a hidden effect: it must name that effect.
 
-Seed per run: random unless BUSHING_SEED is set; every scenario prints its seed and the drawn
-magnitudes, so a failure is reproducible with BUSHING_SEED=<seed>.
+Seeds are fixed (BUSHING_SEED overrides the base seed, to look at other draws by hand); every
+scenario prints its seed and the drawn magnitudes.
 
 Cost: campaigns are generated at 10 Hz (the model is exact for piecewise-linear displacement at
 any step, so the rate only sets how many noise samples average out) and diagnosed in-process
@@ -11,7 +11,6 @@ start); one test runs the CLI itself, one records its campaign through DDS.
 
 import json
 import os
-import random
 import subprocess
 import sys
 
@@ -20,14 +19,14 @@ import pytest
 from conftest import LAB_CSV_COLUMNS, LAB_CSV_UNITS, ROOT, write_lab_csv
 
 from bushing_ros.diagnosis import dataset, diagnose, fit, generator
-from bushing_ros.diagnosis.evidence import loop_widths
+from bushing_ros.diagnosis.evidence import fmt, loop_widths
 from bushing_ros.errors import BadInput
 from bushing_ros.logs import read_logs
 from bushing_ros.model.params import load_model
 from bushing_ros.model.pipkin_rogers import BushingState
 from bushing_ros.rig.program import load_program, render
 
-SEED = int(os.environ.get("BUSHING_SEED", random.SystemRandom().randint(0, 2**31 - 1)))
+SEED = int(os.environ.get("BUSHING_SEED", "20261216"))
 RATE_HZ = 10.0
 NOISE_N = 0.5             # the generator's load-cell noise
 
@@ -65,8 +64,37 @@ def _diagnose_log(log):
     return diag
 
 
+# figure of the evidence read from the fitted model -> (parameter, factor to the figure's unit)
+FITTED = {"fitted offset": ("offset_N", 1.0), "fitted drift": ("rate_N_per_s", 60.0),
+          "fitted extra mode tau": ("tau_s", 1.0), "fitted friction force": ("force_N", 1.0),
+          "fitted softening": ("softening", 100.0),
+          "fitted even term g_inf_d2": ("g_inf_d2_SI", 1.0),
+          "fitted d^5 term g_inf_d5": ("g_inf_d5_SI", 1.0),
+          "fitted shift-factor constant c": ("c", 1.0)}
+
+
+def _check_evidence_agrees(summary):
+    """Every number in the text is a figure of the JSON, as written; every fitted figure is the
+    fitted parameter; the residual the text names has the sign of the fitted effect."""
+    for e in summary["effects"]:
+        figs = {f["what"]: f for f in e["figures"]}
+        for f in e["figures"]:
+            assert fmt(f) in e["evidence"], (f, e["evidence"])
+            if f["what"] in FITTED:
+                key, k = FITTED[f["what"]]
+                assert f["value"] == pytest.approx(k * e["parameters"][key], rel=1e-12)
+        if e["name"] == "sensor_drift":
+            assert np.sign(figs["fitted drift"]["value"]) == np.sign(
+                figs["residual at rest, trend"]["value"])
+        if e["name"] not in ("none", "unexplained", "inconclusive"):
+            assert any(f["source"] == "fitted model" for f in e["figures"])
+            assert "held-out gain in noise standard errors" in figs
+
+
 def _check_named(summary, effect, truth_params):
     assert [e["name"] for e in summary["effects"]] == [effect]
+    assert summary["verdict"] == [effect]
+    _check_evidence_agrees(summary)
     assert summary["extended_error_pct"] <= 0.5 * summary["baseline_error_pct"]
     params = summary["effects"][0]["parameters"]
     for key, tol in PARAMS[effect]:
@@ -92,6 +120,7 @@ def test_clean_campaign_via_cli_is_none_and_params_file_runs(tmp_path):
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
     assert [e["name"] for e in summary["effects"]] == ["none"]
+    assert summary["verdict"] == ["none"]
     assert set(summary) >= JSON_KEYS and summary["extended_params"] == str(out)
     # the written file is a model of the family that the core (and bushing_node) runs
     model = load_model(out)
@@ -130,6 +159,50 @@ def test_backlash_is_unexplained_not_a_wrong_name(tmp_path):
     assert [e["name"] for e in s["effects"]] == ["unexplained"]
 
 
+def test_one_short_test_is_inconclusive_not_refused():
+    """One 30 s ramp-hold: nothing can be held out, so no verdict stronger than the data."""
+    tests = [generator.ramp_hold("only", 6e-3, 1.0, 30.0)]
+    camp, _ = generator.generate(["friction"], seed=SEED + 21, rate_hz=RATE_HZ, tests=tests)
+    s = diagnose.run(camp).summary
+    assert s["verdict"] == ["inconclusive"] and s["heldout_tests"] == []
+    (e,) = s["effects"]
+    assert "one test" in e["evidence"] and "second test" in e["decide_with"]
+    assert s["scored_on"] == "fit tests (nothing held out)"
+
+
+def test_two_unlike_tests_get_a_split_that_is_shown():
+    tests = [generator.ramp_hold("rh", 6e-3, 1.0, 60.0),
+             generator.triangle("tri", 6e-3, 1.5e-3)]
+    camp, _ = generator.generate([], seed=SEED + 22, rate_hz=RATE_HZ, tests=tests)
+    s = diagnose.run(camp).summary
+    assert s["fit_tests"] == ["rh"] and s["heldout_tests"] == ["tri"]
+    assert "every second test in time order is held out" in s["split"]
+    # one amplitude cannot fix d against d^3: whatever the residual, no effect is named
+    assert s["verdict"] in (["none"], ["inconclusive"])
+
+
+def test_asymmetry_without_negative_tests_is_inconclusive():
+    """An even elastic term, but no negative-displacement test: asymmetry and an odd power
+    cannot be told apart, and the verdict says which test would."""
+    tests = [t for t in generator.reduced_program() if not t.id.startswith("neg_")]
+    camp, truth = generator.generate(["asymmetry"], seed=SEED + 23, rate_hz=RATE_HZ,
+                                     tests=tests)
+    print(truth.describe())
+    s = diagnose.run(camp).summary
+    print(s["verdict"], [e["evidence"] for e in s["effects"]])
+    assert s["verdict"] == ["inconclusive"]
+    (e,) = s["effects"]
+    assert "asymmetry" in e["candidates"] and "negative-displacement" in e["decide_with"]
+
+
+def test_too_few_samples_is_bad_input():
+    tests = [generator.ramp_hold("a", 6e-3, 0.5, 1.0, unload_s=0.5, rest_s=0.5),
+             generator.ramp_hold("b", 6e-3, 0.5, 1.0, unload_s=0.5, rest_s=0.5)]
+    camp, _ = generator.generate([], seed=SEED + 24, rate_hz=2.0, tests=tests)
+    with pytest.raises(BadInput, match="samples in the fit tests"):
+        diagnose.run(camp)
+
+
 def test_friction_recorded_through_dds_is_named(processes, tmp_path):
     """bushing_node runs the shipped friction example, rig_emulator plays the generator's
     program with load-cell noise; diagnose sees only the recorded MCAP."""
@@ -165,16 +238,17 @@ def test_friction_recorded_through_dds_is_named(processes, tmp_path):
     pm = s["paper_method"]
     assert pm["applicable"] and not set(pm["tests_used"]) & set(pm["heldout_tests"])
     assert np.isfinite(pm["heldout_error_pct"]) and pm["heldout_error_pct"] > 0
-    assert "paper method applied" in s["method"]
+    assert "paper method (Eq. 7-17) on the" in s["method"]
     # the evidence quotes the measured loop width at the slowest rate; measured minus the
     # Table-2 model's own (viscous) width is the Dahl loop, 2 x 10 N once the slip is taken up
     ev = s["effects"][0]["evidence"]
-    assert "0.3 mm/s" in ev and "N wide" in ev
+    slow = s["effects"][0]["figures"][1]
+    assert slow["what"] == "measured loop width at 0.3 mm/s (tri_d6_slow)" and fmt(slow) in ev
     rec = diag.record
     table2 = BushingState(load_model(ROOT / "config" / "table2_axial.yaml")).simulate_dt(
         np.full(len(rec.d), rec.dt), rec.d)
     tid, _rate, width, (width_table2,) = loop_widths(rec, (table2,))[0]
-    assert tid == "tri_d6_slow" and f"{width:.1f} N wide" in ev
+    assert tid == "tri_d6_slow" and width == pytest.approx(slow["value"], rel=1e-12)
     assert width - width_table2 == pytest.approx(2 * 10.0, abs=2.0)
     from bushing_ros.report.diagnosis_report import write_report
     rep = tmp_path / "report"
@@ -223,8 +297,9 @@ def test_paper_method_needs_several_rise_times():
     tests.append(generator.triangle("tri", 6e-3, 1.5e-3))
     camp, _truth = generator.generate([], seed=SEED, rate_hz=RATE_HZ, tests=tests)
     rec = dataset.to_record(camp)
-    out = diagnose.paper_method_check(camp, rec, np.zeros(len(rec.t)), ["r6", "tri"])
-    assert out["applicable"] is False and "3" in out["why"]
+    ids = [s[0] for s in rec.segments]
+    out, model = diagnose.paper_baseline(camp, rec, ids, rec.mask_of(ids))
+    assert out["applicable"] is False and "3+ rise times" in out["why"] and model is None
 
 
 def test_columns_match_the_core_family():

@@ -5,6 +5,7 @@ catalogue are fitted on the fit tests and scored on held-out tests; a candidate 
 when its held-out gain is significant against the noise estimated from the data.
 """
 
+import sys
 import time
 from pathlib import Path
 
@@ -40,6 +41,10 @@ def _items(text, paths, campaign):
     return out
 
 
+def _stderr(line):
+    print(line, file=sys.stderr, flush=True)
+
+
 def run(args) -> dict:
     from ..diagnosis import diagnose
     from ..model.params import write_params_file
@@ -49,7 +54,7 @@ def run(args) -> dict:
     t0 = time.perf_counter()
     campaign = read_input_logs(args)
     csv_only = all(Path(p).suffix.lower() in (".csv", ".txt") for p in args.logs)
-    progress = None if (args.quiet or args.json) else print
+    progress = None if args.quiet else _stderr
     diag = diagnose.run(campaign, _items(args.fit, args.logs, campaign),
                         _items(args.holdout, args.logs, campaign), args.max_rate, progress)
     s = diag.summary
@@ -67,13 +72,15 @@ def run(args) -> dict:
         from ..report.diagnosis_report import write_report
         s["report"] = str(write_report(diag, args.report))
     s["wall_time_s"] = time.perf_counter() - t0
+    print(f"verdict: {', '.join(s['verdict'])}")
     print(f"split: {s['split']}")
     print(f"method: {s['method']}")
     print(f"noise: {s['noise_N']:.3g} N (from rests: {s['noise_from_rests_N']:.3g} N)")
-    print(f"{'held-out test':28s} {'paper %':>9s} {'extended %':>11s}")
+    print(f"{'scored test':28s} {'baseline %':>10s} {'extended %':>11s}   ({s['scored_on']}, "
+          f"baseline: {s['baseline']})")
     for row in s["per_test"]:
-        print(f"{row['id']:28s} {row['paper_pct']:9.3f} {row['extended_pct']:11.3f}")
-    print(f"{'overall (Eq. 20)':28s} {s['baseline_error_pct']:9.3f} "
+        print(f"{row['id']:28s} {row['paper_pct']:10.3f} {row['extended_pct']:11.3f}")
+    print(f"{'overall (Eq. 20)':28s} {s['baseline_error_pct']:10.3f} "
           f"{s['extended_error_pct']:11.3f}   gain {s['gain_pct']:.1f}%")
     for e in s["effects"]:
         print(f"effect: {e['name']}: {e['evidence']}")
