@@ -23,6 +23,14 @@ class DataScales:
     shortest_rise_s: float
     longest_hold_s: float
     record_s: float
+    d_max_m: float = 8 * MM     # largest |d| of the record
+
+    @property
+    def d_factor(self) -> float:
+        """How much larger than the paper's 8 mm the tested range is (>= 1): displacement
+        ranges (slip, Mullins width) widen with it, the shift constant narrows with its
+        square, so that a 400 mm elastomer test is searched as an 8 mm bushing is."""
+        return max(1.0, self.d_max_m / (8 * MM))
 
 
 class Candidate:
@@ -118,10 +126,10 @@ class AmplitudeDependentRelaxation(Candidate):
         return s.extended(shift=True)
 
     def starts(self, s, sc):
-        return [{"shift_c": c} for c in (-0.4, 0.2, 0.5)]
+        return [{"shift_c": c / sc.d_factor ** 2} for c in (-0.4, 0.2, 0.5)]
 
     def bounds(self, s, sc):
-        return {"shift_c": (-1.5, 1.5)}
+        return {"shift_c": (-1.5 / sc.d_factor ** 2, 1.5 / sc.d_factor ** 2)}
 
     def report(self, fit, before):
         return {"c": fit.shapes["shift_c"], "d_ref_m": columns.D_REF_M}
@@ -135,10 +143,10 @@ class Friction(Candidate):
         return s.extended(friction=True)
 
     def starts(self, s, sc):
-        return [{"friction_slip_m": y * MM} for y in (0.03, 0.1, 0.3)]
+        return [{"friction_slip_m": y * MM * sc.d_factor} for y in (0.03, 0.1, 0.3)]
 
     def bounds(self, s, sc):
-        return {"friction_slip_m": (0.003 * MM, 2.0 * MM)}
+        return {"friction_slip_m": (0.003 * MM * sc.d_factor, 2.0 * MM * sc.d_factor)}
 
     def report(self, fit, before):
         return {"force_N": fit.amplitudes["friction.force_N"],
@@ -156,11 +164,13 @@ class Mullins(Candidate):
         return s.extended(mullins=True)
 
     def starts(self, s, sc):
-        return [{"mullins_softening": e, "mullins_width_m": w * MM}
+        return [{"mullins_softening": e, "mullins_width_m": w * MM * sc.d_factor}
                 for e in (0.05, 0.15) for w in (0.5, 2.0)]
 
     def bounds(self, s, sc):
-        return {"mullins_softening": (-0.5, 0.95), "mullins_width_m": (0.02 * MM, 20 * MM)}
+        k = sc.d_factor
+        return {"mullins_softening": (-0.5, 0.95),
+                "mullins_width_m": (0.02 * MM * k, 20 * MM * k)}
 
     def report(self, fit, before):
         return {"softening": fit.shapes["mullins_softening"],

@@ -115,7 +115,13 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
         raise BadInput(f"{campaign.source or 'campaign'}: {int(fit_mask.sum())} samples in the "
                        f"fit tests; the paper's model ({BASELINE_PARAMETERS} parameters) needs "
                        f"at least {need}")
+    say = progress or (lambda _line: None)
+    say(f"diagnose: {len(rec.t)} samples, {len(fit_ids)} fit / {len(ho_ids)} held-out tests; "
+        "paper method on the fit tests ...")
     paper, paper_model_fit = paper_baseline(campaign, rec, fit_ids, fit_mask)
+    say("diagnose: " + ("paper method calibrated" if paper_model_fit else
+                        f"paper method not applicable ({paper['why']})")
+        + "; fitting the paper's structure directly ...")
     baselines = [("paper method", paper_model_fit)] if paper_model_fit else []
     pairs = evidence.repeats(rec)
     fit_facts, ho_facts = verdicts.facts(rec, fit_ids, pairs), verdicts.facts(rec, ho_ids, pairs)

@@ -75,7 +75,9 @@ def data_scales(rec: Record) -> cands.DataScales:
     holds = [h for h in holds if isinstance(h, (int, float)) and h > 0]
     shortest = min(rises) if rises else 10 * rec.dt
     longest = max(holds) if holds else 0.2 * rec.t[-1]
-    return cands.DataScales(rec.dt, shortest, longest, float(rec.t[-1]))
+    d_max = float(np.max(np.abs(rec.d))) if len(rec.d) else 0.0
+    return cands.DataScales(rec.dt, shortest, longest, float(rec.t[-1]),
+                            d_max if d_max > 0 else 8e-3)
 
 
 def noise_sigma(residual) -> float:
@@ -140,6 +142,10 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
         excess = cur_sse - noise_sse
         if excess <= 0 or np.sqrt(cur_sse / n_ho) <= AT_NOISE * sigma:
             break   # nothing left above the noise for a candidate to explain
+        if progress:
+            progress(f"round {_round + 1}: held-out RMS {np.sqrt(cur_sse / n_ho):.3g} N = "
+                     f"{np.sqrt(cur_sse / n_ho) / sigma:.2f} x noise {sigma:.3g} N "
+                     f"(baseline: {base_label})")
         steps = []
         for cand in candidate_list:
             if not cands.applicable(cand, current.structure):

@@ -1,0 +1,206 @@
+"""False-alarm rate, power and confusion of `diagnose` over generated campaigns (issue 12).
+
+    python bench/sweep_diagnose.py run [--part clean|power|all] [--slice I/N] [--out FILE]
+    python bench/sweep_diagnose.py table FILE...      # the markdown tables of docs/diagnose.md
+
+Jobs are a fixed, seeded list; `--slice I/N` runs every N-th job from the I-th, so slices run
+side by side or on different days and their JSON lines are joined by `table`.
+  clean: campaigns without any effect that differ in seed, load-cell noise (0.1-2 N), sample
+         rates (constant, or tests at the test rate and rests at 1 Hz), program (Table 1 alone,
+         Table 1 + validation, small) and length (holds 60 s or 30 s). Goal: no effect named.
+  power: one catalogue effect at SIZES x its generator magnitude, SEEDS_POWER seeds each, on
+         Table 1 + validation at 10 Hz, 0.5 N: per effect the smallest size named in >= 90 %
+         of the seeds, and which wrong names came out (confusion).
+"""
+
+import argparse
+import itertools
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bushing_ros.diagnosis import diagnose, generator  # noqa: E402
+from bushing_ros.logs.records import Campaign, TestRecord  # noqa: E402
+
+MM = 1e-3
+NOISES = (0.1, 0.5, 2.0)
+RATES = ("constant", "mixed")
+PROGRAMS = ("table1", "table1+validation", "small")
+LENGTHS = ("hold60", "hold30")
+SEEDS_CLEAN = 2
+SIZES = (0.25, 0.5, 1.0)
+SEEDS_POWER = 5
+TEST_RATE_HZ = 10.0
+REST_RATE_HZ = 1.0
+# which parameters of an effect set its size (scaled together)
+SIZE_KEYS = {"fast_relaxation": ("g_d", "g_d3"), "slow_relaxation": ("g_d", "g_d3"),
+             "elastic_nonlinearity": ("g_inf_d5",), "asymmetry": ("g_inf_d2",),
+             "amplitude_dependent_relaxation": ("c",), "friction": ("force_N",),
+             "mullins": ("softening",), "sensor_drift": ("offset_N", "rate_N_per_s")}
+
+
+def program(name, length):
+    hold = 60.0 if length == "hold60" else 30.0
+    if name == "table1":
+        return [generator.ramp_hold(f"T1_d{a:g}_r{r:g}", a * MM, r, hold, rest_s=30.0)
+                for a in (4.0, 6.0, 8.0) for r in (4.0, 1.0, 0.5)]
+    if name == "table1+validation":
+        return generator.reduced_program(table1_hold_s=hold, long_hold_s=5 * hold)
+    return [generator.ramp_hold("rh_d4", 4 * MM, 1.0, hold), generator.ramp_hold("rh_d8",
+                                                                                 8 * MM, 1.0,
+                                                                                 hold),
+            generator.triangle("tri_fast", 6 * MM, 6 * MM), generator.triangle("tri_slow",
+                                                                               6 * MM,
+                                                                               1.5 * MM),
+            generator.sine("sine_1Hz", 3 * MM, 1.0, 5)]
+
+
+def mixed_rate(camp, rest_rate_hz=REST_RATE_HZ):
+    """Keep every sample of the tests and every k-th one of the rests: a lab's mixed-rate
+    record of the same history (samples kept are the generated ones, stamps their own)."""
+    in_test = np.zeros(len(camp.t_ns), bool)
+    t0 = camp.t_ns
+    for t in camp.tests:
+        in_test[np.searchsorted(t0, t.t_ns[0]):np.searchsorted(t0, t.t_ns[-1]) + 1] = True
+    dt = float(np.median(np.diff(t0))) * 1e-9
+    k = max(1, int(round(1.0 / (rest_rate_hz * dt))))
+    keep = in_test | (np.arange(len(t0)) % k == 0)
+    keep[-1] = True
+    idx = np.flatnonzero(keep)
+    tests = [TestRecord(t.id, t.kind, t.t_ns, t.d, t.f, dict(t.meta)) for t in camp.tests]
+    return Campaign(t0[idx], camp.d[idx], camp.f[idx], tests, meta=dict(camp.meta))
+
+
+def jobs(part):
+    out = []
+    if part in ("clean", "all"):
+        for seed, noise, rate, prog, length in itertools.product(
+                range(SEEDS_CLEAN), NOISES, RATES, PROGRAMS, LENGTHS):
+            out.append({"part": "clean", "effect": None, "size": 0.0, "seed": 100 + seed,
+                        "noise_N": noise, "rate": rate, "program": prog, "length": length})
+    if part in ("power", "all"):
+        for effect, size, seed in itertools.product(generator.CATALOGUE, SIZES,
+                                                    range(SEEDS_POWER)):
+            out.append({"part": "power", "effect": effect, "size": size, "seed": 200 + seed,
+                        "noise_N": 0.5, "rate": "constant", "program": "table1+validation",
+                        "length": "hold60"})
+    return out
+
+
+def run_job(job):
+    rng = np.random.default_rng(job["seed"])
+    effects = [job["effect"]] if job["effect"] else []
+    truth = generator.draw_truth(effects, rng, job["noise_N"])
+    for name in effects:
+        for key in SIZE_KEYS[name]:
+            truth.effects[name][key] *= job["size"]
+    camp, _ = generator.generate(effects, seed=job["seed"], rate_hz=TEST_RATE_HZ,
+                                 tests=program(job["program"], job["length"]),
+                                 noise_n=job["noise_N"], truth=truth)
+    if job["rate"] == "mixed":
+        camp = mixed_rate(camp)
+    t0 = time.perf_counter()
+    s = diagnose.run(camp).summary
+    return dict(job, verdict=s["verdict"], samples=len(camp.t_ns),
+                baseline=s["baseline"], baseline_error_pct=s["baseline_error_pct"],
+                extended_error_pct=s["extended_error_pct"], noise_est_N=s["noise_N"],
+                wall_s=time.perf_counter() - t0)
+
+
+NON_EFFECTS = ("none", "inconclusive", "unexplained")
+
+
+def named(verdict):
+    return [v for v in verdict if v not in NON_EFFECTS]
+
+
+def tables(rows) -> str:
+    lines = []
+    clean = [r for r in rows if r["part"] == "clean"]
+    if clean:
+        lines += ["| condition | campaigns | `none` | `inconclusive` | `unexplained` | named "
+                  "an effect | wall s (median) |", "|---|---|---|---|---|---|---|"]
+
+        def row(label, rs):
+            c = {k: sum(1 for r in rs if k in r["verdict"]) for k in NON_EFFECTS}
+            n_named = sum(1 for r in rs if named(r["verdict"]))
+            wall = np.median([r["wall_s"] for r in rs])
+            return (f"| {label} | {len(rs)} | {c['none']} | {c['inconclusive']} | "
+                    f"{c['unexplained']} | {n_named} | {wall:.1f} |")
+
+        lines.append(row("all clean", clean))
+        for key, vals in (("noise_N", NOISES), ("rate", RATES), ("program", PROGRAMS),
+                          ("length", LENGTHS)):
+            for v in vals:
+                rs = [r for r in clean if r[key] == v]
+                if rs:
+                    lines.append(row(f"{key} = {v}", rs))
+        wrong = sorted({n for r in clean for n in named(r["verdict"])})
+        if wrong:
+            lines += ["", "named on clean campaigns: " + ", ".join(
+                f"{n} ({sum(1 for r in clean if n in r['verdict'])})" for n in wrong)]
+    power = [r for r in rows if r["part"] == "power"]
+    if power:
+        lines += ["", "| effect | size x generator magnitude: named / seeds | smallest size "
+                  "named in >= 90 % | wrong names (count) |", "|---|---|---|---|"]
+        for eff in generator.CATALOGUE:
+            rs = [r for r in power if r["effect"] == eff]
+            if not rs:
+                continue
+            by_size, smallest = [], None
+            for size in sorted({r["size"] for r in rs}):
+                got = [r for r in rs if r["size"] == size]
+                hit = sum(1 for r in got if eff in r["verdict"])
+                by_size.append(f"{size:g}: {hit}/{len(got)}")
+                if smallest is None and hit >= 0.9 * len(got):
+                    smallest = size
+            wrong = {}
+            for r in rs:
+                for n in named(r["verdict"]):
+                    if n != eff:
+                        wrong[n] = wrong.get(n, 0) + 1
+            lines.append(f"| {eff} | {'; '.join(by_size)} | "
+                         f"{smallest if smallest is not None else 'not reached'} | "
+                         f"{', '.join(f'{k} ({v})' for k, v in wrong.items()) or '-'} |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("--part", choices=("clean", "power", "all"), default="all")
+    r.add_argument("--slice", default="0/1", help="I/N: every N-th job from the I-th")
+    r.add_argument("--out", type=Path, default=None, help="append JSON lines here")
+    t = sub.add_parser("table")
+    t.add_argument("files", nargs="+", type=Path)
+    args = ap.parse_args(argv)
+    if args.cmd == "table":
+        rows = [json.loads(ln) for f in args.files for ln in f.read_text().splitlines() if ln]
+        print(tables(rows))
+        return 0
+    i, n = (int(x) for x in args.slice.split("/"))
+    todo = jobs(args.part)[i::n]
+    rows = []
+    for k, job in enumerate(todo):
+        res = run_job(job)
+        rows.append(res)
+        print(f"[{k + 1}/{len(todo)}] {job['part']} {job['effect'] or 'clean'} x{job['size']:g} "
+              f"seed {job['seed']} noise {job['noise_N']} {job['rate']} {job['program']} "
+              f"{job['length']}: {res['verdict']} ({res['wall_s']:.1f} s)", file=sys.stderr,
+              flush=True)
+        if args.out:
+            with open(args.out, "a") as fh:
+                fh.write(json.dumps(res) + "\n")
+    print(tables(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
