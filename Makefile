@@ -19,7 +19,7 @@ export PYTHONUNBUFFERED := 1
 SHM_CLEAN = { PATH="$(CURDIR)/$(VENV)/bin:$$PATH" $(VENV)/bin/fastdds shm clean >/dev/null 2>&1; \
 	$(PY) tools/clean_dds_shm.py; } || true
 
-.PHONY: venv test lint demo demo-hidden bench clean
+.PHONY: venv test lint demo demo-hidden bench sweep clean
 
 $(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py setup.cfg
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -45,6 +45,15 @@ demo-hidden: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) bench/run_all.py
+
+# The false-alarm / power sweep of diagnose (long: ~1 h on 2 cores). SLICE=I/N runs a part, and
+# the JSON lines in $(SWEEP_OUT) of every slice give the tables: bench/sweep_diagnose.py table.
+SLICE ?= 0/1
+SWEEP_OUT ?= out/sweep_diagnose.jsonl
+sweep: $(STAMP)
+	mkdir -p $(dir $(SWEEP_OUT))
+	$(PY) bench/sweep_diagnose.py run --part all --slice $(SLICE) --out $(SWEEP_OUT)
+	$(PY) bench/sweep_diagnose.py table $(SWEEP_OUT)
 
 clean:
 	rm -rf $(VENV) build install log out .pytest_cache .ruff_cache

@@ -178,7 +178,8 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
     rho = lag1(r_final)
     verdict = final_verdict([s.name for s in named], rms_ratio, rho, open_question)
     return Selection(base, current, named, tried, sigma, base_sse, cur_sse, n_ho, verdict,
-                     rho, rms_ratio, base_label, open_question, direct)
+                     rho, rms_ratio, baseline_label=base_label, open_question=open_question,
+                     direct=direct)
 
 
 def _better_baseline(direct, baselines, rec, ho_mask):
@@ -254,4 +255,5 @@ def baseline_only(rec: Record, fit_mask, baselines=(), open_question=None) -> Se
     sse = float(r @ r)
     rms_ratio = float(np.sqrt(sse / n) / sigma)
     return Selection(base, base, [], [], sigma, sse, sse, 0, ["inconclusive"], lag1(r),
-                     rms_ratio, label, open_question, direct)
+                     rms_ratio, baseline_label=label, open_question=open_question,
+                     direct=direct)

@@ -1,0 +1,41 @@
+"""A fixed-seed slice of the false-alarm sweep (bench/sweep_diagnose.py, `make sweep`): clean
+campaigns must name no effect. The whole sweep and its tables are in docs/diagnose.md."""
+
+import importlib.util
+
+import pytest
+from conftest import ROOT
+
+spec = importlib.util.spec_from_file_location("sweep_diagnose",
+                                              ROOT / "bench" / "sweep_diagnose.py")
+sweep = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(sweep)
+
+SLICE = [job for job in sweep.jobs("clean")
+         if job["seed"] == 100 and job["length"] == "hold30" and job["rate"] == "constant"
+         and (job["program"], job["noise_N"]) in (("table1+validation", 0.1), ("small", 2.0))]
+
+
+def test_the_slice_is_what_it_says():
+    assert len(SLICE) == 2 and len(sweep.jobs("clean")) >= 20
+    assert {j["noise_N"] for j in sweep.jobs("clean")} == {0.1, 0.5, 2.0}
+
+
+@pytest.mark.parametrize("job", SLICE, ids=lambda j: f"{j['program']}-{j['noise_N']}N")
+def test_clean_campaign_names_no_effect(job):
+    res = sweep.run_job(job)
+    print(res)
+    assert sweep.named(res["verdict"]) == []
+    assert res["noise_est_N"] == pytest.approx(job["noise_N"], rel=0.25)
+
+
+def test_mixed_rate_keeps_measured_samples_only():
+    job = dict(SLICE[0], rate="mixed")
+    camp, _ = sweep.generator.generate([], seed=job["seed"], rate_hz=sweep.TEST_RATE_HZ,
+                                       tests=sweep.program(job["program"], job["length"]))
+    mixed = sweep.mixed_rate(camp)
+    assert len(mixed.t_ns) < 0.8 * len(camp.t_ns)
+    idx = sweep.np.searchsorted(camp.t_ns, mixed.t_ns)
+    assert (camp.t_ns[idx] == mixed.t_ns).all() and (camp.f[idx] == mixed.f).all()
+    steps = sweep.np.diff(mixed.t_ns)
+    assert {int(x) for x in sweep.np.unique(steps)} >= {int(1e8), int(1e9)}

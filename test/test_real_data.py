@@ -1,0 +1,53 @@
+"""Measured data of a real elastomer (issue 12 item 7): the held-out error of the diagnosis
+baseline and of its extended model beside a plain direct fit (`calibrate --method direct` on
+the same fit tests). Skips without a converted copy of the public data set:
+
+    git clone https://github.com/Chongran-Zhao/VHB4910_data
+    python tools/convert_vhb4910.py VHB4910_data /somewhere/vhb4910
+    BUSHING_VHB4910_DIR=/somewhere/vhb4910 pytest test/test_real_data.py -s
+
+8 single-step relaxations are fitted, the 16 loading-unloading cycles at three rates are held
+out (what a lab would ask: do relaxation tests predict cycles?). Numbers: docs/diagnose.md.
+"""
+
+import os
+from pathlib import Path
+
+import pytest
+
+from bushing_ros.calibration.direct_method import calibrate_direct
+from bushing_ros.calibration.validation import pooled_error
+from bushing_ros.diagnosis import diagnose, generator
+from bushing_ros.logs import read_logs
+
+DATA = Path(os.environ.get("BUSHING_VHB4910_DIR", "/nonexistent"))
+pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason="BUSHING_VHB4910_DIR not set (a "
+                                "converted copy of the VHB4910 data set, see the docstring)")
+VOCABULARY = set(generator.CATALOGUE) | {"none", "unexplained", "inconclusive"}
+
+
+def test_vhb4910_relaxations_predict_cycles():
+    files = sorted(DATA.glob("*.csv"))
+    assert len(files) == 24, files
+    camp = read_logs(files)
+    fit_ids = [t.id for t in camp.tests if t.id.startswith("relax_")]
+    ho_ids = [t.id for t in camp.tests if t.id.startswith("cycle_")]
+    assert len(fit_ids) == 8 and len(ho_ids) == 16
+    diag = diagnose.run(camp, fit_ids, ho_ids, progress=print)
+    s = diag.summary
+    direct = calibrate_direct([camp], ids=fit_ids)
+    direct_pct = pooled_error(direct.model, [camp], ids=set(ho_ids))
+    print(f"VHB 4910, held-out Eq. 20 error over the 16 cycles: plain direct fit "
+          f"{direct_pct:.1f}%, diagnosis baseline ({s['baseline']}) "
+          f"{s['baseline_error_pct']:.1f}%, extended {s['extended_error_pct']:.1f}%; "
+          f"verdict {s['verdict']}; paper method: {s['paper_method']}")
+    for e in s["effects"]:
+        print(f"  {e['name']}: {e['evidence']}")
+    assert set(s["verdict"]) <= VOCABULARY
+    # no negative-displacement test in these data: asymmetry cannot be named
+    assert "asymmetry" not in s["verdict"]
+    assert s["excitation"]["heldout"]["negative"] == []
+    # a named effect is one that lowers the held-out error
+    if set(s["verdict"]) - {"none", "unexplained", "inconclusive"}:
+        assert s["extended_error_pct"] < s["baseline_error_pct"]
+    assert s["heldout_tests"] == ho_ids
