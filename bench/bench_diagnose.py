@@ -1,6 +1,10 @@
 """`bushing diagnose` on the default campaign (`bushing simulate`, full rate, load-cell noise):
 wall time and time per candidate, measured in one run, for the clean Table-2 bushing and for the
-friction example. The analysis runs at --max-rate (default 20 Hz)."""
+friction example. The analysis runs at --max-rate (default 20 Hz).
+
+Then a lab-like ~250 k-sample campaign (Table 1 + fast histories, tests at 50 Hz, 300 s rests
+logged at 1 Hz, 0.5 N noise): `diagnose` beside `calibrate --method direct` on the same log, in
+one run (issue 12 goal: diagnose <= 2 min on 2 cores). `--only-250k` runs that part alone."""
 
 import os
 import subprocess
@@ -39,21 +43,21 @@ def bench_case(label, params, env):
         camp = read_logs([log])
         t_read = time.perf_counter() - t0
     fits, paper = {}, {}
-    orig_fit, orig_paper = selection._best_fit, diagnose.paper_method_check
+    orig_fit, orig_paper = selection._best_fit, diagnose.paper_baseline
     selection._best_fit = _timed(fits, orig_fit)
-    diagnose.paper_method_check = _timed(paper, orig_paper, by_first=False)
+    diagnose.paper_baseline = _timed(paper, orig_paper, by_first=False)
     try:
         t0 = time.perf_counter()
         diag = diagnose.run(camp)
         wall = time.perf_counter() - t0
     finally:
-        selection._best_fit, diagnose.paper_method_check = orig_fit, orig_paper
+        selection._best_fit, diagnose.paper_baseline = orig_fit, orig_paper
     rec = diag.record
     print(f"\n{label}: {len(camp.tests)} tests, {len(camp.t_ns)} samples (read {t_read:.2f} s); "
           f"analysed {len(rec.t)} samples at {1 / rec.dt:.0f} Hz "
           f"(max {dataset.DEFAULT_MAX_RATE_HZ:g} Hz)")
     s = diag.summary
-    print(f"verdict: {[e['name'] for e in s['effects']]}; held-out error "
+    print(f"verdict: {s['verdict']} (baseline: {s['baseline']}); held-out error "
           f"{s['baseline_error_pct']:.3f}% -> {s['extended_error_pct']:.3f}%")
     print(f"{'step':<40}{'time (s)':>10}{'share':>8}")
     base = sum(fits.pop(candidates.baseline_structure(), [0.0]))
@@ -68,11 +72,43 @@ def bench_case(label, params, env):
     print(f"{'diagnose total':<40}{wall:>10.2f}{1.0:>8.2f}")
 
 
+def bench_250k():
+    from bushing_ros.calibration.direct_method import calibrate_direct
+    from bushing_ros.calibration.synthetic import (
+        build_campaign,
+        fast_history_specs,
+        table1_specs,
+    )
+    from bushing_ros.model.pipkin_rogers import paper_model
+
+    camp = build_campaign(paper_model(), table1_specs() + fast_history_specs(),
+                          sample_rate_hz=50.0, rest_s=300.0, noise_n=0.5, seed=5,
+                          rest_rate_hz=1.0)
+    n = len(camp.t_ns)
+    t0 = time.perf_counter()
+    cal = calibrate_direct([camp])
+    t_direct = time.perf_counter() - t0
+    lines = []
+    t0 = time.perf_counter()
+    diag = diagnose.run(camp, progress=lines.append)
+    t_diag = time.perf_counter() - t0
+    s = diag.summary
+    print(f"\nlab-like campaign: {len(camp.tests)} tests, {n} samples (tests 50 Hz, rests 1 Hz, "
+          f"0.5 N noise); diagnose analysed {len(diag.record.t)} samples, "
+          f"{len(lines)} progress lines")
+    print(f"{'calibrate --method direct':<40}{t_direct:>10.1f} s  (modes {cal.modes})")
+    print(f"{'diagnose':<40}{t_diag:>10.1f} s  verdict {s['verdict']}, noise "
+          f"{s['noise_N']:.3g} N, baseline {s['baseline']}")
+    print(f"{'ratio diagnose / direct':<40}{t_diag / t_direct:>10.2f}")
+
+
 def main():
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
-    for label, params in CASES:
-        bench_case(label, params, env)
+    if "--only-250k" not in sys.argv:
+        for label, params in CASES:
+            bench_case(label, params, env)
+    bench_250k()
 
 
 if __name__ == "__main__":
