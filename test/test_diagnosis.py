@@ -75,7 +75,7 @@ FITTED = {"fitted offset": ("offset_N", 1.0), "fitted drift": ("rate_N_per_s", 6
 
 def _check_evidence_agrees(summary):
     """Every number in the text is a figure of the JSON, as written; every fitted figure is the
-    fitted parameter; the residual the text names has the sign of the fitted effect."""
+    fitted parameter; the drift the rests show is the fitted drift."""
     for e in summary["effects"]:
         figs = {f["what"]: f for f in e["figures"]}
         for f in e["figures"]:
@@ -84,8 +84,8 @@ def _check_evidence_agrees(summary):
                 key, k = FITTED[f["what"]]
                 assert f["value"] == pytest.approx(k * e["parameters"][key], rel=1e-12)
         if e["name"] == "sensor_drift":
-            assert np.sign(figs["fitted drift"]["value"]) == np.sign(
-                figs["residual at rest, trend"]["value"])
+            seen = figs["force at rest minus material force, trend"]["value"]
+            assert seen == pytest.approx(figs["fitted drift"]["value"], rel=0.5)
         if e["name"] not in ("none", "unexplained", "inconclusive"):
             assert any(f["source"] == "fitted model" for f in e["figures"])
             assert "held-out gain in noise standard errors" in figs

@@ -188,12 +188,19 @@ def describe(name, step, rec, baseline_pred, base_label="paper model"):
 
     p = step.parameters
     if name == "sensor_drift":
-        mean_r, slope_r = _rest_trend(rec, r)
+        # what the load cell reads at rest once the fitted material force is taken away: its
+        # trend is the drift the data show (the baseline's residual is not: the baseline's
+        # longest mode takes up part of a drift, and may even turn its trend's sign)
+        material = step.fit.prediction - (p["offset_N"] + p["rate_N_per_s"] * rec.t)
+        mean_r, slope_r = _rest_trend(rec, rec.f - material)
+        src = "measured minus the extended model's material force"
         add("fitted offset", p["offset_N"], "N", "fitted model", "fitted offset {}")
         add("fitted drift", 60.0 * p["rate_N_per_s"], "N/min", "fitted model",
             "fitted drift {}")
-        add("residual at rest, mean", mean_r, "N", who, f"{who} at rest: mean {{}}")
-        add("residual at rest, trend", 60.0 * slope_r, "N/min", who, "trend {}")
+        add("force at rest minus material force, mean", mean_r, "N", src,
+            f"{src}, at rest: mean {{}}")
+        add("force at rest minus material force, trend", 60.0 * slope_r, "N/min", src,
+            "trend {}", same_clause=True)
     elif name == "asymmetry":
         neg = [rec.windows[t] for t, _k, _s, _m in rec.segments
                if len(rec.d[rec.windows[t]]) and rec.d[rec.windows[t]].min() < 0]
