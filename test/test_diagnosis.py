@@ -245,8 +245,8 @@ def test_friction_recorded_through_dds_is_named(processes, tmp_path):
     slow = s["effects"][0]["figures"][1]
     assert slow["what"] == "measured loop width at 0.3 mm/s (tri_d6_slow)" and fmt(slow) in ev
     rec = diag.record
-    table2 = BushingState(load_model(ROOT / "config" / "table2_axial.yaml")).simulate_dt(
-        np.full(len(rec.d), rec.dt), rec.d)
+    table2 = BushingState(load_model(ROOT / "config" / "table2_axial.yaml")).simulate_ns(
+        rec.t_ns, rec.d, rec.from_rest)
     tid, _rate, width, (width_table2,) = loop_widths(rec, (table2,))[0]
     assert tid == "tri_d6_slow" and width == pytest.approx(slow["value"], rel=1e-12)
     assert width - width_table2 == pytest.approx(2 * 10.0, abs=2.0)

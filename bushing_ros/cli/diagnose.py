@@ -27,7 +27,8 @@ def add_arguments(p):
                    "(comma-separated); default: a split chosen and reported")
     p.add_argument("--holdout", default=None, help="tests to hold out: ids, kinds or files")
     p.add_argument("--max-rate", type=float, default=20.0, metavar="HZ",
-                   help="analyse at most this sample rate (every k-th sample; default 20)")
+                   help="analyse at most this sample rate: every k-th sample inside each run "
+                        "of constant rate, stated in the output (default 20)")
     p.add_argument("--quiet", action="store_true", help="no per-candidate progress lines")
 
 
@@ -75,7 +76,12 @@ def run(args) -> dict:
     print(f"verdict: {', '.join(s['verdict'])}")
     print(f"split: {s['split']}")
     print(f"method: {s['method']}")
-    print(f"noise: {s['noise_N']:.3g} N (from rests: {s['noise_from_rests_N']:.3g} N)")
+    print(f"noise: {s['noise_N']:.3g} N, from {s['noise_source']} (measured in the tests: "
+          f"{s['noise_from_tests_N']:.3g} N, in the rests: {s['noise_from_rests_N']:.3g} N)")
+    print("samples analysed: " + "; ".join(
+        f"{r['rate_hz']:.6g} Hz: {r['analysed']} of {r['samples']}"
+        + (f" (every {r['factor']}th, {r['analysed_hz']:.6g} Hz)" if r["factor"] > 1 else "")
+        for r in s["decimation"]) + "; nothing interpolated")
     print(f"{'scored test':28s} {'baseline %':>10s} {'extended %':>11s}   ({s['scored_on']}, "
           f"baseline: {s['baseline']})")
     for row in s["per_test"]:

@@ -162,7 +162,10 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
                       "tests excite what it changes; it beats every other passing candidate by "
                       f"{selection.Z_MIN:g} noise standard errors"),
         "noise_N": sel.sigma_n,
-        "noise_from_rests_N": evidence.noise_from_rests(rec),
+        "noise_source": sel.noise["source"],
+        "noise_from_tests_N": sel.noise["tests_N"],
+        "noise_from_rests_N": sel.noise["rests_N"],
+        "noise_floor_N": sel.noise["floor_N"],
         "force_at_rest_N": rest_mean,
         "per_test": evidence.per_test_errors(rec, base_pred, ext_pred, scored),
         "phase_rms_N": {"paper": evidence.phase_rms(rec, rec.f - base_pred),
@@ -171,6 +174,8 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
                    "accepted": s.accepted, "separation": s.separation} for s in sel.tried],
         "excitation": {"fit": fit_facts, "heldout": ho_facts},
         "analysis_rate_hz": 1.0 / rec.dt,
+        "decimation": rec.decimation,
+        "samples_analysed": len(rec.t),
     }
     summary["paper_method"] = paper
     summary["direct_baseline_error_pct"] = evidence.pooled_error_pct(
