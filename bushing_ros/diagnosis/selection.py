@@ -259,6 +259,11 @@ def decide_round(steps, rec, ho_mask, sigma, fit_facts=None, ho_facts=None):
                           "reason": f"{best.name} passes the held-out criterion (z "
                                     f"{best.z:.1f}, {best.excess_share:.0%} of the excess) "
                                     "but the tests do not excite what it changes"}
+    look_alikes = [s for s in steps if s not in ok
+                   and frozenset((best.name, s.name)) in verdicts.PAIRS]
+    for rival in look_alikes:     # the evidence for the choice, though the rival failed alone
+        best.separation[rival.name] = verdicts.separation_z(
+            best.fit.prediction, rival.fit.prediction, rec.f, ho_mask, sigma)
     for rival in ok[1:]:
         z_sep = verdicts.separation_z(best.fit.prediction, rival.fit.prediction, rec.f,
                                       ho_mask, sigma)
