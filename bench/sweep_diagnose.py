@@ -85,8 +85,9 @@ def jobs(part):
             out.append({"part": "clean", "effect": None, "size": 0.0, "seed": 100 + seed,
                         "noise_N": noise, "rate": rate, "program": prog, "length": length})
     if part in ("power", "all"):
-        for effect, size, seed in itertools.product(generator.CATALOGUE, SIZES,
-                                                    range(SEEDS_POWER)):
+        # seeds outermost, sizes from the largest: a partial run covers every effect
+        for seed, size, effect in itertools.product(range(SEEDS_POWER), SIZES[::-1],
+                                                    generator.CATALOGUE):
             out.append({"part": "power", "effect": effect, "size": size, "seed": 200 + seed,
                         "noise_N": 0.5, "rate": "constant", "program": "table1+validation",
                         "length": "hold60"})

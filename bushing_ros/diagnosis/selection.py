@@ -30,7 +30,7 @@ import numpy as np
 
 from . import candidates as cands
 from . import verdicts
-from .fit import Record, evaluate, fit
+from .fit import Record, design, evaluate, fit
 
 Z_MIN = 5.0
 MIN_EXCESS_SHARE = 0.25
@@ -42,6 +42,9 @@ STRUCTURED_RHO = 0.3
 SIGMA_FLOOR_REL = 1e-4
 MIN_TRIPLES = 20
 MAX_ROUNDS = 3
+# The baseline's held-out excess over the noise must exceed this many times what its own
+# parameter uncertainty (given the fit tests) lets it miss by, before a candidate is sought.
+UNCERTAINTY_FACTOR = 3.0
 
 
 @dataclass
@@ -182,8 +185,13 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
 
     current, cur_sse = base, sse_ho(base)
     base_sse = cur_sse
-    named, tried, open_question = [], [], None
-    for _round in range(MAX_ROUNDS):
+    named, tried = [], []
+    unc = heldout_uncertainty_sse(base, rec, fit_mask, ho_mask, sigma)
+    open_question = undetermined_baseline(cur_sse - noise_sse, unc, noise_sse)
+    if progress:
+        progress(f"baseline ({base_label}): held-out SSE {cur_sse:.4g} N^2, noise "
+                 f"{noise_sse:.4g}, from its own parameter uncertainty {unc:.4g}")
+    for _round in range(0 if open_question else MAX_ROUNDS):
         excess = cur_sse - noise_sse
         if excess <= 0 or np.sqrt(cur_sse / n_ho) <= AT_NOISE * sigma:
             break   # nothing left above the noise for a candidate to explain
@@ -225,6 +233,44 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
     return Selection(base, current, named, tried, sigma, base_sse, cur_sse, n_ho, verdict,
                      rho, rms_ratio, noise, baseline_label=base_label,
                      open_question=open_question, direct=direct)
+
+
+def heldout_uncertainty_sse(fit_, rec, fit_mask, ho_mask, sigma) -> float:
+    """Held-out SSE that the fit's own parameter uncertainty adds, expected, to the noise:
+    sigma^2 trace(J_ho (J_fit' J_fit)^-1 J_ho'), J = d prediction / d parameters (amplitude
+    columns exactly, shape parameters by a relative finite difference). Large when the fit
+    tests do not determine the model where the held-out tests go (another amplitude, time
+    constants the fit tests cannot tell apart)."""
+    x, names = design(fit_.structure, fit_.shapes, rec)
+    coef = np.array([fit_.amplitudes[n] for n in names])
+    cols = [x]
+    for name in fit_.structure.shape_names():
+        sh = dict(fit_.shapes)
+        h = 1e-4 * max(abs(sh[name]), 1e-12)
+        sh[name] += h
+        x2, _ = design(fit_.structure, sh, rec)
+        cols.append(((x2 @ coef - x @ coef) / h)[:, None])
+    j = np.hstack(cols)
+    jf, jh = j[fit_mask], j[ho_mask]
+    scale = np.sqrt(np.mean(jf * jf, axis=0))
+    scale[scale == 0.0] = 1.0
+    jf, jh = jf / scale, jh / scale
+    cov = np.linalg.pinv(jf.T @ jf, rcond=1e-13, hermitian=True)
+    return float(sigma ** 2 * np.einsum("ij,jk,ik->", jh, cov, jh))
+
+
+def undetermined_baseline(excess, unc, noise_sse):
+    """The open question when the baseline's held-out misfit is within what its own
+    uncertainty allows and that uncertainty is not small against the noise; else None."""
+    if unc > (AT_NOISE ** 2 - 1.0) * noise_sse and excess <= UNCERTAINTY_FACTOR * unc:
+        return {"candidates": [], "decide_with": "fit tests that span the held-out tests' "
+                "amplitudes and rates (e.g. ramp-holds at the largest held-out amplitude, "
+                "several rise times) would determine the baseline there",
+                "reason": f"the paper-structure model's held-out misfit ({excess:.3g} N^2 over "
+                          f"the noise) is within {UNCERTAINTY_FACTOR:g} x what its own "
+                          f"parameter uncertainty allows ({unc:.3g} N^2): the fit tests do not "
+                          "determine it at the held-out tests"}
+    return None
 
 
 def _better_baseline(direct, baselines, rec, ho_mask):
