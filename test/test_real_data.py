@@ -7,7 +7,8 @@ the same fit tests). Skips without a converted copy of the public data set:
     BUSHING_VHB4910_DIR=/somewhere/vhb4910 pytest test/test_real_data.py -s
 
 8 single-step relaxations are fitted, the 16 loading-unloading cycles at three rates are held
-out (what a lab would ask: do relaxation tests predict cycles?). Numbers: docs/diagnose.md.
+out (what a lab would ask: do relaxation tests predict cycles?), diagnosed at 5 Hz, as
+`bushing diagnose ... --max-rate 5`. Numbers: docs/diagnose.md.
 """
 
 import os
@@ -33,7 +34,9 @@ def test_vhb4910_relaxations_predict_cycles():
     fit_ids = [t.id for t in camp.tests if t.id.startswith("relax_")]
     ho_ids = [t.id for t in camp.tests if t.id.startswith("cycle_")]
     assert len(fit_ids) == 8 and len(ho_ids) == 16
-    diag = diagnose.run(camp, fit_ids, ho_ids, progress=print)
+    # 5 Hz: every 10th sample inside each run of the 50 Hz export (stated in the summary);
+    # the slowest change in these tests is a 2 s ramp
+    diag = diagnose.run(camp, fit_ids, ho_ids, max_rate_hz=5.0, progress=print)
     s = diag.summary
     direct = calibrate_direct([camp], ids=fit_ids)
     direct_pct = pooled_error(direct.model, [camp], ids=set(ho_ids))

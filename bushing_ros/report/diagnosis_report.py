@@ -274,17 +274,22 @@ def write_report(diag, out_dir) -> Path:
     causes = [_cause_figure(out, st.name, st, rec, base, ext, diag.holdout_ids)
               for st in sel.named]
     pm = s.get("paper_method", {})
-    lines = ["# bushing diagnose", "", f"- split: {s['split']}", f"- method: {s['method']}",
+    lines = ["# bushing diagnose", "", f"- verdict: {', '.join(s['verdict'])}",
+             f"- split: {s['split']}", f"- method: {s['method']}",
              f"- criterion: {s['criterion']}",
              f"- noise: {s['noise_N']:.3g} N (rests: {s['noise_from_rests_N']:.3g} N); "
              f"force at rest {s['force_at_rest_N']:+.3g} N", ""]
     if pm.get("applicable"):
-        lines += [f"- paper method (Eq. 7-17) held-out error {pm['heldout_error_pct']:.3f}% vs "
-                  f"direct method {pm['direct_baseline_error_pct']:.3f}% on "
-                  f"{', '.join(pm['heldout_tests'])}", ""]
-    lines += ["## Named causes", ""]
+        lines += [f"- paper method (Eq. 7-17) error {pm['heldout_error_pct']:.3f}% vs direct "
+                  f"fit {s['direct_baseline_error_pct']:.3f}% on the {s['scored_on']} "
+                  f"({', '.join(pm['heldout_tests'])}); the search starts from: "
+                  f"{s['baseline']}", ""]
+    lines += ["## Verdict and named causes", ""]
     for e, fig in zip(s["effects"], causes + [None] * len(s["effects"])):
-        lines.append(f"- **{e['name']}**: {e['evidence']} Parameters: {e['parameters']}")
+        lines.append(f"- **{e['name']}**: {e['evidence']}"
+                     + (f" Parameters: {e['parameters']}" if e["parameters"] else ""))
+        if e.get("decide_with"):
+            lines.append(f"  - would decide: {e['decide_with']}")
         if fig:
             lines += ["", f"  ![{e['name']}]({fig[0]}) — `{fig[0]}`: {fig[1]}"]
     lines += ["", "## Held-out error (Eq. 20)", "", "| test | paper % | extended % |",
