@@ -14,6 +14,7 @@ out (what a lab would ask: do relaxation tests predict cycles?), diagnosed at 5 
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from bushing_ros.calibration.direct_method import calibrate_direct
@@ -31,6 +32,9 @@ def test_vhb4910_relaxations_predict_cycles():
     files = sorted(DATA.glob("*.csv"))
     assert len(files) == 24, files
     camp = read_logs(files)
+    # separate files are separate tests, each from rest (the specimen rested between them)
+    camp.from_rest = sorted({0, *(int(np.searchsorted(camp.t_ns, t.t_ns[0]))
+                                  for t in camp.tests)})
     fit_ids = [t.id for t in camp.tests if t.id.startswith("relax_")]
     ho_ids = [t.id for t in camp.tests if t.id.startswith("cycle_")]
     assert len(fit_ids) == 8 and len(ho_ids) == 16
