@@ -292,7 +292,8 @@ def write_report(diag, out_dir) -> Path:
     causes = [_cause_figure(out, st.name, st, rec, base, ext, diag.holdout_ids)
               for st in sel.named]
     pm = s.get("paper_method", {})
-    lines = ["# bushing diagnose", "", f"- split: {s['split']}", f"- method: {s['method']}",
+    lines = ["# bushing diagnose", "", f"- verdict: {', '.join(s['verdict'])}",
+             f"- split: {s['split']}", f"- method: {s['method']}",
              f"- criterion: {s['criterion']}",
              f"- noise: {s['noise_N']:.3g} N from {s.get('noise_source', 'tests')} (measured "
              f"in the tests: {s.get('noise_from_tests_N', float('nan')):.3g} N, in the rests: "
@@ -302,12 +303,16 @@ def write_report(diag, out_dir) -> Path:
                  + f" {r['analysed']} of {r['samples']}"
                  for r in s.get("decimation", [])), ""]
     if pm.get("applicable"):
-        lines += [f"- paper method (Eq. 7-17) held-out error {pm['heldout_error_pct']:.3f}% vs "
-                  f"direct method {pm['direct_baseline_error_pct']:.3f}% on "
-                  f"{', '.join(pm['heldout_tests'])}", ""]
-    lines += ["## Named causes", ""]
+        lines += [f"- paper method (Eq. 7-17) error {pm['heldout_error_pct']:.3f}% vs direct "
+                  f"fit {s['direct_baseline_error_pct']:.3f}% on the {s['scored_on']} "
+                  f"({', '.join(pm['heldout_tests'])}); the search starts from: "
+                  f"{s['baseline']}", ""]
+    lines += ["## Verdict and named causes", ""]
     for e, fig in zip(s["effects"], causes + [None] * len(s["effects"])):
-        lines.append(f"- **{e['name']}**: {e['evidence']} Parameters: {e['parameters']}")
+        lines.append(f"- **{e['name']}**: {e['evidence']}"
+                     + (f" Parameters: {e['parameters']}" if e["parameters"] else ""))
+        if e.get("decide_with"):
+            lines.append(f"  - would decide: {e['decide_with']}")
         if fig:
             lines += ["", f"  ![{e['name']}]({fig[0]}) — `{fig[0]}`: {fig[1]}"]
     lines += ["", "## Held-out error (Eq. 20)", "", "| test | paper % | extended % |",
