@@ -25,6 +25,7 @@ import numpy as np
 import yaml
 
 from ..errors import BadInput
+from ..files import write_text
 from ..yaml_files import load_yaml_file
 from .basis import BASES, PARAMETRIC_BASES, make_basis
 from .pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
@@ -33,6 +34,7 @@ DISPLACEMENT_UNITS = {"m": 1.0, "mm": 1000.0, "um": 1e6, "in": 1.0 / 0.0254}
 FORCE_UNITS = {"N": 1.0, "kN": 1e-3, "lbf": 1.0 / 4.4482216152605}
 TIME_UNITS = {"s": 1.0, "ms": 1000.0}
 MAX_FILE_BYTES = 4 * 1024 * 1024
+MAX_PRONY_TERMS = 64  # per basis; the paper's model has 2, a fitted one rarely more than 6
 DEFAULT_NODE_NAME = "bushing_node"
 
 # Extension parsers (issue 5) register here: key -> callable(flat, source, units) -> object.
@@ -91,8 +93,12 @@ def _number(source, name, value, positive=False, nonneg=False):
     if isinstance(value, str) and _YAML11_FLOAT.match(value.strip()):
         value = float(value)  # '1e-3': YAML 1.1 reads a string, rcl's parser a double
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        _fail(source, name, f"must be a number, got {value!r}")
-    value = float(value)
+        _fail(source, name, f"must be a number, got {_short(value)}")
+    try:
+        value = float(value)
+    except OverflowError:  # an integer of hundreds of digits
+        digits = int(value.bit_length() * 0.30103) + 1
+        _fail(source, name, f"is out of range (an integer of {digits} digits)")
     if not math.isfinite(value):
         _fail(source, name, f"must be finite, got {value!r}")
     if positive and not value > 0:
@@ -100,6 +106,15 @@ def _number(source, name, value, positive=False, nonneg=False):
     if nonneg and value < 0:
         _fail(source, name, f"must be >= 0, got {value!r}")
     return value
+
+
+def _short(value) -> str:
+    """repr of a user's value, cut to one short line."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int over Python's int-string limit
+        return f"a {type(value).__name__}"
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _numbers(source, name, value, positive=False):
@@ -113,8 +128,8 @@ def _numbers(source, name, value, positive=False):
 
 def _unit(source, flat, key, table, default):
     value = flat.get(key, default)
-    if value not in table:
-        _fail(source, key, f"unknown unit {value!r} (known: {', '.join(table)})")
+    if not isinstance(value, str) or value not in table:
+        _fail(source, key, f"unknown unit {_short(value)} (known: {', '.join(table)})")
     return value
 
 
@@ -139,6 +154,9 @@ def model_from_flat(flat: dict, source: str = "<parameters>") -> BushingModel:
         basis = [basis]
     if not isinstance(basis, (list, tuple)) or not basis:
         _fail(source, "model.basis", "must be a non-empty list of basis names")
+    for i, name in enumerate(basis):
+        if not isinstance(name, str):
+            _fail(source, f"model.basis[{i}]", f"must be a basis name, got {_short(name)}")
     if len(set(basis)) != len(basis):
         _fail(source, "model.basis", f"names a basis twice: {list(basis)}")
     _register_members()
@@ -154,6 +172,8 @@ def model_from_flat(flat: dict, source: str = "<parameters>") -> BushingModel:
         g_inf = _number(source, f"{key}.g_inf", flat[f"{key}.g_inf"])
         g = _numbers(source, f"{key}.g", flat.get(f"{key}.g"))
         tau = _numbers(source, f"{key}.tau", flat.get(f"{key}.tau"), positive=True)
+        if len(tau) > MAX_PRONY_TERMS:
+            _fail(source, f"{key}.tau", f"has {len(tau)} terms, more than {MAX_PRONY_TERMS}")
         if len(g) != len(tau):
             _fail(source, f"{key}.g", f"has {len(g)} values but {key}.tau has {len(tau)}: "
                   "each Prony term needs one g and one tau")
@@ -165,9 +185,12 @@ def model_from_flat(flat: dict, source: str = "<parameters>") -> BushingModel:
                           "the relaxation function is not monotonically non-increasing",
                           stacklevel=2)
         scale = (law or BASES.get(name)).unit_scale(per_m) * n_per_unit
-        terms.append(ViscoelasticTerm(name, PronySeries(
-            g_inf * scale, tuple(x * scale for x in g), tuple(x * s_per_unit for x in tau)),
-            law=law))
+        si = (g_inf * scale, tuple(x * scale for x in g), tuple(x * s_per_unit for x in tau))
+        if not all(math.isfinite(x) and (x == 0.0 or abs(x) > 1e-300)
+                   for x in (si[0], *si[1], *si[2])):
+            _fail(source, key, "a value is out of range once converted to SI (overflow or "
+                  "underflow)")
+        terms.append(ViscoelasticTerm(name, PronySeries(*si), law=law))
     rng = _number(source, "model.calibrated_range",
                   flat.get("model.calibrated_range", 8e-3 * per_m), positive=True)
     extensions = {}
@@ -255,9 +278,7 @@ def write_params_file(model: BushingModel, path, units: str = "mm",
     text = yaml.dump(doc, Dumper=_ParamsDumper, sort_keys=False)
     if header:
         text = "".join(f"# {line}\n" for line in header.splitlines()) + text
-    path = Path(path)
-    path.write_text(text, encoding="utf-8")
-    return path
+    return write_text(path, text, "parameter file")
 
 
 class _ParamsDumper(yaml.SafeDumper):

@@ -28,6 +28,7 @@ step dt = period_ns * 1e-9 is the same float.
 """
 
 import csv
+import io
 import itertools
 import json
 import math
@@ -37,12 +38,16 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BadInput
+from ..files import read_regular
 from ..yaml_files import load_yaml_file
-from .units import file_units, quantity
+from .units import file_units, quantity, short
 
 MAX_PROGRAM_BYTES = 4 * 1024 * 1024
 MAX_SAMPLES_FILE_BYTES = 256 * 1024 * 1024
 MAX_INCLUDE_DEPTH = 8
+# Samples in one rendered campaign (2.3 days at 100 Hz; ~0.8 GB of arrays while rendering):
+# a program beyond it is refused, naming the field, before anything is allocated.
+MAX_PROGRAM_SAMPLES = 20_000_000
 MIN_SAMPLES_PER_CYCLE = 10
 DEFAULT_RATE_HZ = 100.0
 DEFAULT_REST_S = 150.0
@@ -361,12 +366,13 @@ def _bool(x, where, key):
 
 
 def _count(x, where, key, integer):
-    ok = isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x > 0
+    ok = (isinstance(x, (int, float)) and not isinstance(x, bool)
+          and not (isinstance(x, int) and x.bit_length() > 1000) and math.isfinite(x) and x > 0)
     if ok and integer and x != int(x):
         ok = False
     if not ok:
         kind = "a positive whole number" if integer else "a positive number"
-        raise BadInput(f"{where}: field '{key}': expected {kind}, got {x!r}")
+        raise BadInput(f"{where}: field '{key}': expected {kind}, got {short(x)}")
     return int(x) if integer else float(x)
 
 
@@ -384,17 +390,14 @@ def _read_samples_csv(path: Path, columns, units, where):
         raise BadInput(f"{where}: fields 'columns'/'units': expected mappings")
     tcol = columns.get("time", "time_s")
     dcol = columns.get("displacement", "displacement_m")
+    if not isinstance(tcol, str) or not isinstance(dcol, str):
+        raise BadInput(f"{where}: field 'columns': column names must be strings")
     ut = quantity("1 " + str(units.get("time", "s")), "time", where, "units.time")
     ud = quantity("1 " + str(units.get("displacement", "m")), "length", where,
                   "units.displacement")
+    raw = read_regular(path, MAX_SAMPLES_FILE_BYTES, f"samples file (field 'file' of {where})")
     try:
-        size = path.stat().st_size
-        if size > MAX_SAMPLES_FILE_BYTES:
-            raise BadInput(f"{where}: field 'file': {path} is {size} bytes, over the limit")
-        with open(path, newline="", encoding="utf-8") as fh:
-            rows = list(csv.DictReader(fh))
-    except OSError as exc:
-        raise BadInput(f"{where}: field 'file': cannot read {path} ({exc.strerror})") from None
+        rows = list(csv.DictReader(io.StringIO(raw.decode("utf-8"), newline="")))
     except (UnicodeDecodeError, csv.Error):
         raise BadInput(f"{where}: field 'file': {path} is not a UTF-8 CSV file") from None
     if not rows or tcol not in rows[0] or dcol not in rows[0]:
@@ -421,12 +424,63 @@ def _ramp(d0, d1, n):
     return d0 + (d1 - d0) * (k / n)
 
 
+_STEPS_CAP = 1 << 62  # a count beyond any limit, kept an int so that sums of counts stay exact
+
+
 def _steps(seconds, period_s, minimum=0):
-    return max(minimum, int(round(seconds / period_s)))
+    x = seconds / period_s
+    if not x < _STEPS_CAP:  # also inf: 1e300 s at 1 ns
+        return _STEPS_CAP
+    return max(minimum, int(round(x)))
+
+
+def test_sample_counts(spec: TestSpec, period_ns: int) -> dict:
+    """{field: samples it puts in the test window}, computed as render_test will, without
+    allocating anything (the window holds 1 + their sum samples)."""
+    p = period_ns * 1e-9
+    f = spec.fields
+    if spec.kind == "ramp_hold":
+        n_rise = _steps(f["rise_time_s"], p, 1)
+        if "hold_until_s" in f:
+            return {"rise_time": n_rise,
+                    "hold_until": max(_steps(f["hold_until_s"], p), n_rise) - n_rise}
+        return {"rise_time": n_rise, "hold": _steps(f["hold_s"], p)}
+    if spec.kind == "triangle":
+        n_leg = _steps(abs(f["amplitude_m"]) / f["rate_m_per_s"], p, 1)
+        return {"cycles": f["cycles"] * (4 if f["symmetric"] else 2) * n_leg}
+    if spec.kind == "sine":
+        out = {"cycles": _steps(f["cycles"] / f["frequency_hz"], p, 1)}
+        if f["offset_m"] != 0.0:
+            out["preload_rise_time"] = _steps(f["preload_rise_time_s"], p, 1)
+            out["preload_hold"] = _steps(f["preload_hold_s"], p)
+        return out
+    if spec.kind == "staircase":
+        k = len(f["levels_m"])
+        return {"rise_time": k * _steps(f["rise_time_s"], p, 1),
+                "dwell": k * _steps(f["dwell_s"], p)}
+    if spec.kind == "samples":
+        return {"file": _steps(float(spec.samples_t_s[-1]), p, 1)}
+    return {}
+
+
+def _check_test_size(spec: TestSpec, period_ns: int, limit: int) -> int:
+    counts = test_sample_counts(spec, period_ns)
+    n = 1 + sum(counts.values())
+    if n > limit:
+        key = max(counts, key=counts.get)
+        raise BadInput(f"{spec.source}: test {spec.id}: field '{key}': the test needs "
+                       f"{_size(n)} samples at {1e9 / period_ns:g} Hz, over the limit of "
+                       f"{limit} samples")
+    return n
+
+
+def _size(n: int) -> str:
+    return str(n) if n < 10 ** 7 else f"{float(n):.3g}"
 
 
 def render_test(spec: TestSpec, period_ns: int):
     """(samples of the test window from d = 0 at its first sample, meta with actual values)."""
+    _check_test_size(spec, period_ns, MAX_PROGRAM_SAMPLES)
     p = period_ns * 1e-9
     f = spec.fields
     segs = [np.zeros(1)]
@@ -445,11 +499,11 @@ def render_test(spec: TestSpec, period_ns: int):
         a = f["amplitude_m"]
         n_leg = _steps(abs(a) / f["rate_m_per_s"], p, 1)
         corners = [a, 0.0, -a, 0.0] if f["symmetric"] else [a, 0.0]
-        for _ in range(f["cycles"]):
-            last = 0.0
-            for c in corners:
-                segs.append(_ramp(last, c, n_leg))
-                last = c
+        cycle, last = [], 0.0
+        for c in corners:
+            cycle.append(_ramp(last, c, n_leg))
+            last = c
+        segs.append(np.tile(np.concatenate(cycle), f["cycles"]))  # every cycle the same
         meta = {"amplitude_m": a, "rate_m_per_s": abs(a) / (n_leg * p),
                 "cycles": f["cycles"], "symmetric": f["symmetric"]}
     elif spec.kind == "sine":
@@ -498,10 +552,35 @@ def default_return_time_s(spec: TestSpec) -> float:
     return DEFAULT_RETURN_S
 
 
+def _check_program_size(program: Program, period_ns: int, limit: int):
+    """Refuse, before any allocation, a program whose timeline would exceed `limit` samples."""
+    p = period_ns * 1e-9
+    where = program.source or "<program>"
+    total = _steps(program.lead_in_s, p, 1)
+    if total > limit:
+        raise BadInput(f"{where}: field 'lead_in': needs {_size(total)} samples, over the "
+                       f"limit of {limit}")
+    for k, spec in enumerate(program.tests):
+        last = k == len(program.tests) - 1
+        n_ret = _steps(default_return_time_s(spec), p, 1)
+        n_rest = _steps(program.lead_in_s if last else spec.rest_s, p, 1)
+        for key, n in (("return_time", n_ret), ("rest", n_rest)):
+            if n > limit:
+                raise BadInput(f"{spec.source or where}: test {spec.id}: field '{key}': needs "
+                               f"{_size(n)} samples at {1e9 / period_ns:g} Hz, over the limit "
+                               f"of {limit} samples")
+        total += _check_test_size(spec, period_ns, limit) + n_ret + n_rest
+        if total > limit:
+            raise BadInput(f"{where}: the program needs {_size(total)} samples or more at "
+                           f"{1e9 / period_ns:g} Hz (up to test {spec.id}), over the limit of "
+                           f"{limit} samples (MAX_PROGRAM_SAMPLES)")
+
+
 def render(program: Program) -> Timeline:
     """The whole campaign on its sample grid: lead-in, tests, returns to zero, rests."""
     period_ns = program.period_ns
     p = period_ns * 1e-9
+    _check_program_size(program, period_ns, MAX_PROGRAM_SAMPLES)
     pieces, owners, windows = [], [], []
     n = _steps(program.lead_in_s, p, 1)
     pieces.append(np.zeros(n))

@@ -20,6 +20,7 @@ UNITS = {
 # the `units:` keys a file may use for bare numbers, per dimension
 UNIT_KEYS = {"length": "displacement", "time": "time", "frequency": "frequency",
              "rate": "rate", "force": "force"}
+MAX_QUANTITY_CHARS = 100
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\s\d].*?)?\s*$")
 
 
@@ -37,9 +38,9 @@ def file_units(tree, where: str) -> dict:
         if dim is None:
             raise BadInput(f"{where}: field 'units.{key}': unknown; use one of "
                            f"{sorted(known)}")
-        if unit not in UNITS[dim]:
-            raise BadInput(f"{where}: field 'units.{key}': unknown unit {unit!r}; use one of "
-                           f"{sorted(UNITS[dim])}")
+        if not isinstance(unit, str) or unit not in UNITS[dim]:
+            raise BadInput(f"{where}: field 'units.{key}': unknown unit {short(unit)}; use one "
+                           f"of {sorted(UNITS[dim])}")
         out[dim] = UNITS[dim][unit]
     return out
 
@@ -49,21 +50,38 @@ def quantity(value, dimension: str, where: str, field: str, units=None) -> float
     table = UNITS[dimension]
     if isinstance(value, bool):
         raise BadInput(f"{where}: field '{field}': expected a {dimension}, got {value!r}")
+    if isinstance(value, int) and abs(value) > 2 ** 1000:
+        raise BadInput(f"{where}: field '{field}': out of range (an integer of "
+                       f"{int(value.bit_length() * 0.30103) + 1} digits)")
     if isinstance(value, (int, float)):
         out = float(value) * (units or {}).get(dimension, 1.0)
     elif isinstance(value, str):
+        if len(value) > MAX_QUANTITY_CHARS:  # and the regex below stays linear
+            raise BadInput(f"{where}: field '{field}': a quantity of {len(value)} characters "
+                           f"(at most {MAX_QUANTITY_CHARS})")
         m = _QUANTITY.match(value)
         unit = (m.group(2) or "") if m else None
         if m is None or unit not in table and not (unit == "" and dimension == "count"):
             if m is not None and unit == "":
                 out = float(m.group(1)) * (units or {}).get(dimension, 1.0)
                 return _finite(out, where, field)
-            raise BadInput(f"{where}: field '{field}': cannot read {value!r} as a {dimension} "
-                           f"(write e.g. '4 {_example(dimension)}'; units {sorted(table)})")
+            raise BadInput(f"{where}: field '{field}': cannot read {short(value)} as a "
+                           f"{dimension} (write e.g. '4 {_example(dimension)}'; units "
+                           f"{sorted(table)})")
         out = float(m.group(1)) * table[unit]
     else:
-        raise BadInput(f"{where}: field '{field}': expected a {dimension}, got {value!r}")
+        raise BadInput(f"{where}: field '{field}': expected a {dimension}, got {short(value)}")
     return _finite(out, where, field)
+
+
+def short(value) -> str:
+    """repr of a user's value, cut to one short line."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int over Python's int-string limit
+        return f"a {type(value).__name__}"
+    text = text.replace("\n", " ")
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _finite(x, where, field):
