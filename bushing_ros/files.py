@@ -79,17 +79,10 @@ def read_regular(path, limit: int, what: str, error=BadInput) -> bytes:
     return data
 
 
-@contextlib.contextmanager
-def atomic_output(path, what: str, mode: str = "wb", encoding: str | None = None,
-                  newline: str | None = None):
-    """`with atomic_output(p, "parameter file", "w") as fh: fh.write(...)`: the target appears
-    complete when the block ends without error, and is untouched (no temporary left) when it
-    raises. OSError anywhere (full disk, missing directory, read-only) -> BadInput naming `path`.
-    """
+def temp_beside(path, what: str):
+    """A new empty temporary file beside `path` to write the output into, or None when `path`
+    exists and is not a regular file (write it in place). BadInput if neither can be."""
     path = Path(path)
-    text = "b" not in mode
-    if text and encoding is None:
-        encoding = "utf-8"
     try:
         st = os.stat(path)
     except FileNotFoundError:
@@ -99,38 +92,64 @@ def atomic_output(path, what: str, mode: str = "wb", encoding: str | None = None
     if st is not None and stat.S_ISDIR(st.st_mode):
         raise BadInput(f"{path}: cannot write {what} (a directory)")
     if st is not None and not stat.S_ISREG(st.st_mode):
-        try:
-            with open(path, mode, encoding=encoding, newline=newline) as fh:
-                yield fh
-                fh.flush()
-        except OSError as exc:
-            raise BadInput(f"{path}: cannot write {what} ({_why(exc)})") from None
-        return
+        return None
     directory = path.parent if str(path.parent) else Path(".")
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=directory)
     except OSError as exc:
         why = "no such directory" if exc.errno == errno.ENOENT else _why(exc)
         raise BadInput(f"{path}: cannot write {what} ({why})") from None
-    done = False
+    os.close(fd)
+    return tmp
+
+
+def commit(tmp, path, what: str):
+    """Rename the finished, fsynced temporary `tmp` over `path` (keeping an old file's mode)."""
+    path = Path(path)
     try:
-        with os.fdopen(fd, mode, encoding=encoding, newline=newline) as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        if st is not None:
-            os.chmod(tmp, stat.S_IMODE(st.st_mode))
-        else:
+        try:
+            os.chmod(tmp, stat.S_IMODE(os.stat(path).st_mode))
+        except FileNotFoundError:
             _default_mode(tmp)
         os.replace(tmp, path)
+    except OSError as exc:
+        discard(tmp)
+        raise BadInput(f"{path}: cannot write {what} ({_why(exc)})") from None
+    _fsync_dir(path.parent if str(path.parent) else Path("."))
+
+
+def discard(tmp):
+    if tmp is not None:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+
+
+@contextlib.contextmanager
+def atomic_output(path, what: str, mode: str = "wb", encoding: str | None = None,
+                  newline: str | None = None):
+    """`with atomic_output(p, "parameter file", "w") as fh: fh.write(...)`: the target appears
+    complete when the block ends without error, and is untouched (no temporary left) when it
+    raises. OSError anywhere (full disk, missing directory, read-only) -> BadInput naming `path`.
+    """
+    if "b" not in mode and encoding is None:
+        encoding = "utf-8"
+    tmp = temp_beside(path, what)
+    done = False
+    try:
+        with open(path if tmp is None else tmp, mode, encoding=encoding,
+                  newline=newline) as fh:
+            yield fh
+            fh.flush()
+            if tmp is not None:
+                os.fsync(fh.fileno())
+        if tmp is not None:
+            commit(tmp, path, what)
         done = True
-        _fsync_dir(directory)
     except OSError as exc:
         raise BadInput(f"{path}: cannot write {what} ({_why(exc)})") from None
     finally:
         if not done:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
+            discard(tmp)
 
 
 def _default_mode(tmp):
@@ -158,3 +177,26 @@ def write_text(path, text: str, what: str) -> Path:
     with atomic_output(path, what, "w") as fh:
         fh.write(text)
     return Path(path)
+
+
+def output_dir(path, what: str = "report directory") -> Path:
+    """`path` as an existing (created if need be) writable directory, or BadInput naming it."""
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise BadInput(f"{path}: cannot write {what} (exists and is not a directory)") from None
+    except OSError as exc:
+        raise BadInput(f"{path}: cannot write {what} ({_why(exc)})") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise BadInput(f"{path}: cannot write {what} (not writable)")
+    return path
+
+
+def save_figure(fig, path, **kwargs) -> Path:
+    """matplotlib's savefig through atomic_output (format from the suffix, PNG by default)."""
+    path = Path(path)
+    kwargs.setdefault("format", path.suffix[1:].lower() or "png")
+    with atomic_output(path, "figure") as fh:
+        fig.savefig(fh, **kwargs)
+    return path

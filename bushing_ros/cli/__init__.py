@@ -6,12 +6,13 @@ BadInput into one stderr line and exit 2, prints the summary as the last stdout 
 and exits 1 only for a bug.
 """
 
-import argparse
 import importlib
 import json
+import math
 import sys
 
 from ..errors import BadInput
+from .argtypes import OneLineParser
 
 # Subcommand name -> module; a module that does not exist yet is left out of the tool.
 SUBCOMMANDS = ("simulate", "replay", "calibrate", "validate", "diagnose", "dynamic", "report",
@@ -30,7 +31,7 @@ def _modules():
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="bushing", description="Offline tools of bushing_ros: the virtual bushing and rig.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
@@ -58,18 +59,32 @@ def main(argv=None) -> int:
         return 130
     if args.json:
         sys.stdout.flush()
-        print(json.dumps(summary if summary is not None else {}, default=_jsonable))
+        print(json_text(summary if summary is not None else {}))
     return 0
 
 
-def _jsonable(x):
+def json_text(summary) -> str:
+    """The summary as strict JSON: numpy values as numbers, non-finite numbers (NaN, inf) as
+    null (bare NaN is not JSON), anything else unknown as its string."""
+    return json.dumps(_strict(summary), allow_nan=False)
+
+
+def _strict(x):
+    if isinstance(x, dict):
+        return {str(k): _strict(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_strict(v) for v in x]
+    if isinstance(x, bool) or x is None or isinstance(x, (str, int)):
+        return x
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
     try:
         import numpy as np
 
-        if isinstance(x, np.generic):
-            return x.item()
         if isinstance(x, np.ndarray):
-            return x.tolist()
+            return _strict(x.tolist())
+        if isinstance(x, np.generic):
+            return _strict(x.item())
     except ImportError:
         pass
     return str(x)

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BadInput
+from . import argtypes
 from .log_input import add_log_options, read_input_logs
 
 SANITY_LIMIT_PCT = 10.0    # above this the model's own fit errors say it does not fit the data
@@ -33,7 +34,7 @@ def add_arguments(p):
     p.add_argument("--modes", default=None,
                    help="Prony modes per basis: N, or name=N,... (paper default 2 = 3 terms; "
                         "direct default: chosen by BIC)")
-    p.add_argument("--window", type=float, default=None, metavar="S",
+    p.add_argument("--window", type=argtypes.duration_s, default=None, metavar="S",
                    help="paper: Table 3 window after each test start (default 60 s); direct: "
                         "residual window after each test start (default: whole test)")
     p.add_argument("--that-grid", default="0:60:0.1", metavar="START:STOP:STEP",
@@ -41,7 +42,8 @@ def add_arguments(p):
     p.add_argument("--weights", choices=("relative", "none"), default="relative",
                    help="direct: weight each test by 1/rms force (relative, default) or not")
     p.add_argument("--tests", default=None, help="only these test ids (comma-separated)")
-    p.add_argument("--max-modes", type=int, default=4, help="direct: most modes per basis")
+    p.add_argument("--max-modes", type=argtypes.modes, default=4,
+                   help="direct: most modes per basis")
 
 
 def parse_basis(text):

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BadInput
+from . import argtypes
 
 HELP = "run bushing_node + rig_emulator on a campaign, record it, calibrate and diagnose"
 
@@ -35,7 +36,7 @@ def add_arguments(p):
                    help="campaign program file, or the name of one in config/programs "
                         "(default: paper_table1.yaml; with --hidden-effect: campaign.yaml, "
                         "Table 1 + validation)")
-    p.add_argument("--rate", type=float, default=None, metavar="HZ",
+    p.add_argument("--rate", type=argtypes.rate_hz, default=None, metavar="HZ",
                    help=f"sample rate (default {DEMO_RATE_HZ:g} Hz, to finish in minutes; "
                         "the programs' own rate is 100 Hz)")
     p.add_argument("--hidden-effect", default=None, metavar="NAME",
@@ -48,7 +49,8 @@ def add_arguments(p):
     p.add_argument("--rig", default=None,
                    help="rig settings file (default: config/rig/loadcell_noise.yaml, an ideal "
                         "actuator and a load cell with 0.5 N noise)")
-    p.add_argument("--window", type=int, default=32, help="rig samples in flight [32]")
+    p.add_argument("--window", type=argtypes.window_samples, default=32,
+                   help="rig samples in flight [32]")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--offline", action="store_true",
                       help="record with `bushing simulate` (same core, no DDS; the default "

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from ..errors import BadInput
+from . import argtypes
 from .log_input import add_log_options, read_input_logs
 
 HELP = "name what the paper's model misses in measured logs, extend it, measure the gain"
@@ -25,7 +26,7 @@ def add_arguments(p):
     p.add_argument("--fit", default=None, help="tests to fit: ids, kinds or log files "
                    "(comma-separated); default: a split chosen and reported")
     p.add_argument("--holdout", default=None, help="tests to hold out: ids, kinds or files")
-    p.add_argument("--max-rate", type=float, default=20.0, metavar="HZ",
+    p.add_argument("--max-rate", type=argtypes.max_rate_hz, default=20.0, metavar="HZ",
                    help="analyse at most this sample rate (every k-th sample; default 20)")
     p.add_argument("--quiet", action="store_true", help="no per-candidate progress lines")
 

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import argtypes
 from .log_input import add_log_options, read_input_logs
 
 HELP = ("dynamic stiffness |K*| and loss angle of the sine tests in logs (first harmonic over "
@@ -22,7 +23,7 @@ def add_arguments(p):
     p.add_argument("--csv", type=Path, default=None,
                    help="data-sheet CSV (frequency x amplitude; default DIR/datasheet.csv "
                         "with --report)")
-    p.add_argument("--skip-cycles", type=int, default=None, metavar="N",
+    p.add_argument("--skip-cycles", type=argtypes.cycles, default=None, metavar="N",
                    help="start-up cycles left out of each test (default: a fifth, >= 1)")
 
 

@@ -33,6 +33,10 @@ def read_input_logs(args, paths=None):
     prog = f"bushing {getattr(args, 'command', '')}".rstrip()
     if campaign.recovered:
         print(f"{prog}: note: {campaign.recovered}", file=sys.stderr)
+    dropped = int(campaign.meta.get("non_finite_dropped", 0) or 0)
+    if dropped:
+        print(f"{prog}: note: {dropped} sample(s) with a non-finite displacement or force "
+              "(NaN/inf) dropped", file=sys.stderr)
     laid = int(campaign.meta.get("laid_end_to_end", 0) or 0)
     if laid:
         print(f"{prog}: note: {laid} record(s) whose time restarts laid end to end one sample "

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..errors import BadInput
 from ..paths import default_params
+from . import argtypes
 from .log_input import add_log_options, read_input_logs
 
 HELP = "feed a recorded log's displacement through a model; record new forces beside the old"
@@ -32,9 +33,9 @@ def add_arguments(p):
                    help="--live: ROS namespace of the bushing_node's topics [/]")
     p.add_argument("--bushing-node", default="bushing_node",
                    help="--live: node whose ~/reset starts a fresh specimen [bushing_node]")
-    p.add_argument("--timeout", type=float, default=10.0, metavar="S",
+    p.add_argument("--timeout", type=argtypes.duration_s, default=10.0, metavar="S",
                    help="--live: seconds to wait for the node / for an answer [10]")
-    p.add_argument("--window", type=int, default=32,
+    p.add_argument("--window", type=argtypes.window_samples, default=32,
                    help="--live: samples in flight at most (<= node qos_depth) [32]")
 
 

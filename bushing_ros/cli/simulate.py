@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from ..paths import config_path, default_params
+from . import argtypes
 
 HELP = "run a campaign program through the model offline and record it as an MCAP log"
 
@@ -18,11 +19,11 @@ def add_arguments(p):
     p.add_argument("--program", type=Path, default=None,
                    help="campaign program YAML (default: config/programs/campaign.yaml)")
     p.add_argument("-o", "--output", type=Path, required=True, help="MCAP file to write")
-    p.add_argument("--rate", type=float, default=None, metavar="HZ",
+    p.add_argument("--rate", type=argtypes.rate_hz, default=None, metavar="HZ",
                    help="override the program's sample rate")
     p.add_argument("--rig", type=Path, default=None,
                    help="rig settings YAML (actuator, load cell, limits; default: ideal)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the load-cell noise")
+    p.add_argument("--seed", type=argtypes.seed, default=0, help="seed of the load-cell noise")
     p.add_argument("--clock", action="store_true", help="also record /clock")
 
 

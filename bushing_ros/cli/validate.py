@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from ..errors import BadInput
+from . import argtypes
 from .calibrate import SANITY_LIMIT_PCT
 from .log_input import add_log_options, read_input_logs
 
@@ -26,7 +27,7 @@ def add_arguments(p):
     g.add_argument("--params-meta", action="store_true",
                    help="take the fitted tests from the file's calibration.tests_used "
                         "(the default when the file has it)")
-    p.add_argument("--window", type=float, default=60.0, metavar="S",
+    p.add_argument("--window", type=argtypes.duration_s, default=60.0, metavar="S",
                    help="window of ramp-hold tests after their start (default 60 s, Table 3); "
                         "other tests use their whole record")
 

@@ -13,12 +13,14 @@ continuous record lays the tests end to end, each after the previous one's end p
 period. A test's kind (ramp-hold: amplitude, rise time, hold) comes from its displacement.
 """
 
+import codecs
 import csv
 import io
 
 import numpy as np
 
 from ..errors import BadInput
+from ..files import read_regular
 from ..rig.units import UNITS
 from .records import Campaign, TestRecord
 from .segment import describe_from_signal
@@ -78,22 +80,35 @@ def parse_units(spec) -> dict:
     return out
 
 
+# Text codecs that are not file encodings: labels for domain names (punycode's decoder is
+# quadratic in its input, so a large file would hang it).
+_NOT_FILE_ENCODINGS = {"punycode", "idna"}
+
+
+def text_encoding(name) -> str:
+    """`name` if it is a text encoding a file can be in; BadInput naming --encoding otherwise
+    (bytes-to-bytes codecs such as base64 or zlib, rot13, unknown names)."""
+    if not isinstance(name, str) or not name or len(name) > 64:
+        raise BadInput(f"--encoding {str(name)[:64]!r}: expected a text encoding name")
+    try:
+        info = codecs.lookup(name)
+    except LookupError:
+        raise BadInput(f"--encoding {name!r}: unknown text encoding") from None
+    if not getattr(info, "_is_text_encoding", True) or info.name in _NOT_FILE_ENCODINGS:
+        raise BadInput(f"--encoding {name!r}: not a text encoding for files "
+                       "(use e.g. utf-8, latin-1, cp1252, utf-16)")
+    return name
+
+
 def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaign:
     path = str(path)
     cols = parse_columns(columns)
     scale = parse_units(units)
-    try:
-        with open(path, "rb") as fh:
-            raw = fh.read(MAX_CSV_BYTES + 1)
-    except OSError as exc:
-        raise BadInput(f"{path}: cannot read CSV file ({exc.strerror})") from None
-    if len(raw) > MAX_CSV_BYTES:
-        raise BadInput(f"{path}: CSV file over {MAX_CSV_BYTES} bytes")
+    encoding = text_encoding(encoding)
+    raw = read_regular(path, MAX_CSV_BYTES, "CSV file")
     try:
         text = raw.decode(encoding)
-    except LookupError:
-        raise BadInput(f"--encoding {encoding!r}: unknown text encoding") from None
-    except UnicodeDecodeError:
+    except UnicodeError:
         raise BadInput(f"{path}: not valid {encoding} text (try --encoding)") from None
     text = text.lstrip("\ufeff")
     try:
@@ -137,8 +152,14 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaig
     t = np.asarray(t) * scale["time"]
     d = np.asarray(d) * scale["displacement"]
     f = np.asarray(f) * scale["force"]
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(d)) and np.all(np.isfinite(f))):
-        raise BadInput(f"{path}: non-finite values (nan/inf) in the data")
+    ok = np.isfinite(t) & np.isfinite(d) & np.isfinite(f)
+    non_finite = int(len(ok) - np.count_nonzero(ok))
+    if non_finite:  # rows with no measurement (a NaN dropout): dropped and counted
+        t, d, f = t[ok], d[ok], f[ok]
+        ids = [k for k, keep in zip(ids, ok.tolist()) if keep]
+        if len(t) < 2:
+            raise BadInput(f"{path}: fewer than 2 data rows with finite time, displacement "
+                           "and force")
     stem = path.rsplit("/", 1)[-1].rsplit(".", 1)[0]
     keys = ids if tid_col is not None else [stem] * len(t)
     runs, start = [], 0                 # contiguous rows of one test id, in file order
@@ -178,4 +199,6 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaig
     restarts = sum(1 for t in tests if t.meta["time_shift_ns"])
     return Campaign(t_ns=np.concatenate(all_t), d=np.concatenate(all_d),
                     f=np.concatenate(all_f), tests=tests,
-                    meta={"format": "csv", "laid_end_to_end": restarts}, source=path)
+                    meta={"format": "csv", "laid_end_to_end": restarts,
+                          **({"non_finite_dropped": non_finite} if non_finite else {})},
+                    source=path)

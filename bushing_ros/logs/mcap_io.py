@@ -48,10 +48,18 @@ from mcap.writer import Writer as McapWriter
 from mcap_ros2._dynamic import serialize_dynamic
 
 from ..errors import BadInput
+from ..files import commit, discard, open_regular, temp_beside
 from . import cdr_fast
-from .mcap_records import CUT_AT_RECORD, ChunkWriter, Scanner, scan_file
+from .mcap_records import (
+    CUT_AT_RECORD,
+    MAX_JSON_DEPTH,
+    ChunkWriter,
+    Scanner,
+    json_depth,
+    scan_file,
+)
 from .msgdefs import full_text, type_hash
-from .records import Campaign, TestRecord
+from .records import Campaign, TestRecord, drop_non_finite
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
@@ -127,17 +135,27 @@ class _DirectFile:
     record) reaches the OS at once, so a killed writer leaves all complete chunks on disk.
     (Not an io.RawIOBase: mcap would wrap that in a buffer it never flushes before finish.)"""
 
-    def __init__(self, path):
+    def __init__(self, path, shown=None):
+        self.shown = shown or path  # the name in messages (the target, not a temporary)
         self._raw = open(path, "wb", buffering=0)
         self._pos = 0
 
     def write(self, data) -> int:
         view = memoryview(data)
-        while view:
-            n = self._raw.write(view)
-            view = view[n:]
+        try:
+            while view:
+                n = self._raw.write(view)
+                view = view[n:]
+        except OSError as exc:  # a full disk, a lost mount: one line, naming the file
+            raise BadInput(f"{self.shown}: cannot write MCAP file ({exc.strerror})") from None
         self._pos += len(data)
         return len(data)
+
+    def sync(self):
+        try:
+            os.fsync(self._raw.fileno())
+        except OSError as exc:
+            raise BadInput(f"{self.shown}: cannot write MCAP file ({exc.strerror})") from None
 
     def tell(self) -> int:
         return self._pos
@@ -154,13 +172,18 @@ class CampaignWriter:
                  extra_force_topics=(), displacement_topic: str = "/displacement",
                  force_topic: str = "/force", command_topic: str = "/displacement_command",
                  joint_name: str = "axial", frame_id: str = "", chunk_size: int = CHUNK_SIZE,
-                 qos_depth: int = 1000, engine: str = "fast"):
+                 qos_depth: int = 1000, engine: str = "fast", atomic: bool = False):
         self.path = str(path)
         self.joint_name = joint_name
         self.frame_id = frame_id
+        # atomic: the file appears, complete, at close (offline writers). Otherwise (live
+        # recording) it is written in place chunk by chunk, so a kill leaves every complete
+        # chunk readable (read_campaign recovers it and says so: it never looks complete).
+        self._tmp = temp_beside(self.path, "MCAP file") if atomic else None
         try:
-            self._file = _DirectFile(self.path)
+            self._file = _DirectFile(self._tmp or self.path, shown=self.path)
         except OSError as exc:
+            discard(self._tmp)
             raise BadInput(f"{self.path}: cannot write MCAP file ({exc.strerror})") from None
         if engine == "fast":
             self._mcap = ChunkWriter(self._file, chunk_size=chunk_size, compression="zstd")
@@ -310,14 +333,33 @@ class CampaignWriter:
         self._closed = True
         try:
             self._mcap.finish()
-        finally:
+            if self._tmp is not None:
+                self._file.sync()
+        except BaseException:
             self._file.close()
+            discard(self._tmp)
+            raise
+        self._file.close()
+        if self._tmp is not None:
+            commit(self._tmp, self.path, "MCAP file")
+
+    def abandon(self):
+        """An atomic writer's output dropped (nothing appears); a live file is finished."""
+        if self._tmp is None:
+            self.close()
+        elif not self._closed:
+            self._closed = True
+            self._file.close()
+            discard(self._tmp)
 
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc):
-        self.close()
+    def __exit__(self, exc_type, *exc):
+        if exc_type is None:
+            self.close()
+        else:  # an offline file cut short by an error is not a campaign: no file at all
+            self.abandon()
 
 
 def write_campaign_file(path, campaign: Campaign, windows=None, command: bool = False,
@@ -326,7 +368,8 @@ def write_campaign_file(path, campaign: Campaign, windows=None, command: bool = 
     """Write a whole Campaign (continuous arrays + test records) in one go; returns samples."""
     extra_forces = extra_forces or {}
     with CampaignWriter(path, command=command, clock=clock,
-                        extra_force_topics=tuple(extra_forces), engine=engine) as w:
+                        extra_force_topics=tuple(extra_forces), engine=engine,
+                        atomic=True) as w:
         w.write_campaign(meta if meta is not None else campaign.meta)
         d_command = getattr(campaign, "d_command", None)
         w.write_arrays(campaign.t_ns, campaign.d, campaign.f, d_command=d_command,
@@ -400,11 +443,26 @@ def _parse_value(v: str):
     except ValueError:
         pass
     if v.startswith("["):
+        if json_depth(v) > MAX_JSON_DEPTH:
+            raise ValueError(f"a JSON value nested more than {MAX_JSON_DEPTH} deep")
         try:
             return json.loads(v)
         except ValueError:
             pass
     return v
+
+
+def _record_meta(rec: dict, i: int, path) -> dict:
+    meta = {}
+    for k, v in rec.items():
+        if k in ("id", "kind", "start_ns", "end_ns", "aborted"):
+            continue
+        try:
+            meta[k] = _parse_value(v)
+        except ValueError as exc:
+            raise BadInput(f"{path}: bushing_ros.test record #{i + 1}: field "
+                           f"'{k[:60]}': {exc}") from None
+    return meta
 
 
 def _first_by_stamp(ts, vs):
@@ -568,11 +626,8 @@ def read_campaign(path, displacement_topic: str = "/displacement", force_topic: 
     engine "mcap" reads it with the mcap library's StreamReader instead (slower; same
     result)."""
     path = str(path)
-    try:
-        size = os.path.getsize(path)
-        fh = open(path, "rb")
-    except OSError as exc:
-        raise BadInput(f"{path}: cannot read log ({exc.strerror})") from None
+    fh = open_regular(path, "log")
+    size = os.fstat(fh.fileno()).st_size
     wanted = {displacement_topic: "d", force_topic: "f", command_topic: "c"}
     for t in extra_force_topics:
         wanted[t] = "x:" + t
@@ -604,6 +659,9 @@ def read_campaign(path, displacement_topic: str = "/displacement", force_topic: 
     t_ns, d, f = _pair(dts, dvs, fts, fvs)
     if len(t_ns) == 0:
         raise BadInput(f"{path}: no {force_topic} stamp matches a {displacement_topic} stamp")
+    t_ns, d, f, non_finite = drop_non_finite(t_ns, d, f)
+    if len(t_ns) == 0:
+        raise BadInput(f"{path}: every sample has a non-finite displacement or force")
     recovered = ""
     if not got.complete:
         recovered = (f"recovered {len(t_ns)} samples ({got.n_messages} messages) up to "
@@ -616,7 +674,10 @@ def read_campaign(path, displacement_topic: str = "/displacement", force_topic: 
         vals = _on_stamps(*got.arrays("x:" + topic), t_ns)
         if vals is not None:
             extra[topic] = vals
-    campaign = Campaign(t_ns=t_ns, d=d, f=f, tests=[], meta=got.campaign_meta, source=path,
+    meta = dict(got.campaign_meta)
+    if non_finite:
+        meta["non_finite_dropped"] = non_finite
+    campaign = Campaign(t_ns=t_ns, d=d, f=f, tests=[], meta=meta, source=path,
                         recovered=recovered, d_command=d_command, extra_forces=extra)
     if got.tests_meta:
         campaign.tests = _tests_from_records(campaign, got.tests_meta, d_command, path)
@@ -645,15 +706,16 @@ def _tests_from_records(campaign: Campaign, records, d_command, path):
     for i, rec in enumerate(records):
         try:
             start, end = int(rec["start_ns"]), int(rec["end_ns"])
+            if not (0 <= start < 1 << 63 and 0 <= end < 1 << 63):
+                raise ValueError
         except (KeyError, ValueError):
             raise BadInput(f"{path}: bushing_ros.test record #{i + 1} lacks integer "
-                           f"start_ns/end_ns") from None
+                           f"start_ns/end_ns (0 <= ns < 2^63)") from None
         i0 = int(np.searchsorted(campaign.t_ns, start))
         i1 = int(np.searchsorted(campaign.t_ns, end, side="right"))
         if i1 <= i0:
             continue  # the test lies beyond what the file holds (a recovered file)
-        meta = {k: _parse_value(v) for k, v in rec.items()
-                if k not in ("id", "kind", "start_ns", "end_ns", "aborted")}
+        meta = _record_meta(rec, i, path)
         tests.append(TestRecord(
             id=rec.get("id", f"test_{i + 1:02d}"), kind=rec.get("kind", "unknown"),
             t_ns=campaign.t_ns[i0:i1], d=campaign.d[i0:i1], f=campaign.f[i0:i1], meta=meta,

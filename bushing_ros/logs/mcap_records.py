@@ -14,6 +14,7 @@ the chunk record by record). It stops at the first damaged record and reports wh
 cut short (SIGKILL) yields every complete chunk before the cut.
 """
 
+import re
 import struct
 import zlib
 from dataclasses import dataclass
@@ -404,13 +405,26 @@ class Scanner:
 
 
 _ZSTD = {}
+# A chunk's records once decompressed: writers use 64 KiB (ours) to a few MiB (mcap, rosbag2);
+# a claim beyond this is refused before anything is allocated.
+MAX_CHUNK_BYTES = 64 << 20
+MAX_JSON_DEPTH = 32  # test-record values: flat lists of numbers in practice
 BATCH_BYTES = 8 << 20  # decompressed chunks decoded together (amortises numpy call overhead)
 
 
 def _decompress(compression: str, data, size: int) -> bytes:
+    """The chunk's records, never more than the `size` bytes its record claims (which the
+    caller has bounded): a frame header's own content size is checked against it first,
+    since zstd would allocate that much whatever max_output_size says."""
     if compression == "zstd":
         if zstandard is None:
             raise Damaged("zstd chunk but no zstandard module")
+        try:
+            declared = zstandard.get_frame_parameters(data).content_size
+        except zstandard.ZstdError:
+            raise Damaged("zstd chunk without a valid frame header") from None
+        if declared != zstandard.CONTENTSIZE_UNKNOWN and declared != size:
+            raise Damaged(f"zstd frame of {declared} bytes in a chunk of {size}")
         dctx = _ZSTD.get("d")
         if dctx is None:
             dctx = _ZSTD["d"] = zstandard.ZstdDecompressor()
@@ -418,10 +432,30 @@ def _decompress(compression: str, data, size: int) -> bytes:
     if compression == "lz4":
         if lz4_frame is None:
             raise Damaged("lz4 chunk but no lz4 module")
-        return lz4_frame.decompress(data)
+        dec = lz4_frame.LZ4FrameDecompressor()
+        out = dec.decompress(data, max_length=size)
+        if not dec.eof:
+            raise Damaged("lz4 frame longer than its chunk says")
+        return out
     if compression == "":
         return bytes(data)
-    raise Damaged(f"unsupported chunk compression {compression!r}")
+    raise Damaged(f"unsupported chunk compression {compression[:40]!r}")
+
+
+def json_depth(text: str) -> int:
+    """How deeply a JSON text nests its arrays/objects (brackets inside strings not counted),
+    found without parsing: json.loads recurses once per level."""
+    bare = _JSON_STRING.sub("", text).encode("utf-8", "replace")
+    b = np.frombuffer(bare, dtype=np.uint8)
+    if not len(b):
+        return 0
+    step = (np.isin(b, _OPENERS).astype(np.int64) - np.isin(b, _CLOSERS).astype(np.int64))
+    return int(np.cumsum(step).max(initial=0))
+
+
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+_OPENERS = np.frombuffer(b"[{", dtype=np.uint8)
+_CLOSERS = np.frombuffer(b"]}", dtype=np.uint8)
 
 
 def _walk(buf, a: int, b: int, scanner, found: dict):
@@ -506,6 +540,9 @@ def _decode_region(arr: np.ndarray, indexes: dict, scanner):
 def _open_chunk(body, validate_crc: bool):
     """The decompressed records of a chunk record's body."""
     t0, t1, usize, crc = struct.unpack_from("<QQQI", body, 0)
+    if usize > MAX_CHUNK_BYTES:
+        raise Damaged(f"chunk claims {usize} bytes uncompressed, over the limit of "
+                      f"{MAX_CHUNK_BYTES}")
     comp, o = _read_str(body, 28)
     n = struct.unpack_from("<Q", body, o)[0]
     if o + 8 + n > len(body):

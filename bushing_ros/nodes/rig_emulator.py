@@ -10,7 +10,6 @@ node's history nothing is lost or reordered.
 """
 
 import argparse
-import json
 import math
 import signal
 import sys
@@ -38,21 +37,22 @@ PARAMETERS = ("program", "output", "rig", "rate", "seed", "window", "timeout", "
 
 
 def build_parser():
+    from ..cli import argtypes
     from ..paths import config_path
 
-    p = argparse.ArgumentParser(prog="rig_emulator", description=DESCRIPTION,
+    p = argtypes.OneLineParser(prog="rig_emulator", description=DESCRIPTION,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--program", default=str(config_path("programs", "campaign.yaml")),
                    help="campaign program YAML; a bare name is looked up in config/programs "
                    "(default: campaign.yaml)")
     p.add_argument("-o", "--output", default="", help="MCAP file to write (required)")
     p.add_argument("--rig", default=None, help="rig settings YAML (default: ideal rig)")
-    p.add_argument("--rate", type=float, default=None, metavar="HZ",
+    p.add_argument("--rate", type=argtypes.rate_hz, default=None, metavar="HZ",
                    help="override the program's sample rate")
-    p.add_argument("--seed", type=int, default=0, help="seed of the load-cell noise")
-    p.add_argument("--window", type=int, default=32,
+    p.add_argument("--seed", type=argtypes.seed, default=0, help="seed of the load-cell noise")
+    p.add_argument("--window", type=argtypes.window_samples, default=32,
                    help="samples in flight at most (<= bushing_node qos_depth) [32]")
-    p.add_argument("--timeout", type=float, default=10.0, metavar="S",
+    p.add_argument("--timeout", type=argtypes.duration_s, default=10.0, metavar="S",
                    help="seconds to wait for bushing_node / for a force answer [10]")
     p.add_argument("--realtime", action="store_true",
                    help="pace samples on the wall clock instead of simulated time")
@@ -275,13 +275,25 @@ def run(opts, ros_args, stop) -> dict:
 
 
 def _coerce(name, value, kind):
-    """A ROS parameter value as the option's type (ints pass as floats, not the reverse)."""
+    """A ROS parameter value as the option's type (ints pass as floats, not the reverse),
+    in the range the command-line flag allows (0.0 = unset for `rate`)."""
+    import argparse
+
+    from ..cli import argtypes
+
     ok = (isinstance(value, kind) if kind is not float
           else isinstance(value, (int, float)) and not isinstance(value, bool))
     if kind is int and isinstance(value, bool):
         ok = False
     if not ok:
         raise _bad(name, f"ROS parameter must be a {kind.__name__}, got {value!r}")
+    check = {"rate": argtypes.rate_hz, "seed": argtypes.seed, "window": argtypes.window_samples,
+             "timeout": argtypes.duration_s}.get(name)
+    if check is not None and not (name == "rate" and value == 0):
+        try:
+            check(str(value))
+        except argparse.ArgumentTypeError as exc:
+            raise _bad(name, str(exc)) from None
     return kind(value)
 
 
@@ -486,7 +498,9 @@ def main(args=None) -> int:
           + (f"; aborted: {', '.join(summary['aborted'])}" if summary["aborted"] else ""),
           file=sys.stderr)
     if opts.json:
-        print(json.dumps(summary))
+        from ..cli import json_text
+
+        print(json_text(summary))
     return 0
 
 

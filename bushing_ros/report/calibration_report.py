@@ -7,12 +7,12 @@ bushing_ros.calibration; this module only draws and writes.
 """
 
 import datetime
-from pathlib import Path
 
 import numpy as np
 
 from ..calibration.paper_method import PaperCalibration, ramp_hold_tests
 from ..calibration.validation import model_forces
+from ..files import output_dir, write_text
 from .figures import heat_map, new_figure, save, thin
 
 MAX_AMPLITUDE_FIGURES = 8
@@ -27,8 +27,7 @@ def _mm_scale(name):
 
 def write_calibration_report(out_dir, args, campaigns, res, model, summary, errs):
     """Write every figure and report.md into out_dir; returns the report.md path."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(out_dir)
     forces = [model_forces(model, c) for c in campaigns]
     figs = []                                       # (file name, caption)
     rh = ramp_hold_tests(campaigns, set(summary["tests_used"]))
@@ -46,7 +45,7 @@ def write_calibration_report(out_dir, args, campaigns, res, model, summary, errs
     if summary.get("table3_pct"):
         figs.append(_table3_figure(out, summary["table3_pct"]))
     path = out / "report.md"
-    path.write_text(_markdown(args, res, model, summary, errs, figs), encoding="utf-8")
+    write_text(path, _markdown(args, res, model, summary, errs, figs), "report")
     return path
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..diagnosis import evidence
+from ..files import output_dir, write_text
 from . import figures
 
 MM = 1e-3
@@ -262,8 +263,7 @@ def _gain_bars(out, s):
 
 
 def write_report(diag, out_dir) -> Path:
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(out_dir)
     rec, sel, s = diag.record, diag.selection, diag.summary
     base, ext = sel.baseline.prediction, sel.final.prediction
     made = [_residual_vs_time(out, rec, base, ext), _residual_vs_d_and_rate(out, rec, base, ext),
@@ -297,5 +297,5 @@ def write_report(diag, out_dir) -> Path:
         if item:
             lines += [f"- `{item[0]}`: {item[1]}", "", f"  ![{item[0]}]({item[0]})", ""]
     path = out / "report.md"
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_text(path, "\n".join(lines) + "\n", "report")
     return path

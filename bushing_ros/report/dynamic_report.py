@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..dynamic import linearised, measured
+from ..files import atomic_output, output_dir, save_figure, write_text
 
 DATASHEET_CSV = "datasheet.csv"
 TESTS_CSV = "sine_tests.csv"
@@ -27,7 +28,7 @@ def _key(x, digits=4):
 def write_tests_csv(rows, path) -> Path:
     """One line per sine test (long form)."""
     path = Path(path)
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with atomic_output(path, "CSV file", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=TEST_FIELDS, extrasaction="ignore")
         w.writeheader()
         for r in rows:
@@ -52,7 +53,7 @@ def write_datasheet_csv(rows, path) -> Path:
     for a in amps:
         header += [f"K_abs_N_per_mm@A={a:g}mm", f"delta_deg@A={a:g}mm"]
     path = Path(path)
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with atomic_output(path, "CSV file", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(header)
         for off, fr in grid:
@@ -115,7 +116,7 @@ def plot_frequency_response(rows, path, model=None) -> Path:
         ax.grid(True, which="both", alpha=0.3)
     ax_k.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return Path(path)
 
@@ -173,7 +174,7 @@ def plot_amplitude_dependence(rows, path, model) -> Path:
     axes[0, 0].set_ylabel("|K*| (N/mm)")
     axes[1, 0].set_ylabel("loss angle δ (deg)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return Path(path)
 
@@ -204,7 +205,7 @@ def plot_hysteresis_loops(loops, path) -> Path:
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return Path(path)
 
@@ -226,14 +227,12 @@ def write_markdown(rows, path, figures, by_simulation=(), params=None) -> Path:
     lines += ["", "Uncertainties are standard uncertainties of the mean over steady cycles "
               "(cycle-to-cycle scatter); error bars in the figures are ±2u.", ""]
     lines += [f"![{Path(p).stem}]({Path(p).name})" for p in figures]
-    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return Path(path)
+    return write_text(path, "\n".join(lines) + "\n", "report")
 
 
 def write_dynamic_report(out_dir, rows, loops, model=None, params=None) -> dict:
     """Figures, CSVs and dynamic.md into out_dir; returns their paths."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(out_dir)
     figures = [str(plot_frequency_response(rows, out / "dynamic_stiffness.png", model))]
     if model is not None:
         figures.append(str(plot_amplitude_dependence(rows, out / "amplitude_dependence.png",

@@ -7,6 +7,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..files import save_figure  # noqa: E402
+
 MAX_POINTS = 4000
 
 
@@ -30,7 +32,7 @@ def thin(x, *ys, max_points=MAX_POINTS):
 
 def save(fig, path):
     fig.tight_layout()
-    fig.savefig(path, format="png")
+    save_figure(fig, path, format="png")
     plt.close(fig)
     return path
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..files import output_dir, write_text
 from .figures import new_figure, plt, save, thin
 
 MAX_PANELS = 12
@@ -95,8 +96,7 @@ def _error_bars(out, errors):
 
 def write_test_report(out_dir, campaign, forces, errors, overall_pct, params, logs) -> dict:
     """Figures and report.md for `campaign` against model forces `forces` (continuous record)."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(out_dir)
     figs = [_overview(out, campaign, forces)]
     kinds = {}
     for test in campaign.tests:
@@ -129,5 +129,5 @@ def write_test_report(out_dir, campaign, forces, errors, overall_pct, params, lo
     lines += ["", "## Figures", ""]
     lines += [f"![{Path(f).stem}]({Path(f).name})" for f in figs]
     md = out / "report.md"
-    md.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_text(md, "\n".join(lines) + "\n", "report")
     return {"report": str(md), "figures": [str(f) for f in figs]}
