@@ -72,8 +72,9 @@ def _expanded_size(root, limit: int) -> int:
 
 def parse_yaml(text: str, where: str, what: str = "YAML file", error=BadInput):
     """The document in `text` (one document; None if empty), bounded as the module says."""
-    loader = _BoundedLoader(text)
+    loader = None
     try:
+        loader = _BoundedLoader(text)  # checks the characters at once (yaml.ReaderError)
         try:
             node = loader.get_single_node()
         except _TooDeep as exc:
@@ -86,6 +87,8 @@ def parse_yaml(text: str, where: str, what: str = "YAML file", error=BadInput):
         except _TooBig as exc:
             raise error(f"{where}: {what} is too large ({exc.args[0]})") from None
         return loader.construct_document(node)
+    except error:
+        raise
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
         line = getattr(mark, "line", None)
@@ -96,7 +99,8 @@ def parse_yaml(text: str, where: str, what: str = "YAML file", error=BadInput):
         first = str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__
         raise error(f"{where}: {what} holds a value YAML cannot represent ({first})") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def load_yaml_file(path, max_bytes: int, what: str, error=BadInput):

@@ -30,10 +30,12 @@ def read_input_logs(args, paths=None):
                          displacement_topic=args.displacement_topic,
                          force_topic=args.force_topic, joint_name=args.joint_name,
                          columns=args.columns, units=args.units, encoding=args.encoding)
+    from ..logs.finite import drop_non_finite
+
+    campaign, dropped = drop_non_finite(campaign)
     prog = f"bushing {getattr(args, 'command', '')}".rstrip()
     if campaign.recovered:
         print(f"{prog}: note: {campaign.recovered}", file=sys.stderr)
-    dropped = int(campaign.meta.get("non_finite_dropped", 0) or 0)
     if dropped:
         print(f"{prog}: note: {dropped} sample(s) with a non-finite displacement or force "
               "(NaN/inf) dropped", file=sys.stderr)

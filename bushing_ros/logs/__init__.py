@@ -64,9 +64,7 @@ def read_logs(paths, **options) -> Campaign:
         end = int(t_all[-1][-1])
         if c.recovered:
             recovered.append(f"{c.source}: {c.recovered}")
-    dropped = sum(int(c.meta.get("non_finite_dropped", 0) or 0) for c in parts)
     return Campaign(t_ns=np.concatenate(t_all), d=np.concatenate(d_all),
                     f=np.concatenate(f_all), tests=tests,
-                    meta={"sources": [c.source for c in parts], "laid_end_to_end": laid,
-                          **({"non_finite_dropped": dropped} if dropped else {})},
+                    meta={"sources": [c.source for c in parts], "laid_end_to_end": laid},
                     source=",".join(str(p) for p in paths), recovered="; ".join(recovered))

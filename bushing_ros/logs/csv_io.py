@@ -42,7 +42,12 @@ def parse_columns(spec) -> dict:
             raise BadInput(f"--columns {spec!r}: expected role=name pairs, e.g. "
                            "time=t,displacement=x,force=F")
         spec = {k.strip(): v.strip() for k, v in pairs}
+    if not isinstance(spec, dict):
+        raise BadInput(f"--columns: expected role=name pairs, got {str(spec)[:60]!r}")
     for role, name in spec.items():
+        if not isinstance(name, str):
+            raise BadInput(f"--columns: {role}: expected a column name, got "
+                           f"{str(name)[:60]!r}")
         if role not in DEFAULT_COLUMNS:
             raise BadInput(f"--columns: unknown role {role!r}; roles are "
                            f"{sorted(DEFAULT_COLUMNS)}")
@@ -73,9 +78,11 @@ def parse_units(spec) -> dict:
             else:
                 raise BadInput(f"--units {spec!r}: unknown unit {tok!r} (use e.g. mm/N/ms)")
         spec = items
+    if not isinstance(spec, dict):
+        raise BadInput(f"--units: expected e.g. mm/N/ms, got {str(spec)[:60]!r}")
     for role, unit in spec.items():
-        if role not in _DIMS or unit not in UNITS[_DIMS[role]]:
-            raise BadInput(f"--units: {role}={unit!r} is not a known {role} unit")
+        if role not in _DIMS or not isinstance(unit, str) or unit not in UNITS[_DIMS[role]]:
+            raise BadInput(f"--units: {role}={str(unit)[:60]!r} is not a known {role} unit")
         out[role] = UNITS[_DIMS[role]][unit]
     return out
 
@@ -152,14 +159,8 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaig
     t = np.asarray(t) * scale["time"]
     d = np.asarray(d) * scale["displacement"]
     f = np.asarray(f) * scale["force"]
-    ok = np.isfinite(t) & np.isfinite(d) & np.isfinite(f)
-    non_finite = int(len(ok) - np.count_nonzero(ok))
-    if non_finite:  # rows with no measurement (a NaN dropout): dropped and counted
-        t, d, f = t[ok], d[ok], f[ok]
-        ids = [k for k, keep in zip(ids, ok.tolist()) if keep]
-        if len(t) < 2:
-            raise BadInput(f"{path}: fewer than 2 data rows with finite time, displacement "
-                           "and force")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(d)) and np.all(np.isfinite(f))):
+        raise BadInput(f"{path}: non-finite values (nan/inf) in the data")
     stem = path.rsplit("/", 1)[-1].rsplit(".", 1)[0]
     keys = ids if tid_col is not None else [stem] * len(t)
     runs, start = [], 0                 # contiguous rows of one test id, in file order
@@ -199,6 +200,4 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8") -> Campaig
     restarts = sum(1 for t in tests if t.meta["time_shift_ns"])
     return Campaign(t_ns=np.concatenate(all_t), d=np.concatenate(all_d),
                     f=np.concatenate(all_f), tests=tests,
-                    meta={"format": "csv", "laid_end_to_end": restarts,
-                          **({"non_finite_dropped": non_finite} if non_finite else {})},
-                    source=path)
+                    meta={"format": "csv", "laid_end_to_end": restarts}, source=path)

@@ -59,7 +59,7 @@ from .mcap_records import (
     scan_file,
 )
 from .msgdefs import full_text, type_hash
-from .records import Campaign, TestRecord, drop_non_finite
+from .records import Campaign, TestRecord
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
@@ -659,9 +659,6 @@ def read_campaign(path, displacement_topic: str = "/displacement", force_topic: 
     t_ns, d, f = _pair(dts, dvs, fts, fvs)
     if len(t_ns) == 0:
         raise BadInput(f"{path}: no {force_topic} stamp matches a {displacement_topic} stamp")
-    t_ns, d, f, non_finite = drop_non_finite(t_ns, d, f)
-    if len(t_ns) == 0:
-        raise BadInput(f"{path}: every sample has a non-finite displacement or force")
     recovered = ""
     if not got.complete:
         recovered = (f"recovered {len(t_ns)} samples ({got.n_messages} messages) up to "
@@ -674,10 +671,7 @@ def read_campaign(path, displacement_topic: str = "/displacement", force_topic: 
         vals = _on_stamps(*got.arrays("x:" + topic), t_ns)
         if vals is not None:
             extra[topic] = vals
-    meta = dict(got.campaign_meta)
-    if non_finite:
-        meta["non_finite_dropped"] = non_finite
-    campaign = Campaign(t_ns=t_ns, d=d, f=f, tests=[], meta=meta, source=path,
+    campaign = Campaign(t_ns=t_ns, d=d, f=f, tests=[], meta=got.campaign_meta, source=path,
                         recovered=recovered, d_command=d_command, extra_forces=extra)
     if got.tests_meta:
         campaign.tests = _tests_from_records(campaign, got.tests_meta, d_command, path)

@@ -477,6 +477,8 @@ def _walk(buf, a: int, b: int, scanner, found: dict):
             scanner.schema(parse_schema(memoryview(buf)[o + 9:o + 9 + n]))
         elif op == OP_CHANNEL:
             scanner.channel(parse_channel(memoryview(buf)[o + 9:o + 9 + n]))
+        else:  # a chunk holds schemas, channels and messages only (MCAP spec); zeros or junk
+            raise Damaged(f"record of opcode 0x{op:02x} inside a chunk")
         o += 9 + n
 
 

@@ -76,14 +76,3 @@ class Campaign:
         i0 = int(np.searchsorted(self.t_ns, test.t_ns[0]))
         i1 = int(np.searchsorted(self.t_ns, test.t_ns[-1], side="right"))
         return slice(i0, i1)
-
-
-def drop_non_finite(t_ns, d, f):
-    """(t_ns, d, f, dropped): the samples whose displacement and force are both finite. A NaN
-    from a sensor dropout is no measurement; every consumer gets the same samples and the
-    count (Campaign.meta["non_finite_dropped"]), which the commands say on stderr."""
-    ok = np.isfinite(d) & np.isfinite(f)
-    dropped = int(len(ok) - np.count_nonzero(ok))
-    if dropped:
-        t_ns, d, f = t_ns[ok], d[ok], f[ok]
-    return t_ns, d, f, dropped
