@@ -71,12 +71,19 @@ def read_regular(path, limit: int, what: str, error=BadInput) -> bytes:
     """The bytes of a regular file of at most `limit` bytes; `error` naming it otherwise."""
     with open_regular(path, what, error) as fh:
         try:
-            data = fh.read(limit + 1)
+            # read(n) allocates n bytes at once: ask for what the file says it holds (+1 to
+            # see its end), then in 1 MiB pieces if it grows, never past limit + 1 in all
+            size = os.fstat(fh.fileno()).st_size
+            parts = [fh.read(min(limit, size) + 1)]
+            total = len(parts[0])
+            while total <= limit and parts[-1]:
+                parts.append(fh.read(min(1 << 20, limit + 1 - total)))
+                total += len(parts[-1])
         except OSError as exc:
             raise error(f"{path}: cannot read {what} ({_why(exc)})") from None
-    if len(data) > limit:
+    if total > limit:
         raise error(f"{path}: {what} is over {limit} bytes")
-    return data
+    return b"".join(parts)
 
 
 def temp_beside(path, what: str):

@@ -26,6 +26,7 @@ import yaml
 
 from ..errors import BadInput
 from ..files import write_text
+from ..rig.units import digits
 from ..yaml_files import load_yaml_file
 from .basis import BASES, PARAMETRIC_BASES, make_basis
 from .pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
@@ -97,8 +98,7 @@ def _number(source, name, value, positive=False, nonneg=False):
     try:
         value = float(value)
     except OverflowError:  # an integer of hundreds of digits
-        digits = int(value.bit_length() * 0.30103) + 1
-        _fail(source, name, f"is out of range (an integer of {digits} digits)")
+        _fail(source, name, f"is out of range (an integer of {digits(value)} digits)")
     if not math.isfinite(value):
         _fail(source, name, f"must be finite, got {value!r}")
     if positive and not value > 0:

@@ -5,6 +5,7 @@ A bare number is in the file's declared unit for that dimension (the `units:` ma
 
 import math
 import re
+import sys
 
 from ..errors import BadInput
 
@@ -52,7 +53,7 @@ def quantity(value, dimension: str, where: str, field: str, units=None) -> float
         raise BadInput(f"{where}: field '{field}': expected a {dimension}, got {value!r}")
     if isinstance(value, int) and abs(value) > 2 ** 1000:
         raise BadInput(f"{where}: field '{field}': out of range (an integer of "
-                       f"{int(value.bit_length() * 0.30103) + 1} digits)")
+                       f"{digits(value)} digits)")
     if isinstance(value, (int, float)):
         out = float(value) * (units or {}).get(dimension, 1.0)
     elif isinstance(value, str):
@@ -72,6 +73,14 @@ def quantity(value, dimension: str, where: str, field: str, units=None) -> float
     else:
         raise BadInput(f"{where}: field '{field}': expected a {dimension}, got {short(value)}")
     return _finite(out, where, field)
+
+
+def digits(n: int) -> str:
+    """How many decimal digits an integer has ("over 4300" past Python's int-string limit)."""
+    try:
+        return str(len(str(abs(n))))
+    except ValueError:
+        return f"over {sys.get_int_max_str_digits()}"
 
 
 def short(value) -> str:

@@ -56,7 +56,7 @@ def _child(fn, arg, time_s, mem_bytes, wfd):
             code = "refused" if text and "\n" not in text else "multi-line"
             detail = text[:500]
         except MemoryError:
-            code = "memory"
+            code, detail = "memory", traceback.format_exc()[-1500:]
         except RecursionError:
             code, detail = "traceback", traceback.format_exc()[-2000:]
         except Exception:  # noqa: BLE001 - what the fuzzer looks for
