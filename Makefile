@@ -19,7 +19,7 @@ export PYTHONUNBUFFERED := 1
 SHM_CLEAN = { PATH="$(CURDIR)/$(VENV)/bin:$$PATH" $(VENV)/bin/fastdds shm clean >/dev/null 2>&1; \
 	$(PY) tools/clean_dds_shm.py; } || true
 
-.PHONY: venv test lint demo demo-hidden bench clean
+.PHONY: venv test lint demo demo-hidden bench fuzz clean
 
 $(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py setup.cfg
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -45,6 +45,11 @@ demo-hidden: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) bench/run_all.py
+
+# Hostile inputs: >= 10 000 seeded cases per reader, each in a child under a time and memory
+# limit (tools/fuzz/run.py --help); FUZZ_ARGS="--cases 2000 --readers mcap,csv" for a slice.
+fuzz: $(STAMP)
+	$(PY) tools/fuzz/run.py $(FUZZ_ARGS)
 
 clean:
 	rm -rf $(VENV) build install log out .pytest_cache .ruff_cache
