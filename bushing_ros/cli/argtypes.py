@@ -48,6 +48,7 @@ def finite_float(lo=None, hi=None, lo_open=False, name="number"):
         return x
 
     parse.__name__ = name
+    parse.bounds = (lo, hi, lo_open, False)  # what the table-driven CLI test checks against
     return parse
 
 
@@ -65,6 +66,7 @@ def int_in(lo, hi, name="whole number"):
         return n
 
     parse.__name__ = name
+    parse.bounds = (lo, hi, False, True)
     return parse
 
 
@@ -80,6 +82,14 @@ cycles = int_in(0, 1_000_000, name="cycle count")
 
 class OneLineParser(argparse.ArgumentParser):
     """argparse's errors on one stderr line ("prog: error: ... (see --help)"), exit 2."""
+
+    def _get_values(self, action, arg_strings):
+        # argparse drops a value of '--' (`--rate=--`) and hands the type nothing, which
+        # then reaches the program as []
+        if action.option_strings and action.nargs is None and arg_strings == ["--"]:
+            self.error(f"argument {'/'.join(action.option_strings)}: expected one value, "
+                       "got '--'")
+        return super()._get_values(action, arg_strings)
 
     def error(self, message):
         print(f"{self.prog}: error: {message} (see --help)", file=sys.stderr)

@@ -6,6 +6,7 @@ is a parameter file that `bushing_node --ros-args --params-file` runs unchanged.
 """
 
 import datetime
+import math
 import sys
 import time
 from pathlib import Path
@@ -53,22 +54,32 @@ def parse_basis(text):
     return names
 
 
+MAX_MODES = 64  # as --max-modes allows
+
+
 def parse_modes(text, basis):
     if text is None:
         return None
     text = str(text).strip()
     try:
         if "=" not in text:
-            return {b: int(text) for b in basis}
-        out = {b: 0 for b in basis}
-        for part in text.split(","):
+            n = int(text)
+            out = {b: n for b in basis}
+        else:
+            out = {b: 0 for b in basis}
+        for part in text.split(",") if "=" in text else ():
             k, v = part.split("=")
             if k.strip() not in out:
                 raise BadInput(f"--modes: '{k.strip()}' is not in --basis {','.join(basis)}")
             out[k.strip()] = int(v)
-        return out
+    except BadInput:
+        raise
     except ValueError:
-        raise BadInput(f"--modes: expected N or name=N,..., got {text!r}") from None
+        raise BadInput(f"--modes: expected N or name=N,..., got {text[:60]!r}") from None
+    for b, n in out.items():
+        if not 0 <= n <= MAX_MODES:
+            raise BadInput(f"--modes: {b}={n}: a number of modes from 0 to {MAX_MODES}")
+    return out
 
 
 def parse_grid(text):
@@ -76,7 +87,7 @@ def parse_grid(text):
         start, stop, step = (float(x) for x in str(text).split(":"))
     except ValueError:
         raise BadInput(f"--that-grid: expected START:STOP:STEP in s, got {text!r}") from None
-    if not (step > 0 and stop > start >= 0):
+    if not (step > 0 and stop > start >= 0 and math.isfinite(stop)):
         raise BadInput(f"--that-grid: need 0 <= START < STOP and STEP > 0, got {text!r}")
     n = int(np.floor((stop - start) / step + 1e-9)) + 1
     if n > 100000:
