@@ -242,7 +242,7 @@ def test_diagnose_text_flags_are_one_line(logs, flag, value, capsys):
 @pytest.mark.parametrize("text, want", [("2", {"d": 2, "d3": 2}), ("d3=1", {"d": 0, "d3": 1}),
                                         ("-1", "from 0 to 64"), ("65", "from 0 to 64"),
                                         ("d=nan", "expected N"), ("x=1", "not in --basis"),
-                                        ("9" * 401, "expected N")])
+                                        ("9" * 401, "huge"), ("9" * 5000, "expected N")])
 def test_calibrate_modes_are_parsed_within_their_range(text, want):
     from bushing_ros.cli.calibrate import parse_modes
     from bushing_ros.errors import BadInput

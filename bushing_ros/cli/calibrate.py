@@ -78,7 +78,8 @@ def parse_modes(text, basis):
         raise BadInput(f"--modes: expected N or name=N,..., got {text[:60]!r}") from None
     for b, n in out.items():
         if not 0 <= n <= MAX_MODES:
-            raise BadInput(f"--modes: {b}={n}: a number of modes from 0 to {MAX_MODES}")
+            shown = n if abs(n) < 10 ** 6 else "(huge)"
+            raise BadInput(f"--modes: {b}={shown}: a number of modes from 0 to {MAX_MODES}")
     return out
 
 
