@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BadInput
+from ..files import output_dir
 from . import argtypes
 
 HELP = "run bushing_node + rig_emulator on a campaign, record it, calibrate and diagnose"
@@ -112,8 +113,8 @@ def run(args) -> dict:
     # offline runs at the programs' own rate; DDS at DEMO_RATE_HZ unless told otherwise
     rate = args.rate if args.rate else (None if offline else DEMO_RATE_HZ)
     rig_file = Path(args.rig) if args.rig else config_path("rig", "loadcell_noise.yaml")
-    out = Path(args.out or ("out/demo-" + hidden if hidden else "out/demo"))
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(args.out or ("out/demo-" + hidden if hidden else "out/demo"),
+                     "demo output directory")
     log = out / "campaign.mcap"
 
     from ..model.params import load_model
