@@ -262,3 +262,21 @@ def test_calibrate_grid_refuses_non_finite_and_huge_grids(text):
 
     with pytest.raises(BadInput, match="--that-grid"):
         parse_grid(text)
+
+
+@pytest.mark.parametrize("prog, flag, value", [
+    ("bushing replay", "--namespace", "bad name"), ("bushing replay", "--namespace", "a//b"),
+    ("bushing replay", "--namespace", "/9x"), ("bushing replay", "--bushing-node", ""),
+    ("bushing replay", "--bushing-node", "a b"), ("rig_emulator", "--bushing-node", "x/"),
+])
+def test_a_bad_ros_name_is_one_line_before_ros_starts(prog, flag, value, capsys):
+    from bushing_ros.nodes.rig_emulator import build_parser as rig_parser
+
+    with pytest.raises(SystemExit) as exc:
+        if prog == "rig_emulator":
+            rig_parser().parse_args([f"{flag}={value}"])
+        else:
+            main(["replay", "x.mcap", "-o", "y.mcap", "--live", f"{flag}={value}"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and err.count("\n") == 1
+    assert err.startswith(f"{prog}: error: argument {flag}") and "not a valid ROS" in err

@@ -9,6 +9,7 @@ line (no usage block), as every other bad input is.
 
 import argparse
 import math
+import re
 import sys
 
 MAX_SEED = 2 ** 63 - 1
@@ -78,6 +79,27 @@ window_samples = int_in(1, 1_000_000, name="sample count")
 seed = int_in(0, MAX_SEED, name="seed")
 modes = int_in(1, 64, name="mode count")
 cycles = int_in(0, 1_000_000, name="cycle count")
+
+
+_TOKEN = r"[A-Za-z_][A-Za-z0-9_]*"
+_NAMESPACE = re.compile(rf"^/?(?:{_TOKEN}(?:/{_TOKEN})*)?$")
+_NODE = re.compile(rf"^(?:/?{_TOKEN}(?:/{_TOKEN})*)$")
+
+
+def _ros(pattern, what, allow_empty):
+    def parse(text):
+        if (text == "" and allow_empty) or (len(text) <= 255 and pattern.match(text)):
+            return text
+        raise argparse.ArgumentTypeError(
+            f"{text[:40]!r} is not a valid ROS {what} (letters, digits, _ and /; a name does "
+            "not start with a digit)")
+
+    parse.__name__ = f"ROS {what}"
+    return parse
+
+
+ros_namespace = _ros(_NAMESPACE, "namespace", allow_empty=True)
+ros_node_name = _ros(_NODE, "node name", allow_empty=False)
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -29,9 +29,9 @@ def add_arguments(p):
     p.add_argument("--live", action="store_true",
                    help="through a running bushing_node over DDS instead of offline (the "
                    "node's own model is used: start it with the params under test)")
-    p.add_argument("--namespace", default="",
+    p.add_argument("--namespace", default="", type=argtypes.ros_namespace,
                    help="--live: ROS namespace of the bushing_node's topics [/]")
-    p.add_argument("--bushing-node", default="bushing_node",
+    p.add_argument("--bushing-node", default="bushing_node", type=argtypes.ros_node_name,
                    help="--live: node whose ~/reset starts a fresh specimen [bushing_node]")
     p.add_argument("--timeout", type=argtypes.duration_s, default=10.0, metavar="S",
                    help="--live: seconds to wait for the node / for an answer [10]")

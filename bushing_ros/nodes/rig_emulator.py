@@ -60,7 +60,7 @@ def build_parser():
                    help="also record /clock (one message per sample) in the MCAP; "
                    "simulated time only")
     p.add_argument("--joint-name", default="axial", help="JointState joint name [axial]")
-    p.add_argument("--bushing-node", default="bushing_node",
+    p.add_argument("--bushing-node", default="bushing_node", type=argtypes.ros_node_name,
                    help="node whose ~/reset starts a fresh specimen; relative names resolve "
                    "in the rig's namespace [bushing_node]")
     p.add_argument("--no-reset", action="store_true",
