@@ -500,3 +500,37 @@ def test_crc_and_record_helpers_agree_with_the_writer(tmp_path):
     packed = body[32 + clen + 8:]
     raw = zstandard.ZstdDecompressor().decompress(packed, max_output_size=usize)
     assert len(raw) == usize and zlib.crc32(raw) == crc
+
+
+# ------------------------------------------------------------------ rig files
+def _rig_and_actuator(path):
+    from bushing_ros.rig.config import load_rig_config
+
+    rig = load_rig_config(path)
+    if rig.actuator is not None:
+        rig.actuator.discrete(1e-3)
+
+
+@pytest.mark.parametrize("text, field", [
+    ("actuator: {natural_frequency: 1e300 Hz}", "actuator.natural_frequency"),
+    ("actuator: {natural_frequency: 15 Hz, damping_ratio: 1.0e+300}", "actuator.damping_ratio"),
+    ("load_cell: {noise_sigma: 1.0e+300 N}", "load_cell.noise_sigma"),
+    ("limits: {force: 1.0e+300 N}", "limits.force"),
+    ("abort_return_time: 1e300 s", "abort_return_time"),
+    ("limits: {stroke: [25 mm]}", "limits.stroke"),
+])
+def test_absurd_rig_settings_are_refused_naming_the_field(tmp_path, text, field):
+    p = tmp_path / "rig.yaml"
+    p.write_text(text + "\n")
+    msg = refused(_rig_and_actuator, str(p))
+    assert str(p) in msg and f"field '{field}'" in msg
+
+
+def test_the_largest_rig_settings_allowed_still_discretise():
+    from bushing_ros.rig.actuator import SecondOrderActuator
+    from bushing_ros.rig.config import MAX_SI
+
+    for dt in (1e-9, 1e-3, 1.0):
+        b, a = SecondOrderActuator(MAX_SI["actuator.natural_frequency"],
+                                   MAX_SI["actuator.damping_ratio"]).discrete(dt)
+        assert np.all(np.isfinite(b)) and np.all(np.isfinite(a))

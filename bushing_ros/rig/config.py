@@ -13,9 +13,14 @@ from ..errors import BadInput
 from ..yaml_files import load_yaml_file
 from .actuator import SecondOrderActuator
 from .loadcell import LoadCell
-from .units import file_units, quantity
+from .units import file_units, quantity, short
 
 MAX_RIG_BYTES = 1024 * 1024
+# Largest value each setting can mean, SI (beyond them the actuator's discretisation overflows,
+# or an abort's return ramp would need more samples than any campaign holds)
+MAX_SI = {"actuator.natural_frequency": 1e6, "actuator.damping_ratio": 1e3,
+          "load_cell.noise_sigma": 1e9, "load_cell.resolution": 1e9, "limits.stroke": 100.0,
+          "limits.force": 1e12, "abort_return_time": 1e5}
 
 
 @dataclass(frozen=True)
@@ -71,7 +76,11 @@ def rig_config_from_dict(doc: dict, source: str = "<rig>") -> RigConfig:
         x = quantity(values[section][key], dim, source, where_field, units)
         if (x <= 0) if positive else (x < 0):
             raise BadInput(f"{source}: field '{where_field}': must be "
-                           f"{'> 0' if positive else '>= 0'}, got {values[section][key]!r}")
+                           f"{'> 0' if positive else '>= 0'}, got {short(values[section][key])}")
+        hi = MAX_SI[where_field]
+        if x > hi:
+            raise BadInput(f"{source}: field '{where_field}': {x:g} is beyond what a rig can "
+                           f"mean (at most {hi:g} in SI units)")
         return x
 
     act = values["actuator"]
@@ -92,8 +101,9 @@ def rig_config_from_dict(doc: dict, source: str = "<rig>") -> RigConfig:
         kw["force_limit_N"] = q("limits", "force", "force")
     if "abort_return_time" in doc:
         x = quantity(doc["abort_return_time"], "time", source, "abort_return_time", units)
-        if x < 0:
-            raise BadInput(f"{source}: field 'abort_return_time': must be >= 0")
+        if not 0 <= x <= MAX_SI["abort_return_time"]:
+            raise BadInput(f"{source}: field 'abort_return_time': must be from 0 to "
+                           f"{MAX_SI['abort_return_time']:g} s, got {x:g} s")
         kw["abort_return_time_s"] = x
     return RigConfig(**kw)
 

@@ -334,7 +334,9 @@ def read_program(path):
 def read_rig(path):
     from bushing_ros.rig.config import load_rig_config
 
-    load_rig_config(path)
+    rig = load_rig_config(path)
+    if rig.actuator is not None:  # what the settings are used for first
+        rig.actuator.discrete(1e-3)
 
 
 def read_bag_metadata(path):
