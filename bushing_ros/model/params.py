@@ -27,6 +27,7 @@ import yaml
 from ..errors import BadInput
 from ..files import write_text
 from ..rig.units import digits
+from ..rig.units import short as _short
 from ..yaml_files import load_yaml_file
 from .basis import BASES, PARAMETRIC_BASES, make_basis
 from .pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
@@ -106,15 +107,6 @@ def _number(source, name, value, positive=False, nonneg=False):
     if nonneg and value < 0:
         _fail(source, name, f"must be >= 0, got {value!r}")
     return value
-
-
-def _short(value) -> str:
-    """repr of a user's value, cut to one short line."""
-    try:
-        text = repr(value)
-    except ValueError:  # an int over Python's int-string limit
-        return f"a {type(value).__name__}"
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _numbers(source, name, value, positive=False):
