@@ -6,6 +6,7 @@ is a parameter file that `bushing_node --ros-args --params-file` runs unchanged.
 """
 
 import datetime
+import math
 import sys
 import time
 from pathlib import Path
@@ -13,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BadInput
+from . import argtypes
 from .log_input import add_log_options, read_input_logs, test_selection
 
 SANITY_LIMIT_PCT = 10.0    # above this the model's own fit errors say it does not fit the data
@@ -33,14 +35,15 @@ def add_arguments(p):
     p.add_argument("--modes", default=None,
                    help="Prony modes per basis: N, or name=N,... (paper default 2 = 3 terms; "
                         "direct default: chosen by BIC)")
-    p.add_argument("--window", type=float, default=None, metavar="S",
+    p.add_argument("--window", type=argtypes.duration_s, default=None, metavar="S",
                    help="paper: Table 3 window after each test start (default 60 s); direct: "
                         "residual window after each test start (default: whole test)")
     p.add_argument("--that-grid", default="0:60:0.1", metavar="START:STOP:STEP",
                    help="t-hat grid of the paper's method in s (default 0:60:0.1)")
     p.add_argument("--weights", choices=("relative", "none"), default="relative",
                    help="direct: weight each test by 1/rms force (relative, default) or not")
-    p.add_argument("--max-modes", type=int, default=4, help="direct: most modes per basis")
+    p.add_argument("--max-modes", type=argtypes.modes, default=4,
+                   help="direct: most modes per basis")
 
 
 def parse_basis(text):
@@ -50,22 +53,33 @@ def parse_basis(text):
     return names
 
 
+MAX_MODES = 64  # as --max-modes allows
+
+
 def parse_modes(text, basis):
     if text is None:
         return None
     text = str(text).strip()
     try:
         if "=" not in text:
-            return {b: int(text) for b in basis}
-        out = {b: 0 for b in basis}
-        for part in text.split(","):
+            n = int(text)
+            out = {b: n for b in basis}
+        else:
+            out = {b: 0 for b in basis}
+        for part in text.split(",") if "=" in text else ():
             k, v = part.split("=")
             if k.strip() not in out:
                 raise BadInput(f"--modes: '{k.strip()}' is not in --basis {','.join(basis)}")
             out[k.strip()] = int(v)
-        return out
+    except BadInput:
+        raise
     except ValueError:
-        raise BadInput(f"--modes: expected N or name=N,..., got {text!r}") from None
+        raise BadInput(f"--modes: expected N or name=N,..., got {text[:60]!r}") from None
+    for b, n in out.items():
+        if not 0 <= n <= MAX_MODES:
+            shown = n if abs(n) < 10 ** 6 else "(huge)"
+            raise BadInput(f"--modes: {b}={shown}: a number of modes from 0 to {MAX_MODES}")
+    return out
 
 
 def parse_grid(text):
@@ -73,7 +87,7 @@ def parse_grid(text):
         start, stop, step = (float(x) for x in str(text).split(":"))
     except ValueError:
         raise BadInput(f"--that-grid: expected START:STOP:STEP in s, got {text!r}") from None
-    if not (step > 0 and stop > start >= 0):
+    if not (step > 0 and stop > start >= 0 and math.isfinite(stop)):
         raise BadInput(f"--that-grid: need 0 <= START < STOP and STEP > 0, got {text!r}")
     n = int(np.floor((stop - start) / step + 1e-9)) + 1
     if n > 100000:

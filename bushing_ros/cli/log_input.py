@@ -76,11 +76,17 @@ def read_input_logs(args, paths=None):
                          columns=args.columns, units=args.units, encoding=args.encoding,
                          chain=chain, tests=_table_of(args),
                          max_gap_s=getattr(args, "max_gap", None))
+    from ..logs.finite import drop_non_finite
+
+    campaign, dropped = drop_non_finite(campaign)
     prog = f"bushing {getattr(args, 'command', '')}".rstrip()
     if campaign.recovered:
         print(f"{prog}: note: {campaign.recovered}", file=sys.stderr)
     for note in campaign.notes:
         print(f"{prog}: note: {note}", file=sys.stderr)
+    if dropped:
+        print(f"{prog}: note: {dropped} sample(s) with a non-finite displacement or force "
+              "(NaN/inf) dropped", file=sys.stderr)
     laid = int(campaign.meta.get("laid_end_to_end", 0) or 0)
     rests = len(campaign.from_rest) - 1
     if laid and chain:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..errors import BadInput
 from ..paths import config_path, default_params
+from . import argtypes
 
 HELP = "run a campaign program through the model offline and record it as an MCAP log"
 
@@ -20,13 +21,13 @@ def add_arguments(p):
                    help="campaign program YAML (default: config/programs/campaign.yaml)")
     p.add_argument("-o", "--output", type=Path, required=True,
                    help="MCAP file to write (a rosbag2 bag directory with --split-*)")
-    p.add_argument("--rate", type=float, default=None, metavar="HZ",
+    p.add_argument("--rate", type=argtypes.rate_hz, default=None, metavar="HZ",
                    help="override the program's sample rate")
     p.add_argument("--rest-rate", type=float, default=None, metavar="HZ",
                    help="log the rests at this lower rate (e.g. 1 Hz between 50 Hz tests)")
     p.add_argument("--rig", type=Path, default=None,
                    help="rig settings YAML (actuator, load cell, limits; default: ideal)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the load-cell noise")
+    p.add_argument("--seed", type=argtypes.seed, default=0, help="seed of the load-cell noise")
     p.add_argument("--clock", action="store_true", help="also record /clock")
     p.add_argument("--split-bytes", type=int, default=None, metavar="N",
                    help="write a rosbag2 bag directory, a new split file when one reaches N "

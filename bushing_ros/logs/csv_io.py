@@ -17,12 +17,14 @@ without test ids is one test unless the signal shows several with rests between 
 data line named.
 """
 
+import codecs
 import csv
 import io
 
 import numpy as np
 
 from ..errors import BadInput
+from ..files import read_regular
 from ..rig.units import UNITS
 from .records import Campaign, TestRecord
 from .segment import describe_from_signal, find_tests
@@ -45,7 +47,12 @@ def parse_columns(spec) -> dict:
             raise BadInput(f"--columns {spec!r}: expected role=name pairs, e.g. "
                            "time=t,displacement=x,force=F")
         spec = {k.strip(): v.strip() for k, v in pairs}
+    if not isinstance(spec, dict):
+        raise BadInput(f"--columns: expected role=name pairs, got {str(spec)[:60]!r}")
     for role, name in spec.items():
+        if not isinstance(name, str):
+            raise BadInput(f"--columns: {role}: expected a column name, got "
+                           f"{str(name)[:60]!r}")
         if role not in DEFAULT_COLUMNS:
             raise BadInput(f"--columns: unknown role {role!r}; roles are "
                            f"{sorted(DEFAULT_COLUMNS)}")
@@ -76,11 +83,33 @@ def parse_units(spec) -> dict:
             else:
                 raise BadInput(f"--units {spec!r}: unknown unit {tok!r} (use e.g. mm/N/ms)")
         spec = items
+    if not isinstance(spec, dict):
+        raise BadInput(f"--units: expected e.g. mm/N/ms, got {str(spec)[:60]!r}")
     for role, unit in spec.items():
-        if role not in _DIMS or unit not in UNITS[_DIMS[role]]:
-            raise BadInput(f"--units: {role}={unit!r} is not a known {role} unit")
+        if role not in _DIMS or not isinstance(unit, str) or unit not in UNITS[_DIMS[role]]:
+            raise BadInput(f"--units: {role}={str(unit)[:60]!r} is not a known {role} unit")
         out[role] = UNITS[_DIMS[role]][unit]
     return out
+
+
+# Text codecs that are not file encodings: labels for domain names (punycode's decoder is
+# quadratic in its input, so a large file would hang it).
+_NOT_FILE_ENCODINGS = {"punycode", "idna"}
+
+
+def text_encoding(name) -> str:
+    """`name` if it is a text encoding a file can be in; BadInput naming --encoding otherwise
+    (bytes-to-bytes codecs such as base64 or zlib, rot13, unknown names)."""
+    if not isinstance(name, str) or not name or len(name) > 64:
+        raise BadInput(f"--encoding {str(name)[:64]!r}: expected a text encoding name")
+    try:
+        info = codecs.lookup(name)
+    except LookupError:
+        raise BadInput(f"--encoding {name!r}: unknown text encoding") from None
+    if not getattr(info, "_is_text_encoding", True) or info.name in _NOT_FILE_ENCODINGS:
+        raise BadInput(f"--encoding {name!r}: not a text encoding for files "
+                       "(use e.g. utf-8, latin-1, cp1252, utf-16)")
+    return name
 
 
 def read_csv(path, columns=None, units=None, encoding: str = "utf-8", chain: bool = False,
@@ -88,18 +117,11 @@ def read_csv(path, columns=None, units=None, encoding: str = "utf-8", chain: boo
     path = str(path)
     cols = parse_columns(columns)
     scale = parse_units(units)
-    try:
-        with open(path, "rb") as fh:
-            raw = fh.read(MAX_CSV_BYTES + 1)
-    except OSError as exc:
-        raise BadInput(f"{path}: cannot read CSV file ({exc.strerror})") from None
-    if len(raw) > MAX_CSV_BYTES:
-        raise BadInput(f"{path}: CSV file over {MAX_CSV_BYTES} bytes")
+    encoding = text_encoding(encoding)
+    raw = read_regular(path, MAX_CSV_BYTES, "CSV file")
     try:
         text = raw.decode(encoding)
-    except LookupError:
-        raise BadInput(f"--encoding {encoding!r}: unknown text encoding") from None
-    except UnicodeDecodeError:
+    except UnicodeError:
         raise BadInput(f"{path}: not valid {encoding} text (try --encoding)") from None
     text = text.lstrip("\ufeff")
     try:

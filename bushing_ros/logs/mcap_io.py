@@ -57,8 +57,16 @@ from mcap.writer import Writer as McapWriter
 from mcap_ros2._dynamic import serialize_dynamic
 
 from ..errors import BadInput
+from ..files import commit, discard, open_regular, temp_beside
 from . import cdr_fast
-from .mcap_records import CUT_AT_RECORD, ChunkWriter, Scanner, scan_file
+from .mcap_records import (
+    CUT_AT_RECORD,
+    MAX_JSON_DEPTH,
+    ChunkWriter,
+    Scanner,
+    json_depth,
+    scan_file,
+)
 from .msgdefs import full_text, type_hash
 from .records import Campaign, TestRecord
 
@@ -136,17 +144,27 @@ class _DirectFile:
     record) reaches the OS at once, so a killed writer leaves all complete chunks on disk.
     (Not an io.RawIOBase: mcap would wrap that in a buffer it never flushes before finish.)"""
 
-    def __init__(self, path):
+    def __init__(self, path, shown=None):
+        self.shown = shown or path  # the name in messages (the target, not a temporary)
         self._raw = open(path, "wb", buffering=0)
         self._pos = 0
 
     def write(self, data) -> int:
         view = memoryview(data)
-        while view:
-            n = self._raw.write(view)
-            view = view[n:]
+        try:
+            while view:
+                n = self._raw.write(view)
+                view = view[n:]
+        except OSError as exc:  # a full disk, a lost mount: one line, naming the file
+            raise BadInput(f"{self.shown}: cannot write MCAP file ({exc.strerror})") from None
         self._pos += len(data)
         return len(data)
+
+    def sync(self):
+        try:
+            os.fsync(self._raw.fileno())
+        except OSError as exc:
+            raise BadInput(f"{self.shown}: cannot write MCAP file ({exc.strerror})") from None
 
     def tell(self) -> int:
         return self._pos
@@ -164,13 +182,18 @@ class CampaignWriter:
                  force_topic: str = "/force", command_topic: str = "/displacement_command",
                  joint_name: str = "axial", frame_id: str = "bushing",
                  chunk_size: int = CHUNK_SIZE,
-                 qos_depth: int = 1000, engine: str = "fast"):
+                 qos_depth: int = 1000, engine: str = "fast", atomic: bool = False):
         self.path = str(path)
         self.joint_name = joint_name
         self.frame_id = frame_id
+        # atomic: the file appears, complete, at close (offline writers). Otherwise (live
+        # recording) it is written in place chunk by chunk, so a kill leaves every complete
+        # chunk readable (read_campaign recovers it and says so: it never looks complete).
+        self._tmp = temp_beside(self.path, "MCAP file") if atomic else None
         try:
-            self._file = _DirectFile(self.path)
+            self._file = _DirectFile(self._tmp or self.path, shown=self.path)
         except OSError as exc:
+            discard(self._tmp)
             raise BadInput(f"{self.path}: cannot write MCAP file ({exc.strerror})") from None
         if engine == "fast":
             self._mcap = ChunkWriter(self._file, chunk_size=chunk_size, compression="zstd")
@@ -320,14 +343,33 @@ class CampaignWriter:
         self._closed = True
         try:
             self._mcap.finish()
-        finally:
+            if self._tmp is not None:
+                self._file.sync()
+        except BaseException:
             self._file.close()
+            discard(self._tmp)
+            raise
+        self._file.close()
+        if self._tmp is not None:
+            commit(self._tmp, self.path, "MCAP file")
+
+    def abandon(self):
+        """An atomic writer's output dropped (nothing appears); a live file is finished."""
+        if self._tmp is None:
+            self.close()
+        elif not self._closed:
+            self._closed = True
+            self._file.close()
+            discard(self._tmp)
 
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc):
-        self.close()
+    def __exit__(self, exc_type, *exc):
+        if exc_type is None:
+            self.close()
+        else:  # an offline file cut short by an error is not a campaign: no file at all
+            self.abandon()
 
 
 def write_campaign_file(path, campaign: Campaign, windows=None, command: bool = False,
@@ -336,7 +378,8 @@ def write_campaign_file(path, campaign: Campaign, windows=None, command: bool = 
     """Write a whole Campaign (continuous arrays + test records) in one go; returns samples."""
     extra_forces = extra_forces or {}
     with CampaignWriter(path, command=command, clock=clock,
-                        extra_force_topics=tuple(extra_forces), engine=engine) as w:
+                        extra_force_topics=tuple(extra_forces), engine=engine,
+                        atomic=True) as w:
         w.write_campaign(meta if meta is not None else campaign.meta)
         d_command = getattr(campaign, "d_command", None)
         w.write_arrays(campaign.t_ns, campaign.d, campaign.f, d_command=d_command,
@@ -410,11 +453,26 @@ def _parse_value(v: str):
     except ValueError:
         pass
     if v.startswith("["):
+        if json_depth(v) > MAX_JSON_DEPTH:
+            raise ValueError(f"a JSON value nested more than {MAX_JSON_DEPTH} deep")
         try:
             return json.loads(v)
         except ValueError:
             pass
     return v
+
+
+def _record_meta(rec: dict, i: int, path) -> dict:
+    meta = {}
+    for k, v in rec.items():
+        if k in ("id", "kind", "start_ns", "end_ns", "aborted"):
+            continue
+        try:
+            meta[k] = _parse_value(v)
+        except ValueError as exc:
+            raise BadInput(f"{path}: bushing_ros.test record #{i + 1}: field "
+                           f"'{k[:60]}': {exc}") from None
+    return meta
 
 
 def _first_by_stamp(ts, vs):
@@ -615,11 +673,8 @@ def _collect_mcap(fh, size, joint_name) -> _Collected:
 def collect_file(path, joint_name: str = "axial", engine: str = "fast") -> _Collected:
     """One MCAP file read once: every JointState / WrenchStamped channel's samples."""
     path = str(path)
-    try:
-        size = os.path.getsize(path)
-        fh = open(path, "rb")
-    except OSError as exc:
-        raise BadInput(f"{path}: cannot read log ({exc.strerror})") from None
+    fh = open_regular(path, "log")
+    size = os.fstat(fh.fileno()).st_size
     with fh:
         head = fh.read(len(MAGIC))
         if size == 0:
@@ -782,9 +837,11 @@ def _tests_from_records(campaign: Campaign, records, d_command, path, complete=T
     for i, rec in enumerate(records):
         try:
             start, end = int(rec["start_ns"]), int(rec["end_ns"])
+            if not (0 <= start < 1 << 63 and 0 <= end < 1 << 63):
+                raise ValueError
         except (KeyError, ValueError):
             raise BadInput(f"{path}: bushing_ros.test record #{i + 1} lacks integer "
-                           f"start_ns/end_ns") from None
+                           f"start_ns/end_ns (0 <= ns < 2^63)") from None
         i0 = int(np.searchsorted(campaign.t_ns, start))
         i1 = int(np.searchsorted(campaign.t_ns, end, side="right"))
         if i1 <= i0:
@@ -792,8 +849,7 @@ def _tests_from_records(campaign: Campaign, records, d_command, path, complete=T
         if (start < campaign.t_ns[0] or (complete and end > campaign.t_ns[-1])):
             outside.append(str(rec.get("id", i + 1)))
             continue
-        meta = {k: _parse_value(v) for k, v in rec.items()
-                if k not in ("id", "kind", "start_ns", "end_ns", "aborted")}
+        meta = _record_meta(rec, i, path)
         tests.append(TestRecord(
             id=rec.get("id", f"test_{i + 1:02d}"), kind=rec.get("kind", "unknown"),
             t_ns=campaign.t_ns[i0:i1], d=campaign.d[i0:i1], f=campaign.f[i0:i1], meta=meta,
