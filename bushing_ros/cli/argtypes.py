@@ -79,6 +79,8 @@ window_samples = int_in(1, 1_000_000, name="sample count")
 seed = int_in(0, MAX_SEED, name="seed")
 modes = int_in(1, 64, name="mode count")
 cycles = int_in(0, 1_000_000, name="cycle count")
+split_bytes = int_in(4096, 1 << 40, name="byte count")           # a bag split file's size
+split_tests = int_in(1, 1_000_000, name="test count")
 
 
 _TOKEN = r"[A-Za-z_][A-Za-z0-9_]*"

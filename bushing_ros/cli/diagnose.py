@@ -33,11 +33,14 @@ def add_arguments(p):
     p.add_argument("--quiet", action="store_true", help="no per-candidate progress lines")
 
 
-def _items(text, paths, campaign):
-    if not text:
+def _items(text, paths, campaign, flag):
+    if text is None:
         return None
+    items = [x.strip() for x in text.split(",") if x.strip()]
+    if not items:
+        raise BadInput(f"{flag}: expected test ids, kinds or log files, got {text!r}")
     out = []
-    for item in (x.strip() for x in text.split(",") if x.strip()):
+    for item in items:
         hit = [t.id for t in campaign.tests if t.source and Path(t.source).name == Path(item).name]
         out += hit if hit else [item]
     return out
@@ -57,8 +60,9 @@ def run(args) -> dict:
     campaign = read_input_logs(args)
     csv_only = all(Path(p).suffix.lower() in (".csv", ".txt") for p in args.logs)
     progress = None if args.quiet else _stderr
-    diag = diagnose.run(campaign, _items(args.fit, args.logs, campaign),
-                        _items(args.holdout, args.logs, campaign), args.max_rate, progress)
+    diag = diagnose.run(campaign, _items(args.fit, args.logs, campaign, "--fit"),
+                        _items(args.holdout, args.logs, campaign, "--holdout"), args.max_rate,
+                        progress)
     s = diag.summary
     if csv_only and "not applicable" not in s["method"]:
         s["method"] += " (CSV input)"

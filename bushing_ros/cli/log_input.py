@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from ..logs.stamps import DEFAULT_MAX_GAP_S
+from . import argtypes
 
 TABLE_SUFFIXES = (".csv", ".yaml", ".yml", ".txt")
 
@@ -41,7 +42,7 @@ def add_log_options(p):
     g.add_argument("--chain", action="store_true",
                    help="carry the material history across separate files (and CSV tests "
                         "whose time restarts) instead of starting each from rest")
-    g.add_argument("--max-gap", type=float, default=None, metavar="S",
+    g.add_argument("--max-gap", type=argtypes.duration_s, default=None, metavar="S",
                    help=f"refuse a record whose stamps jump by more than S seconds "
                         f"[{DEFAULT_MAX_GAP_S:g}]")
 

@@ -23,16 +23,16 @@ def add_arguments(p):
                    help="MCAP file to write (a rosbag2 bag directory with --split-*)")
     p.add_argument("--rate", type=argtypes.rate_hz, default=None, metavar="HZ",
                    help="override the program's sample rate")
-    p.add_argument("--rest-rate", type=float, default=None, metavar="HZ",
+    p.add_argument("--rest-rate", type=argtypes.rate_hz, default=None, metavar="HZ",
                    help="log the rests at this lower rate (e.g. 1 Hz between 50 Hz tests)")
     p.add_argument("--rig", type=Path, default=None,
                    help="rig settings YAML (actuator, load cell, limits; default: ideal)")
     p.add_argument("--seed", type=argtypes.seed, default=0, help="seed of the load-cell noise")
     p.add_argument("--clock", action="store_true", help="also record /clock")
-    p.add_argument("--split-bytes", type=int, default=None, metavar="N",
+    p.add_argument("--split-bytes", type=argtypes.split_bytes, default=None, metavar="N",
                    help="write a rosbag2 bag directory, a new split file when one reaches N "
                         "bytes")
-    p.add_argument("--split-tests", type=int, default=None, metavar="N",
+    p.add_argument("--split-tests", type=argtypes.split_tests, default=None, metavar="N",
                    help="write a rosbag2 bag directory, a new split file before every N-th "
                         "test")
     p.add_argument("--no-test-records", action="store_true",

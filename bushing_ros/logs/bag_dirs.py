@@ -47,6 +47,12 @@ def bag_files(path) -> tuple:
         if not files:
             raise BadInput(f"{root}: no {METADATA} and no .mcap files: not a rosbag2 bag "
                            "directory")
+        stems = {re.sub(r"_\d+$", "", f.stem) if _split_index(f)[0] >= 0 else None
+                 for f in files}
+        if None in stems or len(stems) != 1:
+            raise BadInput(f"{root}: a directory with no {METADATA} whose .mcap files are not "
+                           "the split files of one bag (<name>_0.mcap, <name>_1.mcap, ...): "
+                           "give the log files themselves")
         return root, files, [f"{root}: no {METADATA}: read its {len(files)} .mcap file(s) in "
                              "the order of their split index"]
     doc = load_yaml_file(meta_path, MAX_METADATA_BYTES, "rosbag2 metadata file")
@@ -84,8 +90,14 @@ def bag_files(path) -> tuple:
             raise BadInput(f"{meta_path}: field '{key}[{k}]': {name!r} is not a path inside "
                            "the bag directory")
         f = root / rel
-        if not f.is_file():
-            raise BadInput(f"{meta_path}: field '{key}[{k}]': {name} is missing from {root}")
+        try:
+            present = f.is_file()
+        except OSError as exc:   # a name too long, a loop of links...
+            raise BadInput(f"{meta_path}: field '{key}[{k}]': {name[:80]!r}: "
+                           f"{exc.strerror}") from None
+        if not present:
+            raise BadInput(f"{meta_path}: field '{key}[{k}]': {name[:200]} is missing from "
+                           f"{root}")
         files.append(f)
     return root, files, []
 

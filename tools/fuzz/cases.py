@@ -339,13 +339,6 @@ def read_rig(path):
         rig.actuator.discrete(1e-3)
 
 
-def read_bag_metadata(path):
-    from bushing_ros.yaml_files import load_yaml_file
-
-    doc = load_yaml_file(path, 1 << 20, "bag metadata")
-    json.dumps(doc, default=str)  # walk it all, as a reader would
-
-
 def read_csv_case(arg):
     from bushing_ros.logs.csv_io import read_csv
 
@@ -437,9 +430,7 @@ def make_case(reader: str, i: int, seed: int, workdir: Path):
         p.write_bytes(yaml_case(rng.choice(RIG_SEEDS).read_text(), rng, fifo_leaf))
         return str(p)
     if reader == "bag":
-        # The bag-directory reader belongs to another branch: its metadata.yaml goes through
-        # the YAML reader here, and a directory layout through read_logs (whatever it
-        # dispatches to today).
+        # A bag directory (or its metadata.yaml) through read_logs, as the commands read it.
         d = workdir / f"bag_{i % 4}"
         d.mkdir(exist_ok=True)
         for old in d.iterdir():
@@ -456,10 +447,7 @@ def make_case(reader: str, i: int, seed: int, workdir: Path):
 
 
 def bag_reader(path):
-    if path.endswith(".yaml"):
-        read_bag_metadata(path)
-    else:
-        read_logs_any(path)
+    read_logs_any(path)
 
 
 def warm():
