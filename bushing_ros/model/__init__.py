@@ -11,6 +11,7 @@ from .pipkin_rogers import (
     paper_model,
     simulate,
 )
+from .sample_guard import NonFiniteForce, SampleRejected
 
-__all__ = ["BushingModel", "BushingState", "PronySeries", "ViscoelasticTerm", "paper_model",
-           "simulate"]
+__all__ = ["BushingModel", "BushingState", "NonFiniteForce", "PronySeries", "SampleRejected",
+           "ViscoelasticTerm", "paper_model", "simulate"]

@@ -13,6 +13,7 @@ step each mode is a first-order linear filter of its increments (`scipy.signal.l
 Units inside: metres, newtons, seconds.
 """
 
+import functools
 from dataclasses import dataclass, field
 from math import exp
 
@@ -21,6 +22,9 @@ from scipy.signal import lfilter
 
 from .basis import PAPER_BASIS, get_basis
 from .exact_kernels import decay
+from .sample_guard import NonFiniteForce, SampleRejected, displacement_limit
+
+_INF = float("inf")
 
 
 @dataclass(frozen=True)
@@ -156,6 +160,36 @@ def _output(plan, d, states):
     return f_total
 
 
+def _guarded_record(method):
+    """The batch form of the step's guard: refuse a bad record whole, before any change."""
+
+    @functools.wraps(method)
+    def run(self, t_or_dt, d):
+        d_arr = np.asarray(d, dtype=float)
+        bad = ~(np.abs(d_arr) <= self.d_limit_m)
+        if bad.any():
+            i = int(np.flatnonzero(bad.reshape(-1))[0])
+            raise SampleRejected(f"displacement [{i}] = {d_arr.reshape(-1)[i]!r} is non-finite "
+                                 f"or beyond the limit {self.d_limit_m:g} (|d| <= d_limit_m)")
+        x = np.asarray(t_or_dt, dtype=float).reshape(-1)
+        if method.__name__ == "simulate":   # absolute times: finite and increasing
+            steps = np.diff(x) if self.t is None else np.diff(np.concatenate(([self.t], x)))
+            if x.size and not (np.isfinite(x).all() and (steps > 0.0).all()):
+                raise SampleRejected("time must be finite and increase strictly")
+        else:                               # steps: dt[0] only starts a fresh history
+            steps = x[1:] if self.t is None else x
+            if not ((steps > 0.0) & (steps < _INF)).all():
+                raise SampleRejected("time steps must be positive and finite")
+        f = method(self, t_or_dt, d)
+        if not np.isfinite(f).all():
+            self.reset()
+            raise NonFiniteForce("non-finite force in the record: the material history was "
+                                 "reset")
+        return f
+
+    return run
+
+
 class BushingState:
     """The recursive integrator: a specimen with a memory.
 
@@ -164,11 +198,17 @@ class BushingState:
     rest at d = 0 before it (R(0, t) = 0), so a non-zero first sample is a step from zero.
     `step_dt(dt, d)` is the same with the time step given directly (the node uses it with
     dt from integer nanosecond stamps, which keeps full precision at large absolute times).
+
+    Guarded (sample_guard.py): a non-finite displacement or one beyond `d_limit_m`, a time or
+    step that is not finite and increasing, raises `SampleRejected` with the state untouched;
+    a non-finite force resets the state and raises `NonFiniteForce`. The batch paths refuse a
+    record with any such sample before touching the state.
     """
 
     def __init__(self, model: BushingModel):
         self.model = model
         self._coeffs = _ModeCoefficients(model)
+        self.d_limit_m = displacement_limit(model)
         self._plan = _output_plan(model)
         ext = model.extensions
         self._shift = ext.get("amplitude_dependent_relaxation")
@@ -195,24 +235,44 @@ class BushingState:
         return self.t is not None
 
     def step(self, t: float, d: float) -> float:
+        if not abs(d) <= self.d_limit_m:
+            self._refuse(d)
         if self.t is None:
+            if not abs(t) < _INF:
+                raise SampleRejected(f"time must be finite, got {t!r}")
             self.t = self.t_first = float(t)
-            return self._first(float(d))
+            return self._checked(self._first(float(d)))
         dt = float(t) - self.t
-        if not dt > 0.0:
-            raise ValueError(f"time must increase: t={t!r} after {self.t!r}")
+        if not 0.0 < dt < _INF:
+            raise SampleRejected(f"time must increase: t={t!r} after {self.t!r}")
         self.t = float(t)
-        return self._advance(dt, float(d))
+        return self._checked(self._advance(dt, float(d)))
 
     def step_dt(self, dt: float, d: float) -> float:
         """Advance by dt > 0 (the first call after reset only starts the history)."""
+        if not abs(d) <= self.d_limit_m:
+            self._refuse(d)
         if self.t is None:
             self.t = self.t_first = 0.0
-            return self._first(float(d))
-        if not dt > 0.0:
-            raise ValueError(f"time step must be positive, got {dt!r}")
+            return self._checked(self._first(float(d)))
+        if not 0.0 < dt < _INF:
+            raise SampleRejected(f"time step must be positive and finite, got {dt!r}")
         self.t += dt
-        return self._advance(float(dt), float(d))
+        f = self._advance(float(dt), float(d))
+        if f - f == 0.0:  # finite: inline, this is the per-sample hot path
+            return f
+        return self._checked(f)
+
+    def _refuse(self, d):
+        raise SampleRejected(f"displacement {d!r} is non-finite or beyond the limit "
+                             f"{self.d_limit_m:g} (|d| <= d_limit_m)")
+
+    def _checked(self, f):
+        """f if finite; else reset (the memory holds inf/NaN) and raise NonFiniteForce."""
+        if f - f == 0.0:
+            return f
+        self.reset()
+        raise NonFiniteForce(f"non-finite force {f!r}: the material history was reset")
 
     def _first(self, d: float) -> float:
         # A jump from rest at 0 to d: the step response R(d, 0) (the dt -> 0 limit of a ramp).
@@ -263,6 +323,7 @@ class BushingState:
             f = self._drift.apply(self.t - self.t_first, f)
         return f
 
+    @_guarded_record
     def simulate(self, t, d) -> np.ndarray:
         """Run a whole record from the current state; returns forces (N) at every sample.
 
@@ -285,6 +346,7 @@ class BushingState:
         self.t = float(t[-1])
         return out
 
+    @_guarded_record
     def simulate_dt(self, dt, d) -> np.ndarray:
         """Like `simulate`, with the steps dt[i] = t[i] - t[i-1] given (dt[0] from the state)."""
         dt = np.asarray(dt, dtype=float)

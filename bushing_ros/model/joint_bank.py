@@ -1,0 +1,313 @@
+"""N bushings (joints) stepped together: one array operation per message over all joints and modes.
+
+Every joint has its own `BushingModel` (any basis set, any number of Prony modes), its own last
+stamp and displacement; a message carries any subset of the joints, in any order. The result is
+bit-identical to one `BushingState` per joint driven the way the node drives it
+(`step_dt((t_ns - last_ns) * 1e-9, d)`, the first sample after a reset starting the history),
+because every mode is advanced by the same float expression as `BushingState._advance`, only
+evaluated on arrays, and the per-joint force is summed in the same order as `_output`.
+
+Layout. The modes of all joints are flattened and grouped by basis function (one group per
+distinct basis object: d, d3, sinh with a given d_ref, ...); each group holds, per mode, its
+joint, tau, g and hereditary state h. Per message and group, the decay and increment weights
+(cached per dt, as `BushingState` does) and the exact increments are array expressions. Each
+joint's force terms (g_inf f_n(d), then g_nk h_nk, in the model's order) are written into a
+slot table of shape (slots, joints) padded with -0.0 (x + -0.0 == x for every x, the sign of
+zero included), whose rows are then added one by one: a loop over slots, never over joints.
+
+Slower paths, stated: joints whose model has a member of the family (shift factor, friction,
+Mullins, sensor drift; `model.extensions` not empty) are stepped by their own `BushingState`, in
+a Python loop over those joints only; the `sinh` basis and zero-crossing steps of `d_abs_d` go
+through their bases' `increment_array`, which loops over the affected modes in Python.
+
+Guard (issue 13): a message with a bad sample (non-finite or |d| beyond `d_limit_m`, a stamp
+not after the joint's last one) raises `SampleRejected` with `.rejected` (bool, message order)
+before any state changes; `check()` gives the same mask without raising, to drop the bad joints
+and step the rest. A non-finite force resets those joints and raises `NonFiniteForce` with
+`.rejected` (the joints reset) and `.forces` (the message's forces, NaN where reset): the other
+joints did advance.
+"""
+
+import numpy as np
+
+from .exact_kernels import decay
+from .pipkin_rogers import BushingModel, BushingState
+from .sample_guard import NonFiniteForce, SampleRejected, displacement_limit
+
+_CACHE_ENTRIES = 256
+
+
+class _Group:
+    """The modes and force terms of all fast-path joints that use one basis function."""
+
+    def __init__(self, basis):
+        self.basis = basis
+        self.mode_joint, self.tau, self.g, self.mode_slot = [], [], [], []
+        self.term_joint, self.g_inf, self.term_slot = [], [], []
+
+    def freeze(self, n_joints):
+        self.mode_joint = np.array(self.mode_joint, dtype=np.intp)
+        self.tau = np.array(self.tau, dtype=float)
+        self.g = np.array(self.g, dtype=float)
+        self.h = np.zeros(self.tau.size)
+        self.term_joint = np.array(self.term_joint, dtype=np.intp)
+        self.g_inf = np.array(self.g_inf, dtype=float)
+        # flat positions in the (slots, joints) table
+        self.mode_pos = np.array(self.mode_slot, dtype=np.intp) * n_joints + self.mode_joint
+        self.term_pos = np.array(self.term_slot, dtype=np.intp) * n_joints + self.term_joint
+
+    def coefficients(self, x):
+        """exp(-x) and the increment weights of every mode, x = dt / tau (array)."""
+        return decay(x), self.basis.increment_coefficients(x)
+
+
+class JointBank:
+    """Many joints, one call per message: `step(idx, t_ns, d) -> forces` (N or N·m)."""
+
+    def __init__(self, models):
+        models = list(models)
+        if not models:
+            raise ValueError("JointBank needs at least one joint model")
+        for i, m in enumerate(models):
+            if not isinstance(m, BushingModel):
+                raise TypeError(f"joint {i}: expected a BushingModel, got {type(m).__name__}")
+        self.models = tuple(models)
+        n = self.n_joints = len(models)
+        self.d_limit_m = np.array([displacement_limit(m) for m in models], dtype=float)
+        self._slow = {i: BushingState(m) for i, m in enumerate(models) if m.extensions}
+        for s in self._slow.values():
+            s.d_limit_m = float("inf")  # the bank's own check (d_limit_m above) comes first
+        self._slow_joint = np.zeros(n, dtype=bool)
+        self._slow_joint[list(self._slow)] = True
+        self._any_slow = bool(self._slow)
+
+        groups = {}
+        n_slots = 1
+        for j, m in enumerate(models):
+            if j in self._slow:
+                continue
+            slot = 0
+            for term in m.terms:
+                grp = groups.get(term.basis)
+                if grp is None:
+                    grp = groups[term.basis] = _Group(term.basis)
+                grp.term_joint.append(j)
+                grp.g_inf.append(term.relaxation.g_inf)
+                grp.term_slot.append(slot)
+                slot += 1
+                for gk, tau in zip(term.relaxation.g, term.relaxation.tau):
+                    grp.mode_joint.append(j)
+                    grp.tau.append(tau)
+                    grp.g.append(gk)
+                    grp.mode_slot.append(slot)
+                    slot += 1
+            n_slots = max(n_slots, slot)
+        self._groups = list(groups.values())
+        for grp in self._groups:
+            grp.freeze(n)
+        self._n_slots = n_slots
+        # -0.0 padding: adding it leaves every value, -0.0 included, as it is
+        self._table = np.full((n_slots, n), -0.0)
+        self._cache = {}
+        self._started = np.zeros(n, dtype=bool)
+        self._t_ns = np.zeros(n, dtype=np.int64)
+        self._d = np.zeros(n)
+
+    # --- state ---------------------------------------------------------------------------
+    @property
+    def started(self) -> np.ndarray:
+        """Per joint: has it had a sample since its last reset (read-only view)."""
+        v = self._started.view()
+        v.flags.writeable = False
+        return v
+
+    @property
+    def last_stamp_ns(self) -> np.ndarray:
+        """Per joint: stamp (ns) of its last sample; meaningful where `started` (read-only)."""
+        v = self._t_ns.view()
+        v.flags.writeable = False
+        return v
+
+    @property
+    def displacement(self) -> np.ndarray:
+        """Per joint: its last displacement (0 after a reset; read-only view)."""
+        v = self._d.view()
+        v.flags.writeable = False
+        return v
+
+    def reset(self, idx=None):
+        """Forget the history of all joints, or of the joints `idx` (the next sample restarts)."""
+        if idx is None:
+            mask = np.ones(self.n_joints, dtype=bool)
+        else:
+            idx = self._indices(idx)
+            mask = np.zeros(self.n_joints, dtype=bool)
+            mask[idx] = True
+        self._started[mask] = False
+        self._t_ns[mask] = 0
+        self._d[mask] = 0.0
+        for grp in self._groups:
+            grp.h[mask[grp.mode_joint]] = 0.0
+        for j in np.flatnonzero(mask & self._slow_joint).tolist():
+            self._slow[j].reset()
+
+    # --- stepping --------------------------------------------------------------------------
+    def check(self, idx, t_ns, d) -> np.ndarray:
+        """Bool mask (message order): True for the samples `step` would accept. No state change."""
+        idx, t_ns, d = self._message(idx, t_ns, d)
+        return self._accepted(idx, t_ns, d)
+
+    def step(self, idx, t_ns, d) -> np.ndarray:
+        """Advance the joints `idx` to stamps `t_ns` (int ns) and displacements `d` (m or rad).
+
+        Returns the forces in the order of `idx`. Joints not in `idx` keep their state.
+        """
+        idx, t_ns, d = self._message(idx, t_ns, d)
+        ok = self._accepted(idx, t_ns, d)
+        if not ok.all():
+            raise self._rejection(idx, t_ns, d, ok)
+        n = self.n_joints
+        first = ~self._started[idx]
+        any_first = bool(first.any())
+        full = idx.size == n
+        dt_j = (t_ns - self._t_ns[idx]) * 1e-9
+        d_new = self._d.copy()
+        d_new[idx] = d
+        if full and not any_first:
+            adv_joints = None           # every joint advances: no gathering
+        else:
+            adv = np.zeros(n, dtype=bool)
+            adv[idx[~first]] = True
+            adv_joints = adv
+        dt_adv = dt_j[~first] if any_first else dt_j
+        uniform = dt_adv.size > 0 and bool(np.all(dt_adv == dt_adv[0]))
+        if not uniform and dt_adv.size:
+            dt_full = np.zeros(n)
+            dt_full[idx] = dt_j
+        coeffs = self._cached(float(dt_adv[0])) if uniform else None
+        d_old = self._d
+        table = self._table
+        flat = table.reshape(-1)
+        present = None
+        if not full:
+            present = np.zeros(n, dtype=bool)
+            present[idx] = True
+        for gi, grp in enumerate(self._groups):
+            basis = grp.basis
+            mj = grp.mode_joint
+            if mj.size and dt_adv.size:
+                sel = None if adv_joints is None else np.flatnonzero(adv_joints[mj])
+                if sel is None:
+                    a, w = coeffs[gi] if uniform else grp.coefficients(dt_full[mj] / grp.tau)
+                    grp.h = a * grp.h + basis.increment_array(d_old[mj], d_new[mj], w)
+                elif sel.size:
+                    ms = mj[sel]
+                    if uniform:
+                        a, w = coeffs[gi]
+                        a = a[sel]
+                        w = [c[sel] for c in w]
+                    else:
+                        a, w = grp.coefficients(dt_full[ms] / grp.tau[sel])
+                    grp.h[sel] = a * grp.h[sel] + basis.increment_array(d_old[ms], d_new[ms], w)
+            if any_first and mj.size:
+                fsel = np.flatnonzero(self._first_mask(idx, first)[mj])
+                if fsel.size:
+                    grp.h[fsel] = basis.value(d_new[mj[fsel]])
+            # force terms of the joints in this message
+            if present is None:
+                flat[grp.mode_pos] = grp.g * grp.h
+                flat[grp.term_pos] = grp.g_inf * basis.value(d_new[grp.term_joint])
+            else:
+                ms = np.flatnonzero(present[mj])
+                flat[grp.mode_pos[ms]] = grp.g[ms] * grp.h[ms]
+                ts = np.flatnonzero(present[grp.term_joint])
+                flat[grp.term_pos[ts]] = grp.g_inf[ts] * basis.value(d_new[grp.term_joint[ts]])
+        rows = table if full and _is_identity(idx) else table[:, idx]
+        f = 0.0 * d
+        for s in range(self._n_slots):
+            f = f + rows[s]
+        if self._any_slow:
+            self._step_slow(idx, dt_j, d, first, f)
+        self._d = d_new
+        self._t_ns[idx] = t_ns
+        self._started[idx] = True
+        if not np.isfinite(f).all():
+            bad = ~np.isfinite(f)
+            self.reset(idx[bad])
+            f[bad] = np.nan
+            err = NonFiniteForce(f"non-finite force for joint(s) {idx[bad].tolist()}: "
+                                 "their history was reset")
+            err.rejected, err.forces = bad, f
+            raise err
+        return f
+
+    def _step_slow(self, idx, dt_j, d, first, f):
+        """Joints with family members: their own BushingState, one by one (the slower path)."""
+        for pos in np.flatnonzero(self._slow_joint[idx]).tolist():
+            state = self._slow[int(idx[pos])]
+            dt = 0.0 if first[pos] else float(dt_j[pos])
+            try:
+                f[pos] = state.step_dt(dt, float(d[pos]))
+            except NonFiniteForce:
+                f[pos] = np.nan  # the state has reset itself; reported with the others below
+
+    def _first_mask(self, idx, first):
+        m = np.zeros(self.n_joints, dtype=bool)
+        m[idx[first]] = True
+        return m
+
+    def _cached(self, dt: float):
+        hit = self._cache.get(dt)
+        if hit is None:
+            if len(self._cache) >= _CACHE_ENTRIES:
+                self._cache.clear()
+            hit = self._cache[dt] = [grp.coefficients(dt / grp.tau) for grp in self._groups]
+        return hit
+
+    # --- input checks --------------------------------------------------------------------
+    def _indices(self, idx):
+        idx = np.asarray(idx)
+        if idx.ndim != 1 or (idx.size and idx.dtype.kind not in "iu"):
+            raise ValueError("joint indices must be a 1-D integer array")
+        idx = idx.astype(np.intp, copy=False)
+        if idx.size and (idx.min() < 0 or idx.max() >= self.n_joints):
+            raise ValueError(f"joint index out of range 0..{self.n_joints - 1}: {idx.tolist()}")
+        return idx
+
+    def _message(self, idx, t_ns, d):
+        idx = self._indices(idx)
+        t_ns = np.asarray(t_ns)
+        if t_ns.shape != idx.shape or (t_ns.size and t_ns.dtype.kind not in "iu"):
+            raise ValueError("t_ns must be integer nanoseconds, one per joint index")
+        t_ns = t_ns.astype(np.int64, copy=False)
+        d = np.asarray(d, dtype=float)
+        if d.shape != idx.shape:
+            raise ValueError("d must hold one displacement per joint index")
+        if idx.size > 1:
+            u, counts = np.unique(idx, return_counts=True)
+            if u.size != idx.size:
+                raise ValueError(f"a joint appears twice in one message: "
+                                 f"{u[counts > 1].tolist()}")
+        return idx, t_ns, d
+
+    def _accepted(self, idx, t_ns, d):
+        ok = np.abs(d) <= self.d_limit_m[idx]     # False for NaN and inf too
+        ok &= ~self._started[idx] | (t_ns > self._t_ns[idx])
+        return ok
+
+    def _rejection(self, idx, t_ns, d, ok):
+        pos = int(np.flatnonzero(~ok)[0])
+        j = int(idx[pos])
+        if not np.abs(d[pos]) <= self.d_limit_m[j]:
+            why = (f"displacement {float(d[pos])!r} is non-finite or beyond the limit "
+                   f"{self.d_limit_m[j]:g}")
+        else:
+            why = f"stamp {int(t_ns[pos])} ns is not after the last one ({int(self._t_ns[j])} ns)"
+        err = SampleRejected(f"joint {j}: {why} ({int((~ok).sum())} sample(s) refused, "
+                             "no joint advanced)")
+        err.rejected = ~ok
+        return err
+
+
+def _is_identity(idx) -> bool:
+    return bool(idx[0] == 0 and idx[-1] == idx.size - 1 and np.all(np.diff(idx) == 1))
