@@ -29,8 +29,13 @@ from ..yaml_files import load_yaml_file
 from .basis import BASES, PARAMETRIC_BASES, make_basis
 from .pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
 
-DISPLACEMENT_UNITS = {"m": 1.0, "mm": 1000.0, "um": 1e6, "in": 1.0 / 0.0254}
-FORCE_UNITS = {"N": 1.0, "kN": 1e-3, "lbf": 1.0 / 4.4482216152605}
+DISPLACEMENT_UNITS = {"m": 1.0, "mm": 1000.0, "um": 1e6, "in": 1.0 / 0.0254,
+                      "rad": 1.0, "mrad": 1000.0, "deg": 180.0 / math.pi}
+FORCE_UNITS = {"N": 1.0, "kN": 1e-3, "lbf": 1.0 / 4.4482216152605,
+               "N.m": 1.0, "Nm": 1.0, "N·m": 1.0, "N.mm": 1000.0}
+# A rotational joint (issue 15: a 6-DOF bushing is six joints): angle in, torque out (SI rad, N·m)
+ANGLE_UNITS = ("rad", "mrad", "deg")
+TORQUE_UNITS = ("N.m", "Nm", "N·m", "N.mm")
 TIME_UNITS = {"s": 1.0, "ms": 1000.0}
 MAX_FILE_BYTES = 4 * 1024 * 1024
 DEFAULT_NODE_NAME = "bushing_node"
@@ -119,11 +124,15 @@ def _unit(source, flat, key, table, default):
 
 
 def units_of(flat: dict, source: str) -> dict:
-    return {
+    units = {
         "displacement": _unit(source, flat, "units.displacement", DISPLACEMENT_UNITS, "mm"),
         "force": _unit(source, flat, "units.force", FORCE_UNITS, "N"),
         "time": _unit(source, flat, "units.time", TIME_UNITS, "s"),
     }
+    if (units["displacement"] in ANGLE_UNITS) != (units["force"] in TORQUE_UNITS):
+        _fail(source, "units.force", f"{units['force']!r} does not go with displacement unit "
+              f"{units['displacement']!r} (an angle takes a torque: rad with N.m)")
+    return units
 
 
 def model_from_flat(flat: dict, source: str = "<parameters>") -> BushingModel:
