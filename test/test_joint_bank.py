@@ -184,6 +184,7 @@ def test_limit_is_per_joint_and_settable():
     assert bank.check([0, 1], [1, 1], [0.02, 0.02]).tolist() == [True, False]
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered")
 def test_non_finite_force_resets_that_joint_only():
     huge = BushingModel(terms=(ViscoelasticTerm("d7", PronySeries(1e300, (1e300,), (1.0,))),),
                         calibrated_range_m=10.0)
@@ -257,6 +258,7 @@ def test_state_guard_on_records_refuses_whole_record():
     assert not fresh.started
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered")
 def test_state_non_finite_force_resets():
     huge = BushingModel(terms=(ViscoelasticTerm("d7", PronySeries(1e300, (1e300,), (1.0,))),),
                         calibrated_range_m=10.0)

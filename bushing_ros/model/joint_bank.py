@@ -112,6 +112,7 @@ class JointBank:
         self._started = np.zeros(n, dtype=bool)
         self._t_ns = np.zeros(n, dtype=np.int64)
         self._d = np.zeros(n)
+        self._arange = np.arange(n)
 
     # --- state ---------------------------------------------------------------------------
     @property
@@ -180,7 +181,7 @@ class JointBank:
             adv[idx[~first]] = True
             adv_joints = adv
         dt_adv = dt_j[~first] if any_first else dt_j
-        uniform = dt_adv.size > 0 and bool(np.all(dt_adv == dt_adv[0]))
+        uniform = dt_adv.size > 0 and bool((dt_adv == dt_adv[0]).all())
         if not uniform and dt_adv.size:
             dt_full = np.zeros(n)
             dt_full[idx] = dt_j
@@ -222,7 +223,7 @@ class JointBank:
                 flat[grp.mode_pos[ms]] = grp.g[ms] * grp.h[ms]
                 ts = np.flatnonzero(present[grp.term_joint])
                 flat[grp.term_pos[ts]] = grp.g_inf[ts] * basis.value(d_new[grp.term_joint[ts]])
-        rows = table if full and _is_identity(idx) else table[:, idx]
+        rows = table if full and (idx == self._arange).all() else table[:, idx]
         f = 0.0 * d
         for s in range(self._n_slots):
             f = f + rows[s]
@@ -270,8 +271,18 @@ class JointBank:
         if idx.ndim != 1 or (idx.size and idx.dtype.kind not in "iu"):
             raise ValueError("joint indices must be a 1-D integer array")
         idx = idx.astype(np.intp, copy=False)
-        if idx.size and (idx.min() < 0 or idx.max() >= self.n_joints):
-            raise ValueError(f"joint index out of range 0..{self.n_joints - 1}: {idx.tolist()}")
+        if idx.size:
+            # one pass: negative (bincount refuses), too large (longer counts), repeated
+            try:
+                counts = np.bincount(idx, minlength=self.n_joints)
+            except ValueError:
+                counts = None
+            if counts is None or counts.size > self.n_joints:
+                raise ValueError(f"joint index out of range 0..{self.n_joints - 1}: "
+                                 f"{idx.tolist()[:20]}")
+            if counts.max() > 1:
+                raise ValueError(f"a joint appears twice in one message: "
+                                 f"{np.flatnonzero(counts > 1).tolist()[:20]}")
         return idx
 
     def _message(self, idx, t_ns, d):
@@ -283,11 +294,6 @@ class JointBank:
         d = np.asarray(d, dtype=float)
         if d.shape != idx.shape:
             raise ValueError("d must hold one displacement per joint index")
-        if idx.size > 1:
-            u, counts = np.unique(idx, return_counts=True)
-            if u.size != idx.size:
-                raise ValueError(f"a joint appears twice in one message: "
-                                 f"{u[counts > 1].tolist()}")
         return idx, t_ns, d
 
     def _accepted(self, idx, t_ns, d):
@@ -307,7 +313,3 @@ class JointBank:
                              "no joint advanced)")
         err.rejected = ~ok
         return err
-
-
-def _is_identity(idx) -> bool:
-    return bool(idx[0] == 0 and idx[-1] == idx.size - 1 and np.all(np.diff(idx) == 1))
