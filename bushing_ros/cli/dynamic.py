@@ -37,9 +37,9 @@ def run(args) -> dict:
                                      skip_cycles=args.skip_cycles)
     model = None
     if args.params is not None:
-        from ..model.params import load_model
+        from ..model.joint_params import load_joint_model
 
-        model = load_model(args.params)
+        model = load_joint_model(args.params, args.joint_name)
     rows = []
     for rec, est in results:
         row = {"id": rec.id, **est.summary()}

@@ -10,8 +10,10 @@ def add_log_options(p):
                    help="MCAP: displacement topic [/displacement]")
     g.add_argument("--force-topic", default=None, metavar="TOPIC",
                    help="MCAP: force topic [/force]")
-    g.add_argument("--joint-name", default=None, metavar="NAME",
-                   help="MCAP: JointState joint to read [axial]")
+    g.add_argument("--joint", "--joint-name", dest="joint_name", default=None, metavar="NAME",
+                   help="MCAP: the joint to read; a multi-joint log (/displacement and /effort "
+                        "with every joint) needs it, and a multi-joint --params file gives "
+                        "that joint's model [axial]")
     g.add_argument("--columns", default=None,
                    help="CSV columns as role=name, e.g. time=t,displacement=x,force=F,test_id=run "
                         "[time_s, displacement_m, force_N, test_id]")

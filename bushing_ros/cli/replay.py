@@ -50,11 +50,11 @@ def offline_forces(model, t_ns, d) -> np.ndarray:
 
 def run(args) -> dict:
     from ..logs.mcap_io import write_campaign_file
-    from ..model.params import load_model
+    from ..model.joint_params import load_joint_model
     from .progress import Progress
 
     params = args.params or default_params()
-    model = load_model(params)
+    model = load_joint_model(params, args.joint_name)
     campaign = read_input_logs(args, [args.log])
     if args.live:
         try:

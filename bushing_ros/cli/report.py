@@ -19,12 +19,12 @@ def add_arguments(p):
 
 def run(args) -> dict:
     from ..calibration.validation import model_forces, per_test_errors, pooled_error
-    from ..model.params import load_model
+    from ..model.joint_params import load_joint_model
     from ..paths import default_params
     from ..report.test_report import write_test_report
 
     params = args.params or default_params()
-    model = load_model(params)
+    model = load_joint_model(params, args.joint_name)
     campaign = read_input_logs(args)
     if not campaign.tests:
         raise BadInput(f"{', '.join(map(str, args.logs))}: no tests found in the log")

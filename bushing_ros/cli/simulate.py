@@ -28,6 +28,7 @@ def add_arguments(p):
 
 def run(args) -> dict:
     from ..logs.mcap_io import write_campaign_file
+    from ..model.joint_params import is_multi_joint
     from ..model.params import load_model
     from ..rig.config import RigConfig, load_rig_config
     from ..rig.program import load_program
@@ -36,6 +37,8 @@ def run(args) -> dict:
 
     params = args.params or default_params()
     program_path = args.program or config_path("programs", "campaign.yaml")
+    if is_multi_joint(params):
+        return _run_joints(args, params, program_path)
     model = load_model(params)
     program = load_program(program_path, sample_rate_hz=args.rate)
     rig = load_rig_config(args.rig) if args.rig else RigConfig()
@@ -58,4 +61,48 @@ def run(args) -> dict:
     return {"output": str(args.output), "samples": n, "tests": len(runner.windows),
             "aborted": aborted, "program": program.name,
             "sample_rate_hz": runner.timeline.sample_rate_hz, "params": str(params),
+            "model_s": t_model, "wall_s": wall}
+
+
+def _run_joints(args, params, program_path) -> dict:
+    """A multi-joint params file (`joints`): every joint driven by the program's displacement
+    (in its own unit, m or rad), each through its own model and load cell (noise seed + joint
+    index); one multi-joint log (logs/joint_logs.py). The force limit is per specimen: refused."""
+    import numpy as np
+
+    from ..errors import BadInput
+    from ..logs.joint_logs import write_joint_campaign_file
+    from ..model.joint_params import load_joint_models
+    from ..rig.config import RigConfig, load_rig_config
+    from ..rig.program import load_program
+    from ..rig.runner import CampaignRunner
+    from .progress import Progress
+
+    names, models = load_joint_models(params)
+    program = load_program(program_path, sample_rate_hz=args.rate)
+    rig = load_rig_config(args.rig) if args.rig else RigConfig()
+    if rig.force_limit_N is not None:
+        raise BadInput(f"{args.rig}: a force limit aborts one specimen's test; a multi-joint "
+                       f"simulate ({params}) runs without one")
+    t0 = time.perf_counter()
+    runners = [CampaignRunner(program, rig, seed=args.seed + j).run_offline(m)
+               for j, m in enumerate(models)]
+    t_model = time.perf_counter() - t0
+    first = runners[0]
+    t_ns = first.t_ns
+    d = np.stack([r.d_actual for r in runners], axis=1)
+    f = np.stack([r.f_measured for r in runners], axis=1)
+    meta = first.campaign_meta(params=str(params), writer="bushing simulate",
+                               joints=",".join(names))
+    with Progress(len(t_ns), "writing MCAP") as step:
+        write_joint_campaign_file(args.output, t_ns, names, d, f, tests=first.windows, meta=meta,
+                                  clock=args.clock, progress=step)
+    wall = time.perf_counter() - t0
+    n = len(t_ns)
+    print(f"simulated {program.name} on {len(names)} joints: {len(first.windows)} tests, {n} "
+          f"samples at {first.timeline.sample_rate_hz:g} Hz in {t_model:.2f} s; wrote "
+          f"{args.output} (/displacement and /effort, all joints) in {wall:.2f} s")
+    return {"output": str(args.output), "samples": n, "tests": len(first.windows),
+            "joints": names, "aborted": [], "program": program.name,
+            "sample_rate_hz": first.timeline.sample_rate_hz, "params": str(params),
             "model_s": t_model, "wall_s": wall}

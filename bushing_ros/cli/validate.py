@@ -48,9 +48,9 @@ def fit_tests_of(params_path):
 def run(args) -> dict:
     from ..calibration.paper_method import ramp_hold_tests
     from ..calibration.validation import model_forces, per_test_errors, pooled_error
-    from ..model.params import load_model
+    from ..model.joint_params import load_joint_model
 
-    model = load_model(args.params)
+    model = load_joint_model(args.params, args.joint_name)
     if args.fit_tests is not None:
         fit = [x.strip() for x in args.fit_tests.split(",") if x.strip()]
     else:

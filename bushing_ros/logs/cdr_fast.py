@@ -60,13 +60,61 @@ def joint_layout(data, joint: str):
         return fixed, None, e
     o = _align(o, 8)
     key = joint.encode()
-    k = names.index(key) if key in names else 0
+    if key in names:
+        k = names.index(key)
+    elif len(names) > 1:    # a multi-joint message without the joint: no sample of it
+        return fixed, None, e
+    else:
+        k = 0
     if k >= npos:
         k = 0
     at = o + 8 * k
     if at + 8 > len(data):
         return None
     return fixed, at, e
+
+
+def joint_effort_layout(data, joint: str):
+    """`joint_layout` for effort[names.index(joint)] (a node's `effort` topic, many joints):
+    the joint must be named (else no sample: None offset, NaN); the structural ranges cover
+    every array length, so messages with the same names and lengths share the layout."""
+    e = _endian(data)
+    if e is None:
+        return None
+    o = 12
+    n = struct.unpack_from(e + "I", data, o)[0]
+    o += 4 + n
+    o = _align(o, 4)
+    count = struct.unpack_from(e + "I", data, o)[0]
+    if count > len(data):
+        return None
+    o += 4
+    names = []
+    for _ in range(count):
+        o = _align(o, 4)
+        n = struct.unpack_from(e + "I", data, o)[0]
+        if n == 0 or o + 4 + n > len(data):
+            return None
+        names.append(bytes(data[o + 4:o + 3 + n]))
+        o += 4 + n
+    fixed = [(0, 4), (12, o)]
+    lengths = []
+    for _ in range(3):   # position, velocity, effort
+        o = _align(o, 4)
+        m = struct.unpack_from(e + "I", data, o)[0]
+        fixed.append((o, o + 4))
+        o += 4
+        if m:
+            o = _align(o, 8)
+        lengths.append((o, m))
+        o += 8 * m
+        if o > len(data):
+            return None
+    key = joint.encode()
+    start, m = lengths[2]
+    if key not in names or names.index(key) >= m:
+        return fixed, None, e
+    return fixed, start + 8 * names.index(key), e
 
 
 def wrench_layout(data):
@@ -153,8 +201,9 @@ def decode_batch(buf: np.ndarray, offsets: np.ndarray, layout_of, slow_decode):
     return stamps, values
 
 
-def mcap_ros2_decoders(type_name: str, schema_text: str, joint: str):
-    """slow_decode for one channel: mcap_ros2's dynamic decoder plus our field choice."""
+def mcap_ros2_decoders(type_name: str, schema_text: str, joint: str, field: str = "position"):
+    """slow_decode for one channel: mcap_ros2's dynamic decoder plus our field choice
+    (JointState `position`, or `effort` of the named joint only)."""
     from mcap_ros2._dynamic import generate_dynamic
 
     decode = generate_dynamic(type_name, schema_text)[type_name]
@@ -162,11 +211,21 @@ def mcap_ros2_decoders(type_name: str, schema_text: str, joint: str):
     def stamp_ns(header):
         return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
+    if type_name.endswith("JointState") and field == "effort":
+        def joint_effort(data: bytes):
+            m = decode(data)
+            names, eff = list(m.name), list(m.effort)
+            k = names.index(joint) if joint in names else len(eff)
+            return stamp_ns(m.header), float(eff[k]) if k < len(eff) else float("nan")
+        return joint_effort
+
     if type_name.endswith("JointState"):
         def joint_position(data: bytes):
             m = decode(data)
             names, pos = list(m.name), list(m.position)
             if not pos:
+                return stamp_ns(m.header), float("nan")
+            if joint not in names and len(names) > 1:
                 return stamp_ns(m.header), float("nan")
             k = names.index(joint) if joint in names else 0
             return stamp_ns(m.header), float(pos[k if k < len(pos) else 0])

@@ -377,6 +377,8 @@ def _cdr_joint_position(data: bytes, joint: str) -> tuple:
     k = 0
     if names:
         key = joint.encode()
+        if key not in names and len(names) > 1:   # a multi-joint message without the joint
+            return sec * 1_000_000_000 + nsec, float("nan")
         k = names.index(key) if key in names else 0
     if k >= npos:
         k = 0
@@ -453,7 +455,7 @@ class _Collected:
 
 def _check_channel(path, topic, encoding, schema, want):
     """The type a wanted topic must have; BadInput if it has another."""
-    need = JOINT_STATE if want in ("d", "c") else WRENCH_STAMPED
+    need = JOINT_STATE if want in ("d", "c", "e") else WRENCH_STAMPED
     name = schema.name if schema is not None else "<no schema>"
     if name.replace("/msg/", "/") != need.replace("/msg/", "/") or encoding != "cdr":
         raise BadInput(f"{path}: topic {topic} has type {name} ({encoding}), "
@@ -481,7 +483,9 @@ class _FastScanner(Scanner):
         joint = self.joint
         layout = (lambda b: cdr_fast.joint_layout(b, joint)) if need == JOINT_STATE \
             else cdr_fast.wrench_layout
-        slow = _LazySlow(sc.name, sc.data, joint)
+        if want == "e":
+            layout = lambda b: cdr_fast.joint_effort_layout(b, joint)  # noqa: E731
+        slow = _LazySlow(sc.name, sc.data, joint, "effort" if want == "e" else "position")
         self.decoders[rec.id] = (want, layout, slow)
 
     def metadata(self, name, meta):
@@ -502,13 +506,13 @@ class _FastScanner(Scanner):
 class _LazySlow:
     """mcap_ros2's decoder for a channel, built only if a message needs it."""
 
-    def __init__(self, type_name, schema_data, joint):
-        self.args, self.fn = (type_name, schema_data, joint), None
+    def __init__(self, type_name, schema_data, joint, field="position"):
+        self.args, self.fn = (type_name, schema_data, joint, field), None
 
     def __call__(self, data):
         if self.fn is None:
-            name, text, joint = self.args
-            self.fn = cdr_fast.mcap_ros2_decoders(name, text.decode("utf-8"), joint)
+            name, text, joint, field = self.args
+            self.fn = cdr_fast.mcap_ros2_decoders(name, text.decode("utf-8"), joint, field)
         return self.fn(data)
 
 
@@ -549,6 +553,9 @@ def _collect_mcap(path, fh, size, wanted, joint_name) -> _Collected:
                                       schemas.get(rec.schema_id), want)
                 dec = (lambda b: _cdr_joint_position(b, joint_name)) if need == JOINT_STATE \
                     else _cdr_wrench_force_x
+                if want == "e":
+                    dec = _LazySlow(schemas[rec.schema_id].name, schemas[rec.schema_id].data,
+                                    joint_name, "effort")
                 channels[rec.id] = (rec.topic, want, dec)
             elif isinstance(rec, Metadata):
                 out.metadata(rec.name, rec.metadata)
@@ -563,17 +570,19 @@ def _collect_mcap(path, fh, size, wanted, joint_name) -> _Collected:
 
 def read_campaign(path, displacement_topic: str = "/displacement", force_topic: str = "/force",
                   command_topic: str = "/displacement_command", joint_name: str = "axial",
-                  extra_force_topics=(), engine: str = "fast") -> Campaign:
+                  extra_force_topics=(), engine: str = "fast",
+                  effort_topic: str = "/effort") -> Campaign:
     """A campaign log -> Campaign (tests from the records, else found from the signal).
     engine "mcap" reads it with the mcap library's StreamReader instead (slower; same
-    result)."""
+    result). A multi-joint log (no `force_topic`, JointState efforts on `effort_topic`):
+    the joint `joint_name`, at the stamps whose messages carry it (joint_logs.py)."""
     path = str(path)
     try:
         size = os.path.getsize(path)
         fh = open(path, "rb")
     except OSError as exc:
         raise BadInput(f"{path}: cannot read log ({exc.strerror})") from None
-    wanted = {displacement_topic: "d", force_topic: "f", command_topic: "c"}
+    wanted = {displacement_topic: "d", force_topic: "f", command_topic: "c", effort_topic: "e"}
     for t in extra_force_topics:
         wanted[t] = "x:" + t
     with fh:
@@ -590,6 +599,13 @@ def read_campaign(path, displacement_topic: str = "/displacement", force_topic: 
     error = got.error
     dts, dvs = got.arrays("d")
     fts, fvs = got.arrays("f")
+    multi = not len(fts) and len(got.arrays("e")[0]) > 0
+    if multi:
+        from .joint_logs import joint_samples
+
+        force_topic = effort_topic
+        dts, dvs, fts, fvs = joint_samples(path, joint_name, displacement_topic, dts, dvs,
+                                           *got.arrays("e"))
     if not len(dts) and not len(fts):
         if error:
             raise BadInput(f"{path}: truncated or damaged MCAP file ({error.split(':')[0]}) "
@@ -616,7 +632,8 @@ def read_campaign(path, displacement_topic: str = "/displacement", force_topic: 
         vals = _on_stamps(*got.arrays("x:" + topic), t_ns)
         if vals is not None:
             extra[topic] = vals
-    campaign = Campaign(t_ns=t_ns, d=d, f=f, tests=[], meta=got.campaign_meta, source=path,
+    meta = dict(got.campaign_meta, joint=joint_name) if multi else got.campaign_meta
+    campaign = Campaign(t_ns=t_ns, d=d, f=f, tests=[], meta=meta, source=path,
                         recovered=recovered, d_command=d_command, extra_forces=extra)
     if got.tests_meta:
         campaign.tests = _tests_from_records(campaign, got.tests_meta, d_command, path)

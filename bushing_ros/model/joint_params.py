@@ -33,7 +33,7 @@ _JOINT_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,63}$")
 _OWN_KEYS = ("units.", "model.")
 
 
-def load_joint_models(path_or_flat, node_name=None, source=None):
+def load_joint_models(path_or_flat, node_name=None, source=None, base_dir=None):
     """(names, [BushingModel]) for the joints of a parameters file or flat parameter mapping.
 
     Every problem is one `ParamsError` line naming the file, the joint and the parameter.
@@ -41,7 +41,7 @@ def load_joint_models(path_or_flat, node_name=None, source=None):
     if isinstance(path_or_flat, dict):
         flat = path_or_flat
         source = source or "<parameters>"
-        base_dir = Path.cwd()
+        base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
     else:
         path = Path(path_or_flat)
         flat = read_ros_params_yaml(path, node_name)
@@ -142,3 +142,25 @@ def _node_model(flat, source):
 def _short(value) -> str:
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def is_multi_joint(path, node_name=None) -> bool:
+    """Does this parameters file name its joints (`joints`)? Single-joint files do not."""
+    return "joints" in read_ros_params_yaml(path, node_name)
+
+
+def load_joint_model(path, joint=None, node_name=None):
+    """One joint's model: a single-joint file's model (whatever `joint`), or the named joint
+    of a multi-joint file (ParamsError if it is not there, or if no joint is named)."""
+    flat = read_ros_params_yaml(path, node_name)
+    if "joints" not in flat:
+        return model_from_flat(flat, source=str(path))
+    names, models = load_joint_models(flat, source=str(path), base_dir=Path(path).parent)
+    if joint is None and len(names) == 1:
+        return models[0]
+    if joint not in names:
+        said = (f"joint '{joint}' is not in the file" if joint is not None
+                else "a multi-joint file, and no joint named")
+        raise ParamsError(f"{path}: {said} (joints: {', '.join(names[:20])}); pick one with "
+                          "--joint NAME")
+    return models[names.index(joint)]
