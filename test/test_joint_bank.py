@@ -271,3 +271,29 @@ def test_state_non_finite_force_resets():
     with pytest.raises(NonFiniteForce):
         s2.simulate_dt(np.full(3, 1e-3), np.array([1e-3, 100.0, 100.0]))
     assert not s2.started
+
+
+def test_overflow_in_a_math_basis_resets_instead_of_raising_mid_update():
+    """sinh(d / d_ref) beyond float range raises OverflowError in math: caught, state reset."""
+    tiny = BushingModel(terms=(ViscoelasticTerm("sinh", PronySeries(1e3, (1e2,), (1.0,)),
+                                                law=make_basis("sinh", d_ref_m=1e-5)),))
+    s = BushingState(tiny)
+    s.step_dt(0.0, 1e-4)
+    with pytest.raises(NonFiniteForce):
+        s.step_dt(1e-3, 0.5)
+    assert not s.started
+    with pytest.raises(NonFiniteForce):
+        BushingState(tiny).step(0.0, 0.5)
+    bank, ref = JointBank([TABLE2, tiny]), Reference([TABLE2])
+    bank.step([0, 1], [1, 1], [1e-3, 1e-4])
+    with pytest.raises(NonFiniteForce) as err:
+        bank.step([0, 1], [2, 2], [2e-3, 0.5])
+    assert err.value.rejected.all() and not bank.started.any()
+    # a joint outside the message keeps its history: only the message's joints restart
+    bank2 = JointBank([TABLE2, tiny])
+    bank2.step([0, 1], [1, 1], [1e-3, 1e-4])
+    ref.step([0], [1], [1e-3])
+    with pytest.raises(NonFiniteForce):
+        bank2.step([1], [2], [0.5])
+    assert bank2.started.tolist() == [True, False]
+    assert same_bits(bank2.step([0], [3], [2e-3]), ref.step([0], [3], [2e-3]))

@@ -182,13 +182,44 @@ class JointBank:
             adv_joints = adv
         dt_adv = dt_j[~first] if any_first else dt_j
         uniform = dt_adv.size > 0 and bool((dt_adv == dt_adv[0]).all())
+        dt_full = None
         if not uniform and dt_adv.size:
             dt_full = np.zeros(n)
             dt_full[idx] = dt_j
+        try:
+            f = self._forces(idx, d, d_new, first, full, adv_joints, dt_adv, uniform, dt_full)
+            if self._any_slow:
+                self._step_slow(idx, dt_j, d, first, f)
+        except OverflowError:
+            # a basis evaluated in math (sinh) overflowed part-way: no consistent state is
+            # left for the joints of this message, so they start afresh
+            self.reset(idx)
+            err = NonFiniteForce(f"force overflowed for a joint of {idx.tolist()[:20]}: "
+                                 "the message's joints were reset")
+            err.rejected, err.forces = np.ones(idx.size, dtype=bool), np.full(idx.size, np.nan)
+            raise err from None
+        self._d = d_new
+        self._t_ns[idx] = t_ns
+        self._started[idx] = True
+        if not np.isfinite(f).all():
+            bad = ~np.isfinite(f)
+            self.reset(idx[bad])
+            f[bad] = np.nan
+            err = NonFiniteForce(f"non-finite force for joint(s) {idx[bad].tolist()}: "
+                                 "their history was reset")
+            err.rejected, err.forces = bad, f
+            raise err
+        return f
+
+    def _forces(self, idx, d, d_new, first, full, adv_joints, dt_adv, uniform, dt_full):
+        """Advance the fast-path modes of the message's joints; their forces in idx order."""
+        n = self.n_joints
+        any_first = dt_adv.size < idx.size
         coeffs = self._cached(float(dt_adv[0])) if uniform else None
         d_old = self._d
         table = self._table
         flat = table.reshape(-1)
+        first_joint = self._first_mask(idx, first) if any_first else None
         present = None
         if not full:
             present = np.zeros(n, dtype=bool)
@@ -211,7 +242,7 @@ class JointBank:
                         a, w = grp.coefficients(dt_full[ms] / grp.tau[sel])
                     grp.h[sel] = a * grp.h[sel] + basis.increment_array(d_old[ms], d_new[ms], w)
             if any_first and mj.size:
-                fsel = np.flatnonzero(self._first_mask(idx, first)[mj])
+                fsel = np.flatnonzero(first_joint[mj])
                 if fsel.size:
                     grp.h[fsel] = basis.value(d_new[mj[fsel]])
             # force terms of the joints in this message
@@ -227,19 +258,6 @@ class JointBank:
         f = 0.0 * d
         for s in range(self._n_slots):
             f = f + rows[s]
-        if self._any_slow:
-            self._step_slow(idx, dt_j, d, first, f)
-        self._d = d_new
-        self._t_ns[idx] = t_ns
-        self._started[idx] = True
-        if not np.isfinite(f).all():
-            bad = ~np.isfinite(f)
-            self.reset(idx[bad])
-            f[bad] = np.nan
-            err = NonFiniteForce(f"non-finite force for joint(s) {idx[bad].tolist()}: "
-                                 "their history was reset")
-            err.rejected, err.forces = bad, f
-            raise err
         return f
 
     def _step_slow(self, idx, dt_j, d, first, f):

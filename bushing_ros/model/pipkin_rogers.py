@@ -241,12 +241,12 @@ class BushingState:
             if not abs(t) < _INF:
                 raise SampleRejected(f"time must be finite, got {t!r}")
             self.t = self.t_first = float(t)
-            return self._checked(self._first(float(d)))
+            return self._checked(self._guarded(self._first, float(d)))
         dt = float(t) - self.t
         if not 0.0 < dt < _INF:
             raise SampleRejected(f"time must increase: t={t!r} after {self.t!r}")
         self.t = float(t)
-        return self._checked(self._advance(dt, float(d)))
+        return self._checked(self._guarded(self._advance, dt, float(d)))
 
     def step_dt(self, dt: float, d: float) -> float:
         """Advance by dt > 0 (the first call after reset only starts the history)."""
@@ -254,14 +254,24 @@ class BushingState:
             self._refuse(d)
         if self.t is None:
             self.t = self.t_first = 0.0
-            return self._checked(self._first(float(d)))
+            return self._checked(self._guarded(self._first, float(d)))
         if not 0.0 < dt < _INF:
             raise SampleRejected(f"time step must be positive and finite, got {dt!r}")
         self.t += dt
-        f = self._advance(float(dt), float(d))
+        try:
+            f = self._advance(float(dt), float(d))
+        except OverflowError:   # a basis in math (sinh) beyond float range
+            f = _INF
         if f - f == 0.0:  # finite: inline, this is the per-sample hot path
             return f
         return self._checked(f)
+
+    @staticmethod
+    def _guarded(fn, *args):
+        try:
+            return fn(*args)
+        except OverflowError:
+            return _INF
 
     def _refuse(self, d):
         raise SampleRejected(f"displacement {d!r} is non-finite or beyond the limit "
