@@ -88,6 +88,7 @@ def make_node_class():
     """The Node subclass, built after rclpy is imported (the module imports without ROS)."""
     from ..model.params import ParamsError, model_from_flat, read_ros_params_yaml
     from ..model.pipkin_rogers import BushingState
+    from ..model.sample_guard import NonFiniteForce, SampleRejected
     from ..paths import default_params
 
     class BushingNode(Node):
@@ -104,7 +105,8 @@ def make_node_class():
             self.counts = {"received": 0, "answered": 0, "dropped_non_finite": 0,
                            "dropped_stale": 0, "dropped_no_joint": 0,
                            "dropped_no_position": 0, "time_jump_resets": 0,
-                           "service_resets": 0, "out_of_range": 0}
+                           "service_resets": 0, "out_of_range": 0, "dropped_rejected": 0,
+                           "non_finite_resets": 0}
 
             qos = QoSProfile(
                 depth=self.get_parameter("qos_depth").value,
@@ -244,7 +246,14 @@ def make_node_class():
                                f"({last} ns)")
                     return
             dt = 0.0 if last is None else (stamp_ns - last) * 1e-9
-            force = self.state.step_dt(dt, d)
+            try:
+                force = self.state.step_dt(dt, d)
+            except SampleRejected as exc:  # the core's own guard (model/sample_guard.py)
+                if isinstance(exc, NonFiniteForce):  # the state has reset itself
+                    self.last_stamp_ns = None
+                    self.counts["non_finite_resets"] += 1
+                self._drop("dropped_rejected", str(exc))
+                return
             self.last_stamp_ns = stamp_ns
             if abs(d) > self.model.calibrated_range_m:
                 self.counts["out_of_range"] += 1
