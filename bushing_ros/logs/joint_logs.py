@@ -32,7 +32,7 @@ from .mcap_io import (
     qos_yaml,
     test_metadata,
 )
-from .mcap_records import ChunkWriter
+from .mcap_records import MESSAGE_HEAD, ChunkWriter, Scanner, scan_file
 from .msgdefs import full_text, type_hash
 
 EFFORT_TOPIC = "/effort"
@@ -54,23 +54,67 @@ def joint_samples(path, joint, displacement_topic, dts, dvs, ets, evs):
 
 
 def log_joint_names(path, topic=DISPLACEMENT_TOPIC, limit: int = 1000) -> list:
-    """Joint names of the first messages on a JointState topic, in first-seen order."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
+    """Joint names in the first `limit` messages on a JointState topic, first-seen order.
 
-    seen = {}
+    Through the project's bounded record walk (mcap_records.scan_file), never the mcap
+    library's reader: this runs on files from elsewhere too."""
+    import os
+
+    from .mcap_io import RECORD_SIZE_LIMIT
+
+    scanner = _NameScanner({topic, "/" + topic.lstrip("/"), topic.lstrip("/")}, limit)
     try:
+        size = os.path.getsize(path)
         with open(path, "rb") as fh:
-            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-            topics = [topic, topic.lstrip("/"), "/" + topic.lstrip("/")]
-            for i, (_, _, _, msg) in enumerate(reader.iter_decoded_messages(topics=topics)):
-                for name in msg.name:
-                    seen.setdefault(str(name), None)
-                if i + 1 >= limit:
-                    break
-    except Exception:  # noqa: BLE001 - only for an error message: say what could be read
+            scan_file(fh, size, scanner, min(RECORD_SIZE_LIMIT, size))
+    except (OSError, BadInput):
         pass
-    return list(seen)
+    return list(scanner.seen)
+
+
+class _NameScanner(Scanner):
+    def __init__(self, topics, limit):
+        self.topics, self.limit, self.ids, self.seen, self.count = topics, limit, set(), {}, 0
+
+    def channel(self, rec):
+        if rec.topic in self.topics:
+            self.ids.add(rec.id)
+
+    def wants(self, channel_id):
+        return channel_id in self.ids and self.count < self.limit
+
+    def messages(self, channel_id, buf, offsets):
+        for off in offsets.tolist()[:max(0, self.limit - self.count)]:
+            length = int(np.frombuffer(buf[off + 1:off + 9], dtype="<u8")[0]) - 22
+            data = bytes(buf[off + MESSAGE_HEAD:off + MESSAGE_HEAD + max(0, length)])
+            for name in _cdr_names(data):
+                self.seen.setdefault(name, None)
+            self.count += 1
+
+
+def _cdr_names(data: bytes) -> list:
+    """JointState.name from CDR bytes; [] for anything that does not parse."""
+    try:
+        if len(data) < 16 or data[0] != 0 or data[1] not in (0, 1):
+            return []
+        e = "<" if data[1] == 1 else ">"
+        o = 16 + struct.unpack_from(e + "I", data, 12)[0]
+        o = 4 + ((o - 4 + 3) & ~3)
+        count = struct.unpack_from(e + "I", data, o)[0]
+        if count > len(data):
+            return []
+        o += 4
+        names = []
+        for _ in range(count):
+            o = 4 + ((o - 4 + 3) & ~3)
+            n = struct.unpack_from(e + "I", data, o)[0]
+            if n == 0 or o + 4 + n > len(data):
+                return names
+            names.append(data[o + 4:o + 3 + n].decode("utf-8", "replace"))
+            o += 4 + n
+        return names
+    except struct.error:
+        return []
 
 
 class _RowTemplate:
