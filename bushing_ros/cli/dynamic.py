@@ -91,9 +91,9 @@ def run(args) -> dict:
                            "cells")
     model = None
     if args.params is not None:
-        from ..model.params import load_model
+        from ..model.joint_params import load_joint_model
 
-        model = load_model(args.params)
+        model = load_joint_model(args.params, args.joint_name)
     summary = {"tests": [], "logs": [str(p) for p in args.logs],
                "params": str(args.params) if args.params else None,
                "prediction": None, "by_simulation": [], "csv": None, "report": None,

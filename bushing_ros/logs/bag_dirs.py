@@ -129,7 +129,8 @@ def read_bag(path, displacement_topic=None, force_topic=None, command_topic=None
             errors.append(part.error)
     got.error = errors[-1] if errors else ""
     campaign = campaign_from_collected(got, str(root), displacement_topic, force_topic,
-                                       command_topic, extra_force_topics, max_gap_s)
+                                       command_topic, extra_force_topics, max_gap_s,
+                                       joint_name)
     campaign.notes[:0] = notes
     campaign.meta = dict(campaign.meta)
     campaign.meta["bag_files"] = [str(f.name) for f in files]

@@ -72,6 +72,8 @@ from .records import Campaign, TestRecord
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
+# a node serving many joints answers on one JointState topic with every joint's effort
+EFFORT_TOPIC = "/effort"
 CLOCK = "rosgraph_msgs/msg/Clock"
 MAGIC = b"\x89MCAP0\r\n"
 CHUNK_SIZE = 64 * 1024
@@ -430,6 +432,8 @@ def _cdr_joint_position(data: bytes, joint: str) -> tuple:
     k = 0
     if names:
         key = joint.encode()
+        if key not in names and len(names) > 1:   # a multi-joint message without the joint
+            return sec * 1_000_000_000 + nsec, float("nan")
         k = names.index(key) if key in names else 0
     if k >= npos:
         k = 0
@@ -570,6 +574,11 @@ class _Collected:
         self.n_messages += other.n_messages
 
 
+def _is_effort(topic, need) -> bool:
+    """A JointState channel read for its efforts (a multi-joint log's answers), not positions."""
+    return need == JOINT_STATE and norm_topic(topic) == norm_topic(EFFORT_TOPIC)
+
+
 class _FastScanner(Scanner):
     def __init__(self, joint_name, out: _Collected):
         self.joint, self.out = joint_name, out
@@ -590,7 +599,10 @@ class _FastScanner(Scanner):
         joint = self.joint
         layout = (lambda b: cdr_fast.joint_layout(b, joint)) if need == JOINT_STATE \
             else cdr_fast.wrench_layout
-        slow = _LazySlow(sc.name, sc.data, joint)
+        field = "position"
+        if _is_effort(rec.topic, need):
+            layout, field = (lambda b: cdr_fast.joint_effort_layout(b, joint)), "effort"
+        slow = _LazySlow(sc.name, sc.data, joint, field)
         self.decoders[rec.id] = (rec.topic, layout, slow)
 
     def metadata(self, name, meta):
@@ -611,13 +623,13 @@ class _FastScanner(Scanner):
 class _LazySlow:
     """mcap_ros2's decoder for a channel, built only if a message needs it."""
 
-    def __init__(self, type_name, schema_data, joint):
-        self.args, self.fn = (type_name, schema_data, joint), None
+    def __init__(self, type_name, schema_data, joint, field="position"):
+        self.args, self.fn = (type_name, schema_data, joint, field), None
 
     def __call__(self, data):
         if self.fn is None:
-            name, text, joint = self.args
-            self.fn = cdr_fast.mcap_ros2_decoders(name, text.decode("utf-8"), joint)
+            name, text, joint, field = self.args
+            self.fn = cdr_fast.mcap_ros2_decoders(name, text.decode("utf-8"), joint, field)
         return self.fn(data)
 
 
@@ -658,6 +670,8 @@ def _collect_mcap(fh, size, joint_name) -> _Collected:
                     continue
                 dec = (lambda b: _cdr_joint_position(b, joint_name)) if need == JOINT_STATE \
                     else _cdr_wrench_force_x
+                if _is_effort(rec.topic, need):
+                    dec = _LazySlow(sc.name, sc.data, joint_name, "effort")
                 channels[rec.id] = (rec.topic, dec)
             elif isinstance(rec, Metadata):
                 out.metadata(rec.name, rec.metadata)
@@ -717,11 +731,11 @@ def _choose_topic(got: _Collected, path, given, default, need, flag, role, exclu
                    f"({', '.join(sorted(cands))}): choose one with {flag}")
 
 
-def _clean(got: _Collected, topic, path, max_gap_s, notes):
-    """A topic's samples in file order after the stamp rule (stamps.py)."""
+def _clean(got: _Collected, topic, path, max_gap_s, notes, arrays=None):
+    """A topic's samples in file order (or `arrays` of them) after the stamp rule (stamps.py)."""
     from .stamps import clean_stamps
 
-    ts, vs = got.arrays(topic)
+    ts, vs = got.arrays(topic) if arrays is None else arrays
     where = f"{path}: {topic}"
     locate = None
     if len(got.files) > 1:
@@ -747,24 +761,40 @@ def read_campaign(path, displacement_topic: str | None = None, force_topic: str 
     library's StreamReader instead (slower; same result)."""
     got = collect_file(path, joint_name, engine)
     return campaign_from_collected(got, str(path), displacement_topic, force_topic,
-                                   command_topic, extra_force_topics, max_gap_s)
+                                   command_topic, extra_force_topics, max_gap_s, joint_name)
 
 
 def campaign_from_collected(got: _Collected, path, displacement_topic=None, force_topic=None,
                             command_topic=None, extra_force_topics=(),
-                            max_gap_s=None) -> Campaign:
-    """The Campaign of one pass (one file, or a bag's split files in order)."""
+                            max_gap_s=None, joint_name: str = "axial") -> Campaign:
+    """The Campaign of one pass (one file, or a bag's split files in order). A multi-joint
+    log (no WrenchStamped force, every joint's effort on /effort; joint_logs.py): the joint
+    `joint_name`, at the stamps whose messages carry it."""
     if not got.parts and got.error:
         raise BadInput(f"{path}: truncated or damaged MCAP file ({got.error.split(':')[0]}) "
                        f"with no complete messages")
     command = command_topic or "/displacement_command"
+    effort = next((t for t in got.parts if _is_effort(t, JOINT_STATE) and
+                   _norm_type(got.types[t]) == _norm_type(JOINT_STATE)), None)
     d_topic = _choose_topic(got, path, displacement_topic, "/displacement", JOINT_STATE,
-                            "--displacement-topic", "displacement", exclude=(command,))
-    f_topic = _choose_topic(got, path, force_topic, "/force", WRENCH_STAMPED, "--force-topic",
-                            "force")
+                            "--displacement-topic", "displacement",
+                            exclude=(command,) + ((effort,) if effort else ()))
+    wrenches = [t for t in got.parts if _norm_type(got.types[t]) == _norm_type(WRENCH_STAMPED)]
+    multi = force_topic is None and effort is not None and not wrenches
     notes = []
-    dts, dvs = _clean(got, d_topic, path, max_gap_s, notes)
-    fts, fvs = _clean(got, f_topic, path, max_gap_s, notes)
+    if multi:
+        from .joint_logs import joint_samples
+
+        f_topic = effort
+        dts, dvs, fts, fvs = joint_samples(path, joint_name, d_topic, *got.arrays(d_topic),
+                                           *got.arrays(effort))
+        dts, dvs = _clean(got, d_topic, path, max_gap_s, notes, (dts, dvs))
+        fts, fvs = _clean(got, f_topic, path, max_gap_s, notes, (fts, fvs))
+    else:
+        f_topic = _choose_topic(got, path, force_topic, "/force", WRENCH_STAMPED,
+                                "--force-topic", "force")
+        dts, dvs = _clean(got, d_topic, path, max_gap_s, notes)
+        fts, fvs = _clean(got, f_topic, path, max_gap_s, notes)
     if not len(dts) and not len(fts):
         if got.error:
             raise BadInput(f"{path}: truncated or damaged MCAP file ({got.error.split(':')[0]}) "
@@ -776,7 +806,7 @@ def campaign_from_collected(got: _Collected, path, displacement_topic=None, forc
     if len(t_ns) == 0:
         raise BadInput(f"{path}: no {f_topic} stamp matches a {d_topic} stamp")
     for topic in (d_topic, f_topic):
-        want = type_hash(JOINT_STATE if topic == d_topic else WRENCH_STAMPED)
+        want = type_hash(JOINT_STATE if topic in (d_topic, effort) else WRENCH_STAMPED)
         have = got.hashes.get(topic, "")
         if want and have.startswith("RIHS01_") and have != want:
             notes.append(f"{path}: {topic}: type hash {have[:20]}... differs from the standard "
@@ -796,7 +826,7 @@ def campaign_from_collected(got: _Collected, path, displacement_topic=None, forc
         vals = None if have is None else _on_stamps(*got.arrays(have), t_ns)
         if vals is not None:
             extra[topic] = vals
-    meta = dict(got.campaign_meta)
+    meta = dict(got.campaign_meta, joint=joint_name) if multi else dict(got.campaign_meta)
     campaign = Campaign(t_ns=t_ns, d=d, f=f, tests=[], meta=meta, source=path,
                         recovered=recovered, d_command=d_command, extra_forces=extra)
     campaign.notes = notes
