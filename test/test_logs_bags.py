@@ -411,3 +411,20 @@ def test_bag_with_an_unfinished_split_file(tmp_path, smoke):
     mid.write_bytes(data[:len(data) // 2])        # a hole in the middle: refused
     with pytest.raises(BadInput, match=r"b_1.mcap: split file 1 of 3 is unfinished"):
         read_logs(root)
+
+
+def test_test_table_seconds_exact_at_epoch_times(tmp_path):
+    """Stamps from a real clock (1.7e9 s): the table's decimal seconds hit the very sample."""
+    t0 = 1_700_000_000_123_456_789
+    t = t0 + np.arange(600, dtype=np.int64) * 10_000_000
+    d = np.zeros(600)
+    d[50:151] = np.linspace(0, 1e-3, 101)
+    d[151:450] = 1e-3
+    p = tmp_path / "epoch.mcap"
+    _foreign(p, t, d, np.zeros(600))
+    table = tmp_path / "plan.csv"
+    table.write_text("id,kind,start_s,end_s\nr,ramp_hold,1700000000.613456789,"
+                     "1700000004.613456789\n")
+    r = read_logs(p, tests=table).tests[0]
+    assert r.start_ns == t[49] and r.end_ns == t[449]
+    assert r.meta["rise_time_s"] == pytest.approx(1.0)   # from the signal

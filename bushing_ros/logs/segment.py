@@ -53,9 +53,11 @@ def noise_sigma(d) -> float:
     """The read-out noise of d from its second differences (zero on rests, holds and ramps
     alike, so the estimate does not depend on how much of the record is still)."""
     d = np.asarray(d, dtype=float)
-    if len(d) < 4:
+    dd = np.diff(d, 2) if len(d) >= 4 else np.empty(0)
+    dd = dd[np.isfinite(dd)]   # JointStates without a position read as NaN
+    if not dd.size:
         return 0.0
-    return float(1.4826 * np.median(np.abs(np.diff(d, 2))) / np.sqrt(6.0))
+    return float(1.4826 * np.median(np.abs(dd)) / np.sqrt(6.0))
 
 
 def find_windows(t_ns, d, threshold_m=None, min_rest_s: float = DEFAULT_MIN_REST_S):

@@ -20,6 +20,7 @@ import csv
 import io
 import math
 import re
+from decimal import Decimal
 from pathlib import Path
 
 import numpy as np
@@ -86,6 +87,12 @@ def _number(v, w, key):
     return x
 
 
+def _decimal(v, w, key) -> str:
+    """The text of a number of seconds (checked finite), for an exact Decimal."""
+    _number(v, w, key)
+    return v.strip() if isinstance(v, str) else repr(float(v))
+
+
 def _row(row, w) -> dict:
     tid = row.get("id")
     if tid is None or not str(tid).strip() or any(c in str(tid) for c in "\n\r\t"):
@@ -110,7 +117,9 @@ def _row(row, w) -> dict:
             raise BadInput(f"{w}: fields {keys[0]}/{keys[1]}: expected integer "
                            "nanoseconds") from None
     else:
-        start, end = (int(round(_number(row[k], w, k) * scale)) for k in keys)
+        # decimal seconds to ns exactly: a float loses ns at epoch times (1.7e9 s)
+        start, end = (int((Decimal(_decimal(row[k], w, k)) * 10**9).to_integral_value())
+                      for k in keys)
     if end <= start:
         raise BadInput(f"{w}: field '{keys[1]}': must be after {keys[0]}")
     meta = {}
