@@ -117,7 +117,8 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
                         "extended": evidence.phase_rms(rec, rec.f - ext_pred)},
         "tried": [{"name": s.name, "z": s.z, "excess_share": s.excess_share,
                    "accepted": s.accepted} for s in sel.tried],
-        "analysis_rate_hz": 1.0 / rec.dt,
+        "analysis_rate_hz": max((r["analysed_hz"] for r in rec.decimation if r["analysed_hz"]),
+                                default=1.0 / rec.dt),
         "decimation": rec.decimation,
         "samples_analysed": len(rec.t),
     }
