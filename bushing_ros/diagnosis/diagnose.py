@@ -173,7 +173,8 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
         "tried": [{"name": s.name, "z": s.z, "excess_share": s.excess_share,
                    "accepted": s.accepted, "separation": s.separation} for s in sel.tried],
         "excitation": {"fit": fit_facts, "heldout": ho_facts},
-        "analysis_rate_hz": 1.0 / rec.dt,
+        "analysis_rate_hz": max((r["analysed_hz"] for r in rec.decimation if r["analysed_hz"]),
+                                default=1.0 / rec.dt),
         "decimation": rec.decimation,
         "samples_analysed": len(rec.t),
     }
