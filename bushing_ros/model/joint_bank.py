@@ -35,6 +35,7 @@ from .pipkin_rogers import BushingModel, BushingState
 from .sample_guard import NonFiniteForce, SampleRejected, displacement_limit
 
 _CACHE_ENTRIES = 256
+_PLAN_ENTRIES = 64
 
 
 class _Group:
@@ -113,6 +114,7 @@ class JointBank:
         self._t_ns = np.zeros(n, dtype=np.int64)
         self._d = np.zeros(n)
         self._arange = np.arange(n)
+        self._plans = {}   # idx bytes -> slice(None) (all joints in order) or None: checked
 
     # --- state ---------------------------------------------------------------------------
     @property
@@ -155,25 +157,25 @@ class JointBank:
     # --- stepping --------------------------------------------------------------------------
     def check(self, idx, t_ns, d) -> np.ndarray:
         """Bool mask (message order): True for the samples `step` would accept. No state change."""
-        idx, t_ns, d = self._message(idx, t_ns, d)
-        return self._accepted(idx, t_ns, d)
+        idx, ix, t_ns, d = self._message(idx, t_ns, d)
+        return self._accepted(ix, t_ns, d)
 
     def step(self, idx, t_ns, d) -> np.ndarray:
         """Advance the joints `idx` to stamps `t_ns` (int ns) and displacements `d` (m or rad).
 
         Returns the forces in the order of `idx`. Joints not in `idx` keep their state.
         """
-        idx, t_ns, d = self._message(idx, t_ns, d)
-        ok = self._accepted(idx, t_ns, d)
+        idx, ix, t_ns, d = self._message(idx, t_ns, d)
+        ok = self._accepted(ix, t_ns, d)
         if not ok.all():
             raise self._rejection(idx, t_ns, d, ok)
         n = self.n_joints
-        first = ~self._started[idx]
+        first = ~self._started[ix]
         any_first = bool(first.any())
         full = idx.size == n
-        dt_j = (t_ns - self._t_ns[idx]) * 1e-9
+        dt_j = (t_ns - self._t_ns[ix]) * 1e-9
         d_new = self._d.copy()
-        d_new[idx] = d
+        d_new[ix] = d
         if full and not any_first:
             adv_joints = None           # every joint advances: no gathering
         else:
@@ -187,7 +189,8 @@ class JointBank:
             dt_full = np.zeros(n)
             dt_full[idx] = dt_j
         try:
-            f = self._forces(idx, d, d_new, first, full, adv_joints, dt_adv, uniform, dt_full)
+            f = self._forces(idx, ix, d, d_new, first, full, adv_joints, dt_adv, uniform,
+                             dt_full)
             if self._any_slow:
                 self._step_slow(idx, dt_j, d, first, f)
         except OverflowError:
@@ -199,8 +202,8 @@ class JointBank:
             err.rejected, err.forces = np.ones(idx.size, dtype=bool), np.full(idx.size, np.nan)
             raise err from None
         self._d = d_new
-        self._t_ns[idx] = t_ns
-        self._started[idx] = True
+        self._t_ns[ix] = t_ns
+        self._started[ix] = True
         if not np.isfinite(f).all():
             bad = ~np.isfinite(f)
             self.reset(idx[bad])
@@ -211,7 +214,7 @@ class JointBank:
             raise err
         return f
 
-    def _forces(self, idx, d, d_new, first, full, adv_joints, dt_adv, uniform, dt_full):
+    def _forces(self, idx, ix, d, d_new, first, full, adv_joints, dt_adv, uniform, dt_full):
         """Advance the fast-path modes of the message's joints; their forces in idx order."""
         n = self.n_joints
         any_first = dt_adv.size < idx.size
@@ -254,7 +257,7 @@ class JointBank:
                 flat[grp.mode_pos[ms]] = grp.g[ms] * grp.h[ms]
                 ts = np.flatnonzero(present[grp.term_joint])
                 flat[grp.term_pos[ts]] = grp.g_inf[ts] * basis.value(d_new[grp.term_joint[ts]])
-        rows = table if full and (idx == self._arange).all() else table[:, idx]
+        rows = table if isinstance(ix, slice) else table[:, idx]
         f = 0.0 * d
         for s in range(self._n_slots):
             f = f + rows[s]
@@ -289,6 +292,9 @@ class JointBank:
         if idx.ndim != 1 or (idx.size and idx.dtype.kind not in "iu"):
             raise ValueError("joint indices must be a 1-D integer array")
         idx = idx.astype(np.intp, copy=False)
+        key = idx.tobytes()
+        if key in self._plans:     # a message layout seen before: already checked
+            return idx
         if idx.size:
             # one pass: negative (bincount refuses), too large (longer counts), repeated
             try:
@@ -301,10 +307,19 @@ class JointBank:
             if counts.max() > 1:
                 raise ValueError(f"a joint appears twice in one message: "
                                  f"{np.flatnonzero(counts > 1).tolist()[:20]}")
+        if len(self._plans) >= _PLAN_ENTRIES:
+            self._plans.clear()
+        # every joint in joint order: gathers and scatters become views (a slice)
+        identity = idx.size == self.n_joints and bool((idx == self._arange).all())
+        self._plans[key] = slice(None) if identity else None
         return idx
 
     def _message(self, idx, t_ns, d):
+        """(idx, ix, t_ns, d) checked; ix indexes the joints (a slice when idx is all of them
+        in order, else idx)."""
         idx = self._indices(idx)
+        ix = self._plans.get(idx.tobytes())
+        ix = idx if ix is None else ix
         t_ns = np.asarray(t_ns)
         if t_ns.shape != idx.shape or (t_ns.size and t_ns.dtype.kind not in "iu"):
             raise ValueError("t_ns must be integer nanoseconds, one per joint index")
@@ -312,11 +327,11 @@ class JointBank:
         d = np.asarray(d, dtype=float)
         if d.shape != idx.shape:
             raise ValueError("d must hold one displacement per joint index")
-        return idx, t_ns, d
+        return idx, ix, t_ns, d
 
-    def _accepted(self, idx, t_ns, d):
-        ok = np.abs(d) <= self.d_limit_m[idx]     # False for NaN and inf too
-        ok &= ~self._started[idx] | (t_ns > self._t_ns[idx])
+    def _accepted(self, ix, t_ns, d):
+        ok = np.abs(d) <= self.d_limit_m[ix]     # False for NaN and inf too
+        ok &= ~self._started[ix] | (t_ns > self._t_ns[ix])
         return ok
 
     def _rejection(self, idx, t_ns, d, ok):
