@@ -1,0 +1,362 @@
+"""`BushingNode`: the rclpy shell of `bushing_node`; every sample rule is in `sample_gate`.
+
+Messages in, the gate's answers out: `displacement` (sensor_msgs/JointState, any subset of the
+joints) -> `effort` (JointState, the input's names and stamp, effort in N or N·m) and, for a
+single joint by default, `force` (WrenchStamped, wrench.force.x). Health on `/diagnostics`
+and the latched `~/stats` (JSON); `~/reset` (std_srvs/Trigger) resets every joint,
+`~/reset_joints` (a sensor_msgs/JointState whose `name` lists them) the named ones.
+
+QoS: the displacement subscription is created BEST_AVAILABLE (reliable unless a best-effort
+publisher is already known); when a best-effort publisher appears later, the middleware reports
+an incompatible QoS and the subscription is re-created, then best effort (said once).
+"""
+
+import array
+import json
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, String
+from std_srvs.srv import Trigger
+
+from ..errors import BadInput
+from .joint_models import JOINT_PREFIX, MODEL_PREFIXES, joint_models, node_model
+from .node_parameters import BY_NAME, SETTINGS, descriptor
+from .sample_gate import DROP_REASONS, GateLimits, SampleGate
+
+WARN_THROTTLE_S = 1.0
+NOTICE_MIN_PERIOD_S = 0.1       # /diagnostics and ~/stats on a change: at most 10 per second
+LATENCY_WINDOW = 4096           # latest samples whose in-node latency the percentiles cover
+PER_JOINT_STATUS_MAX = 100      # more joints: a status only for those not OK
+RELIABILITY = {"best_available": ReliabilityPolicy.BEST_AVAILABLE,
+               "reliable": ReliabilityPolicy.RELIABLE,
+               "best_effort": ReliabilityPolicy.BEST_EFFORT}
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+# counters whose growth since the last report makes the status WARN (ERROR for the last)
+WARN_COUNTERS = tuple(f"dropped_{r}" for r in DROP_REASONS) + (
+    "dropped_no_joint", "lost", "time_jump_resets", "out_of_range")
+ERROR_COUNTERS = ("non_finite_force_resets",)
+
+
+class SettingError(BadInput):
+    """A node setting outside its allowed values (exit 2, like a bad params file)."""
+
+
+class BushingNode(Node):
+    """N bushing joints answering stamped displacement samples with forces."""
+
+    def __init__(self, params_source=None, **kwargs):
+        # The overrides (params files, -p) become parameters through the public API; each is
+        # then re-declared with its descriptor (type, range, read-only) below.
+        super().__init__("bushing_node", automatically_declare_parameters_from_overrides=True,
+                         **kwargs)
+        self.params_source = params_source
+        settings = self._declare_settings()
+        self.settings = settings
+        models = self._load_models(settings)
+        self.gate = SampleGate(self.joints, [m for m, _ in models], self._limits())
+        self._open_topics(settings)
+        self.add_post_set_parameters_callback(self._on_params_set)
+        self._latency = np.zeros(LATENCY_WINDOW)
+        self._n_latency = 0
+        self._reported = self.gate.totals()
+        self._dirty = False
+        self._last_report = 0.0
+        self._qos_said = False
+        self._resubscribe_timer = None
+        self._publish_reports()
+        # Wall-clock timers: with use_sim_time the ROS clock stands still between /clock messages.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(settings["diagnostics_period_s"], self._publish_reports, clock=steady)
+        self.create_timer(NOTICE_MIN_PERIOD_S, self._report_if_dirty, clock=steady)
+        m0, src0 = models[0]
+        self.get_logger().info(
+            f"bushing model from {src0}: {m0.n_modes} Prony modes, calibrated to |d| <= "
+            f"{m0.calibrated_range_m * 1e3:g} mm; joint{'s' if len(self.joints) > 1 else ''} "
+            + ", ".join(f"'{j}'" for j in self.joints[:8])
+            + (f" and {len(self.joints) - 8} more" if len(self.joints) > 8 else ""))
+
+    # --- parameters -------------------------------------------------------------------
+    def _declare_settings(self) -> dict:
+        given = {n for n in self._names_declared() if n in BY_NAME}
+        values = {}
+        for s in SETTINGS:
+            if s.name in given:
+                self.undeclare_parameter(s.name)
+            value = self.declare_parameter(s.name, s.default, descriptor(s)).value
+            if s.choices and value not in s.choices:
+                raise SettingError(f"parameter '{s.name}': must be one of "
+                                   f"{', '.join(s.choices)}, got {value!r}")
+            values[s.name] = value
+        joints = list(values["joints"])
+        if "joints" not in given and "joint_name" in given:
+            joints = [values["joint_name"]]
+        if not joints or len(set(joints)) != len(joints) or not all(joints):
+            raise SettingError(f"parameter 'joints': must be unique non-empty names, got "
+                               f"{joints}")
+        self.joints = joints
+        # Model parameters: as the files gave them, read-only (changing the material
+        # mid-history would make its memory meaningless).
+        for name in self._names_declared():
+            if name.startswith(MODEL_PREFIXES + (JOINT_PREFIX,)):
+                value = self.get_parameter(name).value
+                self.undeclare_parameter(name)
+                from rcl_interfaces.msg import ParameterDescriptor
+
+                self.declare_parameter(name, value, ParameterDescriptor(
+                    description="bushing model (see config/table2_axial.yaml)",
+                    read_only=True), ignore_override=True)
+        return values
+
+    def _names_declared(self):
+        return list(self.get_parameters_by_prefix("").keys())
+
+    def _load_models(self, settings):
+        flat = {n: p.value for n, p in self.get_parameters_by_prefix("").items()
+                if n.startswith(MODEL_PREFIXES + (JOINT_PREFIX,))}
+        model, source = node_model(flat, self.params_source, self.get_fully_qualified_name())
+        self.model, self.model_source = model, source
+        return joint_models(self.joints, flat, model, source)
+
+    def _limits(self):
+        g = self.get_parameter
+        return GateLimits(time_jump_ns=int(round(g("time_jump_reset_s").value * 1e9)),
+                          limit_factor=g("displacement_limit_factor").value,
+                          speed_limit=g("speed_limit").value)
+
+    def _on_params_set(self, params):
+        for p in params:
+            if p.name == "frame_id":
+                self._set_frame(p.value)
+            elif p.name in ("time_jump_reset_s", "displacement_limit_factor", "speed_limit"):
+                self.gate.set_limits(self._limits())
+
+    # --- topics -------------------------------------------------------------------------
+    def _open_topics(self, settings):
+        depth = settings["qos_depth"]
+        out_qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
+                             reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        wrench = settings["publish_wrench"]
+        self.wrench_pubs = None
+        if wrench == "on" or (wrench == "auto" and len(self.joints) == 1):
+            self.wrench_pubs = [self.create_publisher(
+                WrenchStamped, "force" if len(self.joints) == 1 else f"force/{j}", out_qos)
+                for j in self.joints]
+            self._wrench = WrenchStamped()
+        self.effort_pub = (self.create_publisher(JointState, "effort", out_qos)
+                           if settings["publish_effort"] else None)
+        self._effort = JointState()
+        self._set_frame(settings["frame_id"])
+        self.stats_pub = self.create_publisher(String, "~/stats", latched)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_subscription(JointState, "~/reset_joints", self._on_reset_joints,
+                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        self._in_qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
+                                  reliability=RELIABILITY[settings["qos_reliability"]])
+        self.displacement_sub = self._subscribe_displacement()
+        if settings["enable_raw_input"]:
+            self.create_subscription(Float64, "displacement_raw", self._on_raw, self._in_qos)
+
+    def _set_frame(self, frame):
+        self._effort.header.frame_id = frame
+        if self.wrench_pubs:
+            self._wrench.header.frame_id = frame
+
+    def _subscribe_displacement(self):
+        events = SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible_qos,
+                                            message_lost=self._on_message_lost)
+        return self.create_subscription(JointState, "displacement", self._on_joint_state,
+                                        self._in_qos, event_callbacks=events)
+
+    def _on_incompatible_qos(self, info):
+        mode = self.settings["qos_reliability"]
+        topic = self.displacement_sub.topic_name
+        if mode == "best_available" and self._resubscribe_timer is None:
+            # Not from inside the subscription's own event: on the next executor turn.
+            self._resubscribe_timer = self.create_timer(
+                0.0, self._resubscribe, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            return
+        if not self._qos_said:
+            self._qos_said = True
+            self.get_logger().error(
+                f"a publisher on '{topic}' offers QoS incompatible with this node's "
+                f"{mode} subscription (policy {info.last_policy_kind}): its samples are not "
+                "received; fix: qos_reliability:=best_available (the default) or a publisher "
+                "with matching reliability")
+
+    def _resubscribe(self):
+        self.destroy_timer(self._resubscribe_timer)
+        self.destroy_subscription(self.displacement_sub)
+        self.displacement_sub = self._subscribe_displacement()
+        got = self.displacement_sub.qos_profile.reliability
+        if not self._qos_said:
+            self._qos_said = True
+            self.get_logger().warning(
+                f"a best-effort publisher appeared on '{self.displacement_sub.topic_name}': "
+                f"subscription re-created, now {got.name.lower()} (reliable publishers then "
+                "deliver best effort too; for lossless delivery publish reliable only)")
+        self._resubscribe_timer = None
+
+    def _on_message_lost(self, info):
+        self.gate.count_lost(info.total_count_change)
+        self._dirty = True
+
+    # --- samples ------------------------------------------------------------------------
+    def _on_joint_state(self, msg):
+        t0 = time.perf_counter()
+        stamp = msg.header.stamp
+        idx, forces, names = self.gate.step(msg.name, msg.position,
+                                            stamp.sec * 1_000_000_000 + stamp.nanosec)
+        if len(idx):
+            self._publish(idx, forces, names, stamp)
+        self._after_sample(t0)
+
+    def _on_raw(self, msg):
+        t0 = time.perf_counter()
+        now = self.get_clock().now()
+        idx, forces, names = self.gate.step(self.joints[:1], (msg.data,), now.nanoseconds)
+        if len(idx):
+            self._publish(idx, forces, names, now.to_msg())
+        self._after_sample(t0)
+
+    def _publish(self, idx, forces, names, stamp):
+        if self.effort_pub is not None:
+            out = self._effort
+            out.header.stamp = stamp
+            out.name = names
+            effort = array.array("d")
+            effort.frombytes(forces.tobytes())
+            out.effort = effort
+            self.effort_pub.publish(out)
+        if self.wrench_pubs is not None:
+            w = self._wrench
+            w.header.stamp = stamp
+            for j, f in zip(idx.tolist(), forces.tolist()):
+                w.wrench.force.x = f
+                self.wrench_pubs[j].publish(w)
+
+    def _after_sample(self, t0):
+        self._latency[self._n_latency % LATENCY_WINDOW] = time.perf_counter() - t0
+        self._n_latency += 1
+        if self.gate.notices:
+            log = self.get_logger()
+            for level, text in self.gate.take_notices():
+                if level == "error":
+                    log.error(text)
+                else:
+                    log.warning(text, throttle_duration_sec=WARN_THROTTLE_S)
+            self._dirty = True
+
+    # --- commands -----------------------------------------------------------------------
+    def _on_reset(self, request, response):
+        self.gate.reset()
+        self.gate.message_counts["service_resets"] += 1
+        self._publish_reports()
+        response.success = True
+        response.message = "material history reset"
+        self.get_logger().info("material history reset by ~/reset")
+        return response
+
+    def _on_reset_joints(self, msg):
+        try:
+            idx = self.gate.indexes(list(msg.name))
+        except ValueError as exc:
+            self.get_logger().error(f"~/reset_joints: {exc}; nothing reset")
+            return
+        self.gate.reset(idx)
+        self.get_logger().info(f"material history reset by ~/reset_joints: {list(msg.name)}")
+        self._publish_reports()
+
+    def reset_history(self):
+        self.gate.reset()
+
+    # --- health -------------------------------------------------------------------------
+    def _report_if_dirty(self):
+        if self._dirty and time.monotonic() - self._last_report >= NOTICE_MIN_PERIOD_S:
+            self._publish_reports()
+
+    def _publish_reports(self):
+        self._dirty = False
+        self._last_report = time.monotonic()
+        stats = self.gate.stats()
+        stats.update(self.latency_us())
+        self.stats_pub.publish(String(data=json.dumps(stats)))
+        self.diag_pub.publish(self.diagnostics())
+
+    def latency_us(self) -> dict:
+        n = min(self._n_latency, LATENCY_WINDOW)
+        if not n:
+            return {}
+        p50, p90, p99, top = np.percentile(self._latency[:n], [50, 90, 99, 100]) * 1e6
+        return {"latency_p50_us": round(p50, 1), "latency_p90_us": round(p90, 1),
+                "latency_p99_us": round(p99, 1), "latency_max_us": round(top, 1)}
+
+    def diagnostics(self) -> DiagnosticArray:
+        """One status for the node, one per joint (only those not OK beyond 100 joints)."""
+        totals = self.gate.totals()
+        grew = {k: totals[k] - self._reported.get(k, 0) for k in totals}
+        self._reported = totals
+        name = self.get_name()
+        level, why = _level(grew)
+        values = dict(totals)
+        values["samples_in"] = totals["received"]
+        values["samples_out"] = int(self.gate.counts["answered"].sum())
+        values.update(self.latency_us())
+        values["state_finite"] = grew.get("non_finite_force_resets", 0) == 0
+        values["calibrated_range_exceeded"] = bool(self.gate.range_warned.any())
+        values["joints"] = len(self.joints)
+        head = DiagnosticStatus(level=level, name=f"{name}: samples",
+                                hardware_id=self.get_fully_qualified_name(),
+                                message=why or "answering",
+                                values=[KeyValue(key=k, value=_text(v))
+                                        for k, v in values.items()])
+        statuses = [head]
+        per_joint = self.gate.counts
+        prev = getattr(self, "_reported_joint", None)
+        now = {k: v.copy() for k, v in per_joint.items()}
+        self._reported_joint = now
+        many = len(self.joints) > PER_JOINT_STATUS_MAX
+        for j, joint in enumerate(self.joints):
+            jgrew = {k: int(now[k][j] - (prev[k][j] if prev else 0)) for k in now}
+            jlevel, jwhy = _level(jgrew)
+            if many and jlevel == OK:
+                continue
+            statuses.append(DiagnosticStatus(
+                level=jlevel, name=f"{name}: joint {joint}",
+                hardware_id=self.get_fully_qualified_name(), message=jwhy or "answering",
+                values=[KeyValue(key=k, value=str(int(now[k][j]))) for k in now]
+                + [KeyValue(key="calibrated_range_exceeded",
+                            value=_text(bool(self.gate.range_warned[j])))]))
+        out = DiagnosticArray(status=statuses)
+        out.header.stamp = self.get_clock().now().to_msg()
+        return out
+
+    def stats_line(self) -> str:
+        return ", ".join(f"{k}={v}" for k, v in self.gate.totals().items())
+
+
+def _level(grew: dict):
+    """(level, message) from what grew since the last report, as diagnostic_updater says it."""
+    errors = [k for k in ERROR_COUNTERS if grew.get(k, 0) > 0]
+    if errors:
+        return ERROR, "non-finite force: state reset"
+    warns = [k for k in WARN_COUNTERS if grew.get(k, 0) > 0]
+    if warns:
+        return WARN, ", ".join(warns)
+    return OK, ""
+
+
+def _text(v) -> str:
+    if isinstance(v, bool):
+        return str(v).lower()
+    return str(v)

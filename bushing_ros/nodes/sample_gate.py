@@ -1,0 +1,273 @@
+"""The node's core without ROS: which samples are accepted, the counters, the states they drive.
+
+`SampleGate` takes one message at a time (joint names, positions, one stamp in integer ns) for N
+joints and answers the accepted joints' forces, in the message's order. A joint's sample is
+dropped and counted, for that joint alone, when its position is missing, non-finite, beyond the
+hard limit (`limit_factor` x the joint model's calibrated range), not after the joint's last stamp,
+or implies a speed over `speed_limit` since its last sample. A stamp more than `time_jump_ns`
+behind the last one is a restarted simulation: that joint starts afresh (its history is reset).
+A force that is non-finite anyway resets the joint and is not published. A dropped sample leaves
+the joint's state exactly as it was, so later forces are bit-identical to a run without it.
+
+What should be said (a warning, an error) is queued in `notices` for the shell to log; the gate
+never logs or imports rclpy, so every rule is unit-tested sample by sample.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# per-joint counters: sample drops by reason, then what happened to accepted samples
+DROP_REASONS = ("non_finite", "stale", "no_position", "absurd", "speed")
+JOINT_COUNTERS = (("answered",) + tuple(f"dropped_{r}" for r in DROP_REASONS)
+                  + ("time_jump_resets", "non_finite_force_resets", "out_of_range", "resets"))
+# per-message counters
+MESSAGE_COUNTERS = ("received", "answered", "dropped_no_joint", "lost", "service_resets")
+
+
+@dataclass
+class GateLimits:
+    """What the gate accepts; every joint's own scale comes from its model."""
+    time_jump_ns: int = 1_000_000_000     # a stamp this far behind the last resets the joint
+    limit_factor: float = 100.0           # hard limit = this x the calibrated range
+    speed_limit: float = 1000.0           # m/s (rad/s for a rotational joint)
+
+
+class StateList:
+    """Stand-in for `model.joint_bank.JointBank` until it lands: one BushingState per joint.
+
+    Same API: `step(idx, t_ns, d)` with per-joint integer-ns stamps (dt from the joint's last
+    stamp, exactly as the offline runners compute it), `reset(idx=None)`, `started`.
+    """
+
+    def __init__(self, models):
+        from ..model.pipkin_rogers import BushingState
+
+        self.states = [BushingState(m) for m in models]
+        self.last_ns = np.zeros(len(models), dtype=np.int64)
+
+    @property
+    def started(self):
+        return np.array([s.started for s in self.states], dtype=bool)
+
+    def step(self, idx, t_ns, d):
+        out = np.empty(len(idx))
+        for k, (j, t, x) in enumerate(zip(idx.tolist(), t_ns.tolist(), d.tolist())):
+            state = self.states[j]
+            dt = (t - int(self.last_ns[j])) * 1e-9 if state.started else 0.0
+            out[k] = state.step_dt(dt, x)
+            self.last_ns[j] = t
+        return out
+
+    def reset(self, idx=None):
+        for j in (range(len(self.states)) if idx is None else np.asarray(idx).tolist()):
+            self.states[j].reset()
+
+
+def make_bank(models):
+    """The vectorised JointBank when it is there, else the list of states (same forces)."""
+    try:
+        from ..model.joint_bank import JointBank
+    except ImportError:
+        return StateList(models)
+    return JointBank(models)
+
+
+class SampleGate:
+    """N joints' gate, counters and states; `step` answers one message."""
+
+    def __init__(self, joints, models, limits: GateLimits = None, bank=None):
+        if len(joints) != len(models) or not joints:
+            raise ValueError("one model per joint, at least one joint")
+        if len(set(joints)) != len(joints):
+            raise ValueError(f"joint names must be unique: {list(joints)}")
+        self.joints = list(joints)
+        self.models = list(models)
+        self.limits = limits or GateLimits()
+        self.index = {name: j for j, name in enumerate(self.joints)}
+        self.bank = bank if bank is not None else make_bank(self.models)
+        n = len(self.joints)
+        rng = np.array([m.calibrated_range_m for m in self.models], dtype=float)
+        self.calibrated_range = rng
+        self.set_limits(self.limits)
+        self.last_ns = np.zeros(n, dtype=np.int64)
+        self.last_d = np.zeros(n)
+        self.started = np.zeros(n, dtype=bool)
+        self.range_warned = np.zeros(n, dtype=bool)
+        self.counts = {k: np.zeros(n, dtype=np.int64) for k in JOINT_COUNTERS}
+        self.message_counts = dict.fromkeys(MESSAGE_COUNTERS, 0)
+        self.notices = []            # (level, text): for the shell to say
+        self._names_key = None       # the last message's names and what they map to
+        self._map = None
+
+    def set_limits(self, limits: GateLimits):
+        self.limits = limits
+        self.hard_limit = limits.limit_factor * self.calibrated_range
+
+    # --- one message ------------------------------------------------------------------
+    def _mapping(self, names):
+        """(message positions, joint indexes, names out) for a list of names; cached."""
+        if names != self._names_key:
+            pos, idx = [], []
+            for i, name in enumerate(names):
+                j = self.index.get(name)
+                if j is not None and j not in idx:   # a name given twice: the first counts
+                    pos.append(i)
+                    idx.append(j)
+            self._names_key = list(names)
+            self._map = (np.array(pos, dtype=np.intp), np.array(idx, dtype=np.intp),
+                         [names[i] for i in pos])
+        return self._map
+
+    def step(self, names, positions, stamp_ns: int):
+        """Forces for one message: (joint indexes, forces N, names), in the message's order.
+
+        `positions` may be any sequence of floats (a JointState's array.array('d')).
+        """
+        mc = self.message_counts
+        mc["received"] += 1
+        pos, idx, names_out = self._mapping(names)
+        if not len(idx):
+            mc["dropped_no_joint"] += 1
+            self.notices.append(("warn", f"sample dropped: JointState without any of the "
+                                 f"joints {self._joint_list()} (names {list(names)})"))
+            return idx, np.empty(0), []
+        p = np.asarray(positions, dtype=float)
+        counts = self.counts
+        have = pos < len(p)
+        if not have.all():
+            self._drop(idx[~have], "no_position", f"JointState has {len(p)} positions for "
+                       f"{len(names)} names")
+            pos, idx = pos[have], idx[have]
+            names_out = None
+        d = p[pos]
+        ok = np.isfinite(d)
+        if not ok.all():
+            self._drop(idx[~ok], "non_finite", "non-finite displacement")
+        with np.errstate(invalid="ignore"):
+            absurd = ok & ~(np.abs(d) <= self.hard_limit[idx])
+        if absurd.any():
+            self._drop(idx[absurd], "absurd", f"|d| beyond the hard limit "
+                       f"(limit_factor {self.limits.limit_factor:g} x the calibrated range)")
+            ok &= ~absurd
+        started = self.started[idx]
+        last = self.last_ns[idx]
+        behind = ok & started & (stamp_ns <= last)
+        if behind.any():
+            jump = behind & (last - stamp_ns > self.limits.time_jump_ns)
+            if jump.any():
+                self._time_jump(idx[jump], int((last[jump] - stamp_ns).max()))
+                started = started & ~jump
+            stale = behind & ~jump
+            if stale.any():
+                self._drop(idx[stale], "stale", f"stamp {stamp_ns} ns not after the joint's "
+                           "last one")
+                ok &= ~stale
+        moving = ok & started
+        if moving.any():
+            dt = (stamp_ns - last) * 1e-9
+            with np.errstate(divide="ignore", invalid="ignore"):
+                fast = moving & (np.abs(d - self.last_d[idx]) > self.limits.speed_limit * dt)
+            if fast.any():
+                self._drop(idx[fast], "speed", f"implied speed over speed_limit "
+                           f"{self.limits.speed_limit:g}/s")
+                ok &= ~fast
+        if not ok.all():
+            idx, d, names_out = idx[ok], d[ok], None
+        forces = self.bank.step(idx, np.full(len(idx), stamp_ns, dtype=np.int64), d)
+        good = np.isfinite(forces)
+        if not good.all():
+            self._non_finite_force(idx[~good])
+            idx, d, forces, names_out = idx[good], d[good], forces[good], None
+        self.last_ns[idx] = stamp_ns
+        self.last_d[idx] = d
+        self.started[idx] = True
+        counts["answered"][idx] += 1
+        beyond = np.abs(d) > self.calibrated_range[idx]
+        if beyond.any():
+            self._out_of_range(idx[beyond], d[beyond])
+        if len(idx):
+            mc["answered"] += 1
+        if names_out is None:
+            names_out = [self.joints[j] for j in idx.tolist()]
+        return idx, forces, names_out
+
+    # --- what happens besides answering ------------------------------------------------
+    def _joint_list(self):
+        j = self.joints
+        return j if len(j) <= 8 else j[:8] + ["..."]
+
+    def _names(self, idx):
+        names = [self.joints[j] for j in idx[:8].tolist()]
+        return ", ".join(names) + (f" and {len(idx) - 8} more" if len(idx) > 8 else "")
+
+    def _drop(self, idx, reason, why):
+        np.add.at(self.counts[f"dropped_{reason}"], idx, 1)
+        self.notices.append(("warn", f"sample dropped for joint {self._names(idx)}: {why}"))
+
+    def _time_jump(self, idx, back_ns):
+        self.reset(idx, counter=None)
+        self.counts["time_jump_resets"][idx] += 1
+        self.notices.append(("warn", f"time jumped back {back_ns * 1e-9:.9g} s (more than "
+                             f"time_jump_reset_s) for joint {self._names(idx)}: material "
+                             "history reset, as for a restarted simulation"))
+
+    def _non_finite_force(self, idx):
+        self.reset(idx, counter=None)
+        self.counts["non_finite_force_resets"][idx] += 1
+        self.notices.append(("error", f"non-finite force for joint {self._names(idx)}: not "
+                             "published; material history reset"))
+
+    def _out_of_range(self, idx, d):
+        self.counts["out_of_range"][idx] += 1
+        new = ~self.range_warned[idx]
+        if new.any():
+            self.range_warned[idx[new]] = True
+            j = int(idx[new][0])
+            self.notices.append(("warn", f"|d| = {abs(float(d[new][0])) * 1e3:.6g} mm for "
+                                 f"joint {self._names(idx[new])} is beyond the calibrated range "
+                                 f"{self.calibrated_range[j] * 1e3:g} mm: the model "
+                                 "extrapolates"))
+
+    # --- commands -----------------------------------------------------------------------
+    def reset(self, idx=None, counter="resets"):
+        """A fresh specimen for the joints `idx` (all if None)."""
+        sel = slice(None) if idx is None else np.asarray(idx, dtype=np.intp)
+        self.bank.reset(None if idx is None else sel)
+        self.started[sel] = False
+        self.last_d[sel] = 0.0
+        self.range_warned[sel] = False
+        if counter:
+            self.counts[counter][sel] += 1
+
+    def indexes(self, names):
+        """Joint indexes of `names`; ValueError naming the unknown ones."""
+        unknown = [n for n in names if n not in self.index]
+        if unknown:
+            raise ValueError(f"unknown joint(s) {unknown}; joints are {self._joint_list()}")
+        return np.array([self.index[n] for n in names], dtype=np.intp)
+
+    def count_lost(self, n: int):
+        self.message_counts["lost"] += int(n)
+
+    # --- counters -----------------------------------------------------------------------
+    def totals(self) -> dict:
+        """Counters over all joints and messages, flat (the single-joint names of old)."""
+        out = dict(self.message_counts)
+        for k in JOINT_COUNTERS:
+            if k != "answered":
+                out[k] = int(self.counts[k].sum())
+        return out
+
+    def stats(self) -> dict:
+        """`totals()` plus `joints.<name>.<counter>` for every joint (all numbers)."""
+        out = self.totals()
+        table = {k: v.tolist() for k, v in self.counts.items()}
+        for j, name in enumerate(self.joints):
+            for k in JOINT_COUNTERS:
+                out[f"joints.{name}.{k}"] = table[k][j]
+        return out
+
+    def take_notices(self):
+        notes, self.notices = self.notices, []
+        return notes
