@@ -5,19 +5,17 @@ tests do not share one global init) and a SingleThreadedExecutor it spins itself
 """
 
 import json
-import time
 from contextlib import contextmanager
 
 import rclpy
 from conftest import wait_for
-from geometry_msgs.msg import WrenchStamped
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
-from std_srvs.srv import Trigger
 
 
 @contextmanager
@@ -60,35 +58,45 @@ class SpinningNode:
 
 class Peer(SpinningNode):
     """The rig side of a conversation with bushing_node (namespace ns): JointState and raw
-    Float64 out, WrenchStamped back, the latched ~/stats, the ~/reset service, /clock."""
+    Float64 out, answers back (WrenchStamped on `force`, or JointState on `effort` with
+    answer="effort"), the latched ~/stats, /diagnostics, the resets, /clock.
 
-    def __init__(self, context, ns="", depth=100):
+    The windowed client (bushing_ros.nodes.windowed_client) does the talking; every answer not
+    a probe's lands in `forces` as (stamp_ns, force_N) — or (stamp_ns, names, efforts)."""
+
+    def __init__(self, context, ns="", depth=100, joints=("axial",), answer="force",
+                 node_name="bushing_node"):
         super().__init__(context, f"test_peer{ns.replace('/', '_')}")
-        self.ns = ns
+        from bushing_ros.nodes.windowed_client import WindowedClient
+
+        self.ns, self.answer = ns, answer
         qos = reliable(depth)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.pub = self.node.create_publisher(JointState, f"{ns}/displacement", qos)
+        self.client = WindowedClient(self.node, self.executor, joints, answer=answer,
+                                     node_name=node_name, depth=depth, timeout=30.0,
+                                     on_other=self._on_answer, prefix=f"{ns}/")
+        self.pub = self.client.pub
+        self.joints = list(joints)
         self.raw_pub = self.node.create_publisher(Float64, f"{ns}/displacement_raw", qos)
         self.clock_pub = self.node.create_publisher(Clock, "/clock", qos)
-        self.forces = []  # (stamp_ns, force_N)
+        self.reset_joints_pub = self.node.create_publisher(
+            JointState, f"{ns}/{node_name}/reset_joints", qos)
+        self.forces = []
         self._last_sent = -1
-        self._probes, self._probe_answered = set(), False   # handshake stamps (k ns)
-        self.force_sub = self.node.create_subscription(
-            WrenchStamped, f"{ns}/force", self._on_force, qos)
         self.stats = {}
-        self.node.create_subscription(String, f"{ns}/bushing_node/stats", self._on_stats,
+        self.node.create_subscription(String, f"{ns}/{node_name}/stats", self._on_stats,
                                       latched)
-        self.reset_client = self.node.create_client(Trigger, f"{ns}/bushing_node/reset")
+        self.diagnostics = []
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append,
+                                      reliable(100))
 
-    def _on_force(self, msg):
-        s = msg.header.stamp
-        stamp_ns = s.sec * 1_000_000_000 + s.nanosec
-        if stamp_ns in self._probes:
-            self._probes.discard(stamp_ns)
-            self._probe_answered = True
-            return
-        self.forces.append((stamp_ns, msg.wrench.force.x))
+    def _on_answer(self, stamp_ns, value):
+        if self.answer == "force":
+            self.forces.append((stamp_ns, value))
+        else:
+            names, efforts = value
+            self.forces.append((stamp_ns, names, list(efforts)))
 
     def forces_pending(self, samples):
         return sum(1 for s, _ in samples if s <= self._last_sent) - len(self.forces)
@@ -97,48 +105,44 @@ class Peer(SpinningNode):
         self.stats = json.loads(msg.data)
 
     def connect(self, timeout=30.0):
-        """Discovery, a handshake, then ~/reset: the node is a fresh specimen afterwards.
-
-        Seeing the node's force writer from here does not mean it has matched our reader:
-        answers sent before it has are lost (as `live_replay._probe` says). So probe samples
-        (d = 0, stamped k ns) go out until one answer is back; the reliable, ordered stream
-        then brings the rest, and the reset wipes the history they made.
-        """
+        """Discovery, the handshake (see windowed_client), then ~/reset: a fresh specimen."""
         where = f"bushing_node under '{self.ns or '/'}'"
-        ok = self.spin_until(lambda: self.pub.get_subscription_count() >= 1
-                             and self.force_sub.get_publisher_count() >= 1
-                             and self.reset_client.service_is_ready(), timeout)
-        assert ok, f"{where} not discovered in {timeout} s"
-        k, end = 0, time.monotonic() + timeout
-        while not self._probe_answered:
-            assert time.monotonic() < end, f"{where} never answered a probe in {timeout} s"
-            k += 1
-            self._probes.add(k)
-            self.send(k, 0.0)
-            self.spin_until(lambda: self._probe_answered, timeout=0.05)
-        assert self.spin_until(lambda: not self._probes, timeout), f"{where}: probes lost"
+        from bushing_ros.nodes.windowed_client import NoAnswer
+
+        try:
+            self.client.wait_connected(timeout)
+            self.client.handshake(timeout, slice_s=0.05)
+        except NoAnswer as exc:
+            raise AssertionError(f"{where}: {exc}") from None
         self.reset()
 
-    def send(self, stamp_ns, d, names=("axial",), position=None):
-        msg = JointState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        msg.name = list(names)
-        msg.position = [d] if position is None else list(position)
-        self.pub.publish(msg)
+    def send(self, stamp_ns, d, names=None, position=None):
+        """One JointState: `d` for the peer's joint(s) (a float or one per joint), or explicit
+        `names` and `position` (a malformed message on purpose)."""
+        names = self.joints if names is None else list(names)
+        if position is None:
+            position = [d] * len(names) if isinstance(d, float) else list(d)
+        self.client.publish(stamp_ns, list(position), names)
         self._last_sent = stamp_ns
 
     def exchange(self, stamp_ns, d, **kw):
-        """Send one good sample and wait for its answer; returns the force."""
+        """Send one good sample and wait for its answer; returns the force (or the answer)."""
         n = len(self.forces)
         self.send(stamp_ns, d, **kw)
         assert self.spin_until(lambda: len(self.forces) > n), f"no answer to {stamp_ns}"
-        got_ns, force = self.forces[-1]
-        assert got_ns == stamp_ns
-        return force
+        got = self.forces[-1]
+        assert got[0] == stamp_ns
+        return got[1] if self.answer == "force" else got[1:]
 
     def reset(self):
-        future = self.reset_client.call_async(Trigger.Request())
-        assert self.spin_until(future.done), "~/reset did not answer"
-        assert future.result().success
+        from bushing_ros.nodes.windowed_client import NoAnswer
+
+        try:
+            self.client.reset(timeout=10.0)
+        except NoAnswer as exc:
+            raise AssertionError(f"~/reset: {exc}") from None
         self.forces.clear()
         self._last_sent = -1
+
+    def reset_joints(self, names):
+        self.reset_joints_pub.publish(JointState(name=list(names)))

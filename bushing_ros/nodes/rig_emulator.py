@@ -15,7 +15,8 @@ import math
 import signal
 import sys
 import time
-from collections import OrderedDict
+
+from .windowed_client import NoAnswer  # the rig exits 3 with it
 
 EXIT_BAD_INPUT = 2
 EXIT_NO_ANSWER = 3
@@ -80,10 +81,6 @@ def split_ros_args(argv):
     return argv, []
 
 
-class NoAnswer(RuntimeError):
-    """bushing_node did not answer in time (exit 3)."""
-
-
 class Stop:
     """SIGINT/SIGTERM set a flag checked between spin slices (see bushing_node.main)."""
 
@@ -99,12 +96,10 @@ class Stop:
 
 
 def make_rig_node(opts):
-    from geometry_msgs.msg import WrenchStamped
     from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
-    from std_srvs.srv import Trigger
 
     class RigEmulator(Node):
         """The rig side: sends the runner's samples, pairs the answers by stamp."""
@@ -125,73 +120,49 @@ def make_rig_node(opts):
             values["rate"] = values["rate"] or None
             self.opts = argparse.Namespace(**{**vars(opts), **values})
 
-        def start(self, runner, writer):
+        def start(self, runner, writer, executor, stop):
+            from .windowed_client import WindowedClient
+
             opts = self.opts
             self.runner, self.writer = runner, writer
-            qos = QoSProfile(depth=max(100, 2 * opts.window), history=HistoryPolicy.KEEP_LAST,
+            depth = max(100, 2 * opts.window)
+            qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
                              reliability=ReliabilityPolicy.RELIABLE)
-            self.d_pub = self.create_publisher(JointState, "displacement", qos)
+            # Relative names: with both nodes under one namespace (-r __ns:=/x) it still works.
+            self.client = WindowedClient(self, executor, (opts.joint_name,),
+                                         node_name=opts.bushing_node, depth=depth,
+                                         timeout=opts.timeout, on_answer=self._on_force,
+                                         stop=stop)
             self.command = runner.rig.actuator is not None
             self.cmd_pub = (self.create_publisher(JointState, "displacement_command", qos)
                             if self.command else None)
             self.clock_pub = (None if opts.realtime
                               else self.create_publisher(Clock, "/clock", qos))
-            self.force_sub = self.create_subscription(WrenchStamped, "force", self._on_force,
-                                                      qos)
-            # Relative: with both nodes under one namespace (-r __ns:=/x) it still finds it.
-            self.reset_client = self.create_client(Trigger, f"{opts.bushing_node}/reset")
-            self.in_flight = OrderedDict()   # stamp_ns -> Sample
-            self.unmatched = 0
             self.n_recorded = 0
-            self.last_answer = time.monotonic()
             self._buf = ([], [], [], [])     # t_ns, d_actual, force measured, d_command
-            self._msg = JointState()
-            self._msg.name = [opts.joint_name]
-            self._msg.position = [0.0]
+            self._cmd = JointState()
+            self._cmd.name = [opts.joint_name]
+            self._cmd.position = [0.0]
+            self._position = [0.0]
             self._clock = Clock()
             self.progress = _NoProgress()
-            self.probes = set()           # stamps of handshake probes not yet answered
-            self.probe_answered = False
-            self._probe_k = 0
-
-        def probe(self):
-            """One probe sample (d = 0, stamped k ns) before the reset wipes the history."""
-            self._probe_k += 1
-            k = self._probe_k
-            msg = self._msg
-            msg.header.stamp.sec, msg.header.stamp.nanosec = 0, k
-            msg.position[0] = 0.0
-            self.probes.add(k)
-            self.d_pub.publish(msg)
 
         def send(self, sample):
-            msg = self._msg
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(sample.t_ns, 1_000_000_000)
             if self.clock_pub is not None:
-                self._clock.clock = msg.header.stamp
+                self._clock.clock.sec, self._clock.clock.nanosec = divmod(
+                    sample.t_ns, 1_000_000_000)
                 self.clock_pub.publish(self._clock)
             if self.cmd_pub is not None:
-                msg.position[0] = sample.d_command
-                self.cmd_pub.publish(msg)
-            msg.position[0] = sample.d_actual
-            if not self.in_flight:
-                self.last_answer = time.monotonic()  # the timeout runs from the oldest send
-            self.in_flight[sample.t_ns] = sample
-            self.d_pub.publish(msg)
+                cmd = self._cmd
+                cmd.header.stamp.sec, cmd.header.stamp.nanosec = divmod(sample.t_ns,
+                                                                        1_000_000_000)
+                cmd.position[0] = sample.d_command
+                self.cmd_pub.publish(cmd)
+            self._position[0] = sample.d_actual
+            self.client.send(sample.t_ns, self._position, sample)
 
-        def _on_force(self, msg):
-            s = msg.header.stamp
-            t_ns = s.sec * 1_000_000_000 + s.nanosec
-            if t_ns in self.probes:
-                self.probes.discard(t_ns)
-                self.probe_answered = True
-                return
-            sample = self.in_flight.pop(t_ns, None)
-            if sample is None:
-                self.unmatched += 1   # not ours (another rig, a stale answer): ignored
-                return
-            self.last_answer = time.monotonic()
-            measured = self.runner.record(sample, msg.wrench.force.x)
+        def _on_force(self, sample, force):
+            measured = self.runner.record(sample, force)
             self.n_recorded += 1
             self.progress.sample_done(sample)
             t, d, f, c = self._buf
@@ -210,10 +181,6 @@ def make_rig_node(opts):
                 self._buf = ([], [], [], [])
             for w in self.runner.finished_windows():
                 self.writer.write_test(w)
-
-        def connected(self):
-            return (self.d_pub.get_subscription_count() >= 1
-                    and self.force_sub.get_publisher_count() >= 1)
 
     return RigEmulator()
 
@@ -256,9 +223,10 @@ def run(opts, ros_args, stop) -> dict:
                                                            realtime=opts.realtime,
                                                            window=opts.window,
                                                            clock_recorded=opts.clock))
-                node.start(runner, writer)
                 executor = _executor(opts.executor)
                 executor.add_node(node)
+                node.start(runner, writer, executor,
+                           stop=lambda: bool(stop.name) or not rclpy.ok())
                 try:
                     summary = _play(node, executor, runner, writer, opts, stop)
                 except NoAnswer as exc:
@@ -312,42 +280,13 @@ def _executor(kind):
 def _play(node, executor, runner, writer, opts, stop):
     import rclpy
 
-    def spin_until(pred, timeout):
-        end = time.monotonic() + timeout
-        while not pred() and not stop.name and rclpy.ok():
-            if time.monotonic() > end:
-                return False
-            executor.spin_once(timeout_sec=SPIN_SLICE_S)
-        return pred()
-
-    if not spin_until(node.connected, opts.timeout) and not stop.name:
-        raise NoAnswer(f"no bushing_node subscribed to '{node.d_pub.topic_name}' and "
-                       f"publishing '{node.force_sub.topic_name}' within {opts.timeout:g} s "
-                       "(is bushing_node running in this ROS_DOMAIN_ID?)")
+    client = node.client
+    client.wait_connected()
     if not opts.no_reset and not stop.name:
-        # Seeing the node's force writer does not mean it has matched our reader: answers it
-        # sends before that are lost (the first samples would time out). Probe until answers
-        # come back; our writer has matched its reader, so every probe arrives, and the reset
-        # below wipes them from the specimen's history. (--no-reset: no probes, the history
-        # is the user's.)
-        end = time.monotonic() + opts.timeout
-        while not node.probe_answered and not stop.name and time.monotonic() < end:
-            node.probe()
-            spin_until(lambda: node.probe_answered, 0.2)
-        if not node.probe_answered and not stop.name:
-            raise NoAnswer(f"no force answer on '{node.force_sub.topic_name}' to probe "
-                           f"samples within {opts.timeout:g} s (bushing_node stalled?)")
-        if not spin_until(lambda: not node.probes, opts.timeout) and not stop.name:
-            raise NoAnswer(f"bushing_node answered only some probes on "
-                           f"'{node.force_sub.topic_name}'")
-        if not spin_until(node.reset_client.service_is_ready, opts.timeout):
-            raise NoAnswer(f"service '{node.reset_client.srv_name}' not available within "
-                           f"{opts.timeout:g} s (use --bushing-node NAME or --no-reset)")
-        from std_srvs.srv import Trigger
-
-        future = node.reset_client.call_async(Trigger.Request())
-        if not spin_until(future.done, opts.timeout) and not stop.name:
-            raise NoAnswer(f"service '{node.reset_client.srv_name}' did not answer")
+        # Probes, then ~/reset wipes them from the specimen's history (--no-reset: no probes,
+        # the history is the user's). See windowed_client.
+        client.handshake()
+        client.reset()
     samples = iter(runner)
     pending = None
     t_start = time.monotonic()
@@ -357,7 +296,7 @@ def _play(node, executor, runner, writer, opts, stop):
     with _RigProgress(runner) as progress:
         node.progress = progress
         while not stop.name and rclpy.ok():
-            while len(node.in_flight) < opts.window:
+            while len(client.in_flight) < opts.window:
                 if pending is None:
                     pending = next(samples, None)
                     if pending is None:
@@ -369,26 +308,24 @@ def _play(node, executor, runner, writer, opts, stop):
                 node.send(pending)
                 sent += 1
                 pending = None
-            if pending is None and not node.in_flight and runner.done:
+            if pending is None and not client.in_flight and runner.done:
                 break
-            if opts.realtime and pending is not None and len(node.in_flight) < opts.window:
+            if opts.realtime and pending is not None and len(client.in_flight) < opts.window:
                 wait = t_start + (pending.t_ns - t0_ns) * 1e-9 - time.monotonic()
                 executor.spin_once(timeout_sec=max(0.0, min(wait, SPIN_SLICE_S)))
             else:
                 executor.spin_once(timeout_sec=SPIN_SLICE_S)
-            if node.in_flight and time.monotonic() - node.last_answer > opts.timeout:
-                oldest = next(iter(node.in_flight))
-                raise NoAnswer(f"no force answer on '{node.force_sub.topic_name}' for the "
-                               f"sample stamped {oldest} ns within {opts.timeout:g} s "
-                               "(bushing_node gone or stalled?)")
+            client.check_answers()
             now = time.monotonic()
             if now - last_flush > FLUSH_INTERVAL_S:
                 node.flush_records()
                 writer.flush()
                 last_flush = now
-        if stop.name and node.in_flight:
+        if stop.name and client.in_flight:
             # Interrupted: take the answers already on their way, then finish the file.
-            spin_until(lambda: not node.in_flight, min(1.0, opts.timeout))
+            end = time.monotonic() + min(1.0, opts.timeout)
+            while client.in_flight and time.monotonic() < end:
+                executor.spin_once(timeout_sec=SPIN_SLICE_S)
     wall = time.monotonic() - t_start
     recorded = int(runner.recorded.sum())
     return {"samples": recorded, "sent": sent, "planned": len(runner),
@@ -397,7 +334,7 @@ def _play(node, executor, runner, writer, opts, stop):
             "aborted": [w.id for w in runner.windows if w.aborted],
             "interrupted": stop.name, "wall_s": wall,
             "samples_per_s": recorded / wall if wall > 0 else 0.0,
-            "unmatched_answers": node.unmatched}
+            "unmatched_answers": client.unmatched}
 
 
 class _NoProgress:
