@@ -65,17 +65,17 @@ class Peer(SpinningNode):
     a probe's lands in `forces` as (stamp_ns, force_N) — or (stamp_ns, names, efforts)."""
 
     def __init__(self, context, ns="", depth=100, joints=("axial",), answer="force",
-                 node_name="bushing_node"):
+                 node_name="bushing_node", qos=None):
         super().__init__(context, f"test_peer{ns.replace('/', '_')}")
         from bushing_ros.nodes.windowed_client import WindowedClient
 
         self.ns, self.answer = ns, answer
-        qos = reliable(depth)
+        talk_qos, qos = qos, reliable(depth)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.client = WindowedClient(self.node, self.executor, joints, answer=answer,
                                      node_name=node_name, depth=depth, timeout=30.0,
-                                     on_other=self._on_answer, prefix=f"{ns}/")
+                                     on_other=self._on_answer, prefix=f"{ns}/", qos=talk_qos)
         self.pub = self.client.pub
         self.joints = list(joints)
         self.raw_pub = self.node.create_publisher(Float64, f"{ns}/displacement_raw", qos)

@@ -34,7 +34,7 @@ class WindowedClient:
 
     def __init__(self, node, executor, joints=("axial",), *, answer="force",
                  node_name="bushing_node", depth=100, timeout=10.0, on_answer=None,
-                 on_other=None, stop=None, prefix=""):
+                 on_other=None, stop=None, prefix="", qos=None):
         from geometry_msgs.msg import WrenchStamped
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
@@ -42,8 +42,8 @@ class WindowedClient:
 
         self.node, self.executor, self.timeout = node, executor, timeout
         self.stop = stop or (lambda: False)
-        qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE)
+        qos = qos or QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
+                                reliability=ReliabilityPolicy.RELIABLE)
         self.pub = node.create_publisher(JointState, f"{prefix}displacement", qos)
         if answer == "force":
             self.sub = node.create_subscription(WrenchStamped, f"{prefix}force",
