@@ -32,7 +32,7 @@ parameters (README.md lists each with its unit and range):
   frame_id (string)                     frame_id of the output messages [bushing]
   publish_effort (bool, read-only)      JointState on effort [true]
   publish_wrench (read-only)            auto | on | off: WrenchStamped per joint [auto]
-  qos_depth (int, read-only)            history depth of topics [50000]
+  qos_depth (int, read-only)            history depth of topics [25000]
   qos_reliability (read-only)           best_available | reliable | best_effort [best_available]
   enable_raw_input (bool, read-only)    also subscribe displacement_raw [false]
   time_jump_reset_s (double >= 0)       a stamp this far behind the last one resets [1.0]

@@ -35,7 +35,7 @@ SETTINGS = (
             "the input's order, effort in N or N·m)"),
     Setting("publish_wrench", "auto", "", "WrenchStamped per joint on 'force' (one joint) or "
             "'force/<joint>'; auto = on for a single joint only", choices=WRENCH_CHOICES),
-    Setting("qos_depth", 50000, "samples", "history depth of the displacement subscription "
+    Setting("qos_depth", 25000, "samples", "history depth of the displacement subscription "
             "and the output publishers (holds a burst from a reliable publisher)",
             low=1, high=1_000_000),
     Setting("qos_reliability", "best_available", "", "displacement subscription: "

@@ -1,0 +1,178 @@
+"""Many joints in one bushing_node over DDS: JointState in, JointState efforts out.
+
+Eight joints with different models (family members, mode counts, units, inline or from a file
+of their own, or the node's model) against eight offline BushingStates fed the same stamps:
+bit for bit, also when one joint's values are bad, joints are missing or one is reset.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from conftest import NODE, TABLE2
+from test_family import every_member_model
+from test_node import T0_NS
+
+pytest.importorskip("rclpy")
+from ros_peer import Peer, private_context  # noqa: E402
+
+from bushing_ros.model.params import (  # noqa: E402
+    load_model,
+    model_from_flat,
+    model_to_flat,
+    write_params_file,
+)
+from bushing_ros.model.pipkin_rogers import BushingState  # noqa: E402
+
+pytestmark = pytest.mark.ros
+MS = 1_000_000
+JOINTS = [f"arm_{k}" for k in range(8)]
+
+
+def linear(modes, g_inf, tau0, rng_mm=6.0):
+    return model_from_flat({
+        "units.displacement": "mm", "model.basis": ["d"], "model.calibrated_range": rng_mm,
+        "model.d.g_inf": g_inf, "model.d.g": [0.3 / (k + 1) for k in range(modes)],
+        "model.d.tau": [tau0 * 10.0 ** k for k in range(modes)]})
+
+
+@pytest.fixture(scope="module")
+def vehicle(tmp_path_factory):
+    """(params file, the eight joints' models as loaded offline from their own files)."""
+    tmp = tmp_path_factory.mktemp("joints")
+    table2 = load_model(TABLE2)
+    own = {1: linear(1, 2.0, 0.05), 2: linear(3, 0.8, 0.01, rng_mm=4.0),
+           3: every_member_model(), 5: linear(2, 5.0, 0.2), 6: table2}
+    extra = {"joints": JOINTS}
+    refs = {}
+    for k, model in own.items():
+        path = write_params_file(model, tmp / f"joint_{k}.yaml", units="m" if k == 5 else "mm")
+        refs[k] = load_model(path)
+        if k in (1, 3):                      # a params file of its own
+            extra[f"joint_params.{JOINTS[k]}.params_file"] = str(path)
+        else:                                # inline
+            flat = model_to_flat(model, "m" if k == 5 else "mm")
+            extra.update({f"joint_params.{JOINTS[k]}.{n}": v for n, v in flat.items()})
+    node_file = write_params_file(table2, tmp / "vehicle.yaml", node_name="/**", extra=extra)
+    models = [refs.get(k, table2) for k in range(8)]   # 0, 4, 7: the node's model
+    return node_file, models
+
+
+@pytest.fixture(scope="module")
+def ros_context():
+    with private_context() as context:
+        yield context
+
+
+@pytest.fixture(scope="module")
+def peer(ros_context, vehicle):
+    from conftest import ProcessGroup
+
+    group = ProcessGroup()
+    proc = group.start(NODE + ["--ros-args", "-r", "__ns:=/vehicle", "--params-file",
+                               str(vehicle[0])])
+    p = Peer(ros_context, "/vehicle", joints=JOINTS, answer="effort", depth=1000)
+    try:
+        p.connect()
+        yield p
+    finally:
+        p.close()
+        alive = proc.poll() is None
+        group.close()
+        assert alive, proc.communicate()[1]
+
+
+class Offline:
+    def __init__(self, models):
+        self.states = [BushingState(m) for m in models]
+        self.last = [None] * len(models)
+
+    def step(self, j, t, d):
+        last = self.last[j]
+        f = self.states[j].step_dt(0.0 if last is None else (t - last) * 1e-9, d)
+        self.last[j] = t
+        return f
+
+    def reset(self, j):
+        self.states[j].reset()
+        self.last[j] = None
+
+
+def _play(peer, offline, messages):
+    """Send (t, names, positions) messages one by one; answers vs the offline states."""
+    for t, names, positions, expect_names in messages:
+        got_names, efforts = peer.exchange(t, None, names=names, position=positions)
+        assert got_names == expect_names
+        want = [offline.step(JOINTS.index(n), t, positions[names.index(n)])
+                for n in expect_names]
+        assert efforts == want, (t, got_names)
+
+
+def test_eight_joints_with_different_models_bit_identical(peer, vehicle):
+    peer.reset()
+    offline = Offline(vehicle[1])
+    rng = np.random.default_rng(3)
+    messages = []
+    for k in range(80):
+        order = rng.permutation(8).tolist()
+        names = [JOINTS[j] for j in order]
+        positions = [3e-3 * math.sin(k / 9 + j) for j in order]
+        messages.append((T0_NS + k * 4 * MS, names, positions, names))
+    _play(peer, offline, messages)
+    # the models differ: eight different forces for the same displacement
+    got = peer.exchange(T0_NS + 10**9, None, names=JOINTS, position=[2e-3] * 8)[1]
+    assert len(set(got)) >= 6
+
+
+def test_bad_value_on_one_joint_leaves_the_other_seven_exact(peer, vehicle):
+    peer.reset()
+    before = dict(peer.stats)
+    offline = Offline(vehicle[1])
+    messages = []
+    for k in range(40):
+        positions = [2e-3 * math.cos(k / 7 + j) for j in range(8)]
+        expect = list(JOINTS)
+        if k % 8 == 2:
+            positions[4] = (math.nan, 1e9, math.inf)[k // 8 % 3]
+            expect.remove(JOINTS[4])
+        messages.append((T0_NS + k * 5 * MS, JOINTS, positions, expect))
+    _play(peer, offline, messages)
+    key = f"joints.{JOINTS[4]}."
+
+    def grew():
+        return {k: peer.stats[k] - before.get(k, 0) for k in peer.stats if k.startswith(key)}
+    assert peer.spin_until(lambda: grew().get(key + "dropped_non_finite") == 3
+                           and grew().get(key + "dropped_absurd") == 2), grew()
+    other = f"joints.{JOINTS[0]}.dropped_non_finite"
+    assert peer.stats[other] == before.get(other, 0)
+
+
+def test_missing_joints_wait_and_output_carries_only_those_given(peer, vehicle):
+    peer.reset()
+    offline = Offline(vehicle[1])
+    rng = np.random.default_rng(11)
+    messages = []
+    for k in range(60):
+        present = sorted(rng.choice(8, size=int(rng.integers(1, 8)), replace=False).tolist(),
+                         key=lambda j: -j)          # reversed order: names matched, not places
+        names = [JOINTS[j] for j in present] + ["someone_else"]
+        positions = [1e-3 * (j + 1) * math.sin(k / 5) for j in present] + [1.0]
+        messages.append((T0_NS + k * 3 * MS, names, positions, names[:-1]))
+    _play(peer, offline, messages)
+
+
+def test_reset_named_joints_only(peer, vehicle):
+    peer.reset()
+    offline = Offline(vehicle[1])
+    messages = [(T0_NS + k * 10 * MS, JOINTS, [4e-3] * 8, JOINTS) for k in range(20)]
+    _play(peer, offline, messages)
+    before = peer.stats.get(f"joints.{JOINTS[2]}.resets", 0)
+    peer.reset_joints([JOINTS[2], JOINTS[7]])
+    assert peer.spin_until(lambda: peer.stats.get(f"joints.{JOINTS[2]}.resets", 0)
+                           == before + 1)
+    offline.reset(2)
+    offline.reset(7)
+    t = T0_NS + 300 * MS
+    _play(peer, offline, [(t, JOINTS, [1e-3] * 8, JOINTS)])
+    assert peer.stats[f"joints.{JOINTS[3]}.resets"] == peer.stats[
+        f"joints.{JOINTS[2]}.resets"] - 1
