@@ -13,7 +13,7 @@ from test_family import every_member_model
 
 from bushing_ros.model.params import load_model, model_from_flat
 from bushing_ros.model.pipkin_rogers import BushingState
-from bushing_ros.nodes.sample_gate import GateLimits, SampleGate, StateList
+from bushing_ros.nodes.sample_gate import GateLimits, SampleGate
 
 T0 = 1_700_000_000_123_456_789
 MS = 1_000_000
@@ -132,14 +132,19 @@ def test_time_jump_back_resets_that_joint_only(table2):
     assert f.tolist() == [rb.step(T0 + 70 * MS, 2.6e-3)]
 
 
-def test_non_finite_force_resets_and_is_not_published(table2):
-    # No hard limit to catch it: the cubic term overflows to inf at 1e200 m
-    gate = SampleGate(["axial"], [table2], GateLimits(limit_factor=math.inf,
-                                                       speed_limit=math.inf))
-    ref = Reference(table2)
+def test_non_finite_force_resets_and_is_not_published():
+    # Parameters at the edge of float range: a finite displacement within every limit gives an
+    # infinite force (1e300 N/m^3 x (1e3 m)^3); the gate's limits cannot see it coming.
+    huge = model_from_flat({"units.displacement": "m", "model.basis": ["d", "d3"],
+                            "model.calibrated_range": 1e4, "model.d.g_inf": 1.0,
+                            "model.d.g": [0.5], "model.d.tau": [0.1], "model.d3.g_inf": 1e300,
+                            "model.d3.g": [0.5], "model.d3.tau": [0.2]})
+    gate = SampleGate(["axial"], [huge], GateLimits(speed_limit=math.inf))
+    ref = Reference(huge)
     gate.step(["axial"], [1e-3], T0)
     ref.step(T0, 1e-3)
-    idx, f, _ = gate.step(["axial"], [1e200], T0 + MS)
+    with np.errstate(over="ignore"):
+        idx, f, _ = gate.step(["axial"], [1e3], T0 + MS)
     assert len(idx) == 0
     assert gate.totals()["non_finite_force_resets"] == 1
     assert [lvl for lvl, _ in gate.take_notices()] == ["error"]
@@ -245,16 +250,3 @@ def test_out_of_range_counted_and_said_once_per_joint_until_reset(table2):
     gate.reset()
     gate.step(["axial"], [9e-3], T0 + 10**9)
     assert len(gate.take_notices()) == 1
-
-
-def test_stand_in_bank_matches_states_one_by_one(table2):
-    bank = StateList([table2, one_mode()])
-    refs = [Reference(table2), Reference(one_mode())]
-    for k in range(20):
-        t = T0 + k * 3 * MS
-        f = bank.step(np.array([1, 0]), np.array([t, t], dtype=np.int64),
-                      np.array([1e-3 * k, -1e-3 * k]))
-        assert f.tolist() == [refs[1].step(t, 1e-3 * k), refs[0].step(t, -1e-3 * k)]
-    assert bank.started.tolist() == [True, True]
-    bank.reset(np.array([0]))
-    assert bank.started.tolist() == [False, True]

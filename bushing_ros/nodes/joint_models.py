@@ -1,15 +1,16 @@
 """Which model each joint of `bushing_node` runs, from the node's flat parameters (no ROS here).
 
-- the node's model: `units.*` / `model.*` (a params file such as config/table2_axial.yaml),
-  else the paper's Table 2;
-- a joint's own model: inline `joint_params.<joint>.units.*` / `joint_params.<joint>.model.*`
-  (a complete model in its own units, like a params file's block), or
-  `joint_params.<joint>.params_file` (a params file of its own; its `bushing_node` or `/**`
-  block); a joint without either runs the node's model.
+The rules are `model.joint_params.load_joint_models` (the node's `units.*`/`model.*`, else
+Table 2; a joint's own `joint_params.<joint>.*` inline or `params_file`, relative to the node's
+params file). What only the node needs is here: rcl's reading of a bare `N`, and a model in the
+params file that did not reach this node (a node key that does not match it).
 """
 
+from pathlib import Path
+
 from ..errors import BadInput
-from ..model.params import ParamsError, load_model, model_from_flat, read_ros_params_yaml
+from ..model.joint_params import load_joint_models
+from ..model.params import ParamsError, read_ros_params_yaml
 from ..paths import default_params
 
 MODEL_PREFIXES = ("units.", "model.")
@@ -25,56 +26,24 @@ def _rcl_units(flat):
     return flat
 
 
-def node_model(flat: dict, params_source=None, node_fqn="bushing_node"):
-    """(model, where it came from) of the node's own `units.*`/`model.*` parameters."""
-    own = _rcl_units({k: v for k, v in flat.items() if k.startswith(MODEL_PREFIXES)})
-    if own:
-        source = params_source or "node parameters"
-        return model_from_flat(own, source=source), source
-    if params_source and any(k.startswith(MODEL_PREFIXES) for k in _flat_of_file(params_source)):
+def node_models(joints, flat: dict, params_source=None, node_fqn="bushing_node"):
+    """([model per joint], where the node's model came from); ParamsError naming the problem."""
+    flat = _rcl_units({k: v for k, v in flat.items()
+                       if k.startswith(MODEL_PREFIXES + (JOINT_PREFIX,))})
+    if not any(k.startswith(MODEL_PREFIXES) for k in flat) and params_source and any(
+            k.startswith(MODEL_PREFIXES) for k in _flat_of_file(params_source)):
         # The file has a model, but under a node name that did not match this node's
         # (e.g. after a namespace remap): running Table 2 instead would be a silent lie.
         raise ParamsError(
             f"{params_source}: no 'model.*' parameters reached node '{node_fqn}': the "
             "file's node key must match it (or use '/**')")
-    path = default_params()
-    return model_from_flat(read_ros_params_yaml(path), source=str(path)), str(path)
-
-
-def joint_models(joints, flat: dict, default_model, default_source):
-    """[(model, source)] for `joints`, in order; BadInput naming a bad joint parameter."""
-    per_joint = {}
-    for name, value in flat.items():
-        if name.startswith(JOINT_PREFIX):
-            rest = name[len(JOINT_PREFIX):]
-            joint, _, key = rest.partition(".")
-            if joint not in joints:
-                raise BadInput(f"parameter '{name}': no joint '{joint}' in 'joints' "
-                               f"{list(joints)}")
-            per_joint.setdefault(joint, {})[key] = value
-    out = []
-    for joint in joints:
-        own = per_joint.get(joint)
-        if not own:
-            out.append((default_model, default_source))
-            continue
-        where = f"{JOINT_PREFIX}{joint}"
-        path = own.pop("params_file", None)
-        unknown = [k for k in own if not k.startswith(MODEL_PREFIXES)]
-        if unknown:
-            raise BadInput(f"parameter '{where}.{unknown[0]}': unknown (a joint takes "
-                           "'params_file' or 'units.*' / 'model.*')")
-        if path is not None and own:
-            raise BadInput(f"parameter '{where}.params_file': give a file or inline "
-                           "'units.*'/'model.*' parameters, not both")
-        if path is not None:
-            if not isinstance(path, str) or not path:
-                raise BadInput(f"parameter '{where}.params_file': must be a file path")
-            out.append((load_model(path), path))
-        else:
-            out.append((model_from_flat(_rcl_units(own), source=f"parameters {where}.*"),
-                        f"parameters {where}.*"))
-    return out
+    source = params_source or "node parameters"
+    if not any(k.startswith(MODEL_PREFIXES) for k in flat):
+        source = str(default_params())        # what load_joint_models falls back to
+    base = Path(params_source).parent if params_source else None
+    _, models = load_joint_models({**flat, "joints": list(joints)}, source=source,
+                                  base_dir=base)
+    return models, source
 
 
 def _flat_of_file(path) -> dict:

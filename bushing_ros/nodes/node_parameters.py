@@ -7,6 +7,8 @@ README's table is `markdown_table()`, printed from those same descriptors
 
 from dataclasses import dataclass
 
+from ..model.sample_guard import DISPLACEMENT_LIMIT_FACTOR
+
 QOS_RELIABILITY = ("best_available", "reliable", "best_effort")
 EXECUTORS = ("single_threaded", "events")
 WRENCH_CHOICES = ("auto", "on", "off")
@@ -48,8 +50,8 @@ SETTINGS = (
             "that joint (a restarted simulation); nearer ones are dropped as stale",
             low=0.0, high=1e9, read_only=False),
     Setting("displacement_limit_factor", 100.0, "", "hard limit on |d| = this x the joint "
-            "model's calibrated range; beyond it a sample is dropped (absurd)",
-            low=1.0, high=1e6, read_only=False),
+            "model's calibrated range; beyond it a sample is dropped (absurd); at most the "
+            "core's own backstop", low=1.0, high=DISPLACEMENT_LIMIT_FACTOR, read_only=False),
     Setting("speed_limit", 1000.0, "m/s (rad/s)", "a sample implying a faster move since the "
             "joint's last one is dropped (impossible speed)", low=1e-9, high=1e12,
             read_only=False),

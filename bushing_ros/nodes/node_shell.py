@@ -27,7 +27,7 @@ from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
 from ..errors import BadInput
-from .joint_models import JOINT_PREFIX, MODEL_PREFIXES, joint_models, node_model
+from .joint_models import JOINT_PREFIX, MODEL_PREFIXES, node_models
 from .node_parameters import BY_NAME, SETTINGS, descriptor
 from .sample_gate import DROP_REASONS, GateLimits, SampleGate
 
@@ -60,8 +60,8 @@ class BushingNode(Node):
         self.params_source = params_source
         settings = self._declare_settings()
         self.settings = settings
-        models = self._load_models(settings)
-        self.gate = SampleGate(self.joints, [m for m, _ in models], self._limits())
+        models = self._load_models()
+        self.gate = SampleGate(self.joints, models, self._limits())
         self._open_topics(settings)
         self.add_post_set_parameters_callback(self._on_params_set)
         self._latency = np.zeros(LATENCY_WINDOW)
@@ -76,10 +76,11 @@ class BushingNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(settings["diagnostics_period_s"], self._publish_reports, clock=steady)
         self.create_timer(NOTICE_MIN_PERIOD_S, self._report_if_dirty, clock=steady)
-        m0, src0 = models[0]
+        m0 = models[0]
         self.get_logger().info(
-            f"bushing model from {src0}: {m0.n_modes} Prony modes, calibrated to |d| <= "
-            f"{m0.calibrated_range_m * 1e3:g} mm; joint{'s' if len(self.joints) > 1 else ''} "
+            f"bushing model from {self.model_source}: {m0.n_modes} Prony modes, calibrated "
+            f"to |d| <= {m0.calibrated_range_m * 1e3:g} mm; "
+            f"joint{'s' if len(self.joints) > 1 else ''} "
             + ", ".join(f"'{j}'" for j in self.joints[:8])
             + (f" and {len(self.joints) - 8} more" if len(self.joints) > 8 else ""))
 
@@ -118,12 +119,11 @@ class BushingNode(Node):
     def _names_declared(self):
         return list(self.get_parameters_by_prefix("").keys())
 
-    def _load_models(self, settings):
-        flat = {n: p.value for n, p in self.get_parameters_by_prefix("").items()
-                if n.startswith(MODEL_PREFIXES + (JOINT_PREFIX,))}
-        model, source = node_model(flat, self.params_source, self.get_fully_qualified_name())
-        self.model, self.model_source = model, source
-        return joint_models(self.joints, flat, model, source)
+    def _load_models(self):
+        flat = {n: p.value for n, p in self.get_parameters_by_prefix("").items()}
+        models, self.model_source = node_models(self.joints, flat, self.params_source,
+                                                self.get_fully_qualified_name())
+        return models
 
     def _limits(self):
         g = self.get_parameter

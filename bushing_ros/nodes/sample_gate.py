@@ -17,6 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.joint_bank import JointBank
+from ..model.sample_guard import DISPLACEMENT_LIMIT_FACTOR, NonFiniteForce
+
 # per-joint counters: sample drops by reason, then what happened to accepted samples
 DROP_REASONS = ("non_finite", "stale", "no_position", "absurd", "speed")
 JOINT_COUNTERS = (("answered",) + tuple(f"dropped_{r}" for r in DROP_REASONS)
@@ -29,48 +32,8 @@ MESSAGE_COUNTERS = ("received", "answered", "dropped_no_joint", "lost", "service
 class GateLimits:
     """What the gate accepts; every joint's own scale comes from its model."""
     time_jump_ns: int = 1_000_000_000     # a stamp this far behind the last resets the joint
-    limit_factor: float = 100.0           # hard limit = this x the calibrated range
+    limit_factor: float = DISPLACEMENT_LIMIT_FACTOR  # hard limit = this x the calibrated range
     speed_limit: float = 1000.0           # m/s (rad/s for a rotational joint)
-
-
-class StateList:
-    """Stand-in for `model.joint_bank.JointBank` until it lands: one BushingState per joint.
-
-    Same API: `step(idx, t_ns, d)` with per-joint integer-ns stamps (dt from the joint's last
-    stamp, exactly as the offline runners compute it), `reset(idx=None)`, `started`.
-    """
-
-    def __init__(self, models):
-        from ..model.pipkin_rogers import BushingState
-
-        self.states = [BushingState(m) for m in models]
-        self.last_ns = np.zeros(len(models), dtype=np.int64)
-
-    @property
-    def started(self):
-        return np.array([s.started for s in self.states], dtype=bool)
-
-    def step(self, idx, t_ns, d):
-        out = np.empty(len(idx))
-        for k, (j, t, x) in enumerate(zip(idx.tolist(), t_ns.tolist(), d.tolist())):
-            state = self.states[j]
-            dt = (t - int(self.last_ns[j])) * 1e-9 if state.started else 0.0
-            out[k] = state.step_dt(dt, x)
-            self.last_ns[j] = t
-        return out
-
-    def reset(self, idx=None):
-        for j in (range(len(self.states)) if idx is None else np.asarray(idx).tolist()):
-            self.states[j].reset()
-
-
-def make_bank(models):
-    """The vectorised JointBank when it is there, else the list of states (same forces)."""
-    try:
-        from ..model.joint_bank import JointBank
-    except ImportError:
-        return StateList(models)
-    return JointBank(models)
 
 
 class SampleGate:
@@ -85,10 +48,9 @@ class SampleGate:
         self.models = list(models)
         self.limits = limits or GateLimits()
         self.index = {name: j for j, name in enumerate(self.joints)}
-        self.bank = bank if bank is not None else make_bank(self.models)
+        self.bank = bank if bank is not None else JointBank(self.models)
         n = len(self.joints)
-        rng = np.array([m.calibrated_range_m for m in self.models], dtype=float)
-        self.calibrated_range = rng
+        self.calibrated_range = np.array([m.calibrated_range_m for m in self.models])
         self.set_limits(self.limits)
         self.last_ns = np.zeros(n, dtype=np.int64)
         self.last_d = np.zeros(n)
@@ -102,7 +64,9 @@ class SampleGate:
 
     def set_limits(self, limits: GateLimits):
         self.limits = limits
-        self.hard_limit = limits.limit_factor * self.calibrated_range
+        # never beyond the core's own backstop (JointBank refuses what lies past it)
+        self.hard_limit = np.minimum(limits.limit_factor * self.calibrated_range,
+                                     self.bank.d_limit_m)
 
     # --- one message ------------------------------------------------------------------
     def _mapping(self, names):
@@ -174,7 +138,10 @@ class SampleGate:
                 ok &= ~fast
         if not ok.all():
             idx, d, names_out = idx[ok], d[ok], None
-        forces = self.bank.step(idx, np.full(len(idx), stamp_ns, dtype=np.int64), d)
+        try:
+            forces = self.bank.step(idx, np.full(len(idx), stamp_ns, dtype=np.int64), d)
+        except NonFiniteForce as exc:       # those joints reset, the others advanced
+            forces = exc.forces
         good = np.isfinite(forces)
         if not good.all():
             self._non_finite_force(idx[~good])
