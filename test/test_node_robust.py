@@ -280,3 +280,31 @@ def test_message_lost_events_are_counted_in_stats_and_diagnostics(ros_context):
         assert node.diagnostics().status[0].level == head.OK      # nothing new since
     finally:
         node.destroy_node()
+
+
+def test_node_declares_every_setting_with_its_descriptor_and_the_model_read_only(ros_context):
+    from rclpy.parameter import Parameter
+
+    from bushing_ros.nodes.node_parameters import SETTINGS, descriptor
+    from bushing_ros.nodes.node_shell import BushingNode
+
+    node = BushingNode(context=ros_context, parameter_overrides=[
+        Parameter("model.calibrated_range", value=6.0),
+        Parameter("model.basis", value=["d"]),
+        Parameter("model.d.g_inf", value=1.5), Parameter("model.d.g", value=[0.5]),
+        Parameter("model.d.tau", value=[0.2]), Parameter("units.displacement", value="mm")])
+    try:
+        got = {d.name: d for d in node.describe_parameters([s.name for s in SETTINGS])}
+        for s in SETTINGS:
+            want = descriptor(s)
+            d = got[s.name]
+            assert (d.type, d.read_only, d.description, list(d.floating_point_range),
+                    list(d.integer_range), d.additional_constraints) == (
+                want.type, want.read_only, want.description, list(want.floating_point_range),
+                list(want.integer_range), want.additional_constraints), s.name
+        assert node.describe_parameters(["model.d.g_inf"])[0].read_only
+        assert node.gate.models[0].calibrated_range_m == pytest.approx(6e-3)
+        result = node.set_parameters([Parameter("speed_limit", value=-1.0)])[0]
+        assert not result.successful                         # out of its range
+    finally:
+        node.destroy_node()

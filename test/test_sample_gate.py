@@ -250,3 +250,16 @@ def test_out_of_range_counted_and_said_once_per_joint_until_reset(table2):
     gate.reset()
     gate.step(["axial"], [9e-3], T0 + 10**9)
     assert len(gate.take_notices()) == 1
+
+
+def test_readme_parameter_table_is_the_one_the_descriptors_give():
+    pytest.importorskip("rcl_interfaces")
+    from conftest import ROOT
+
+    from bushing_ros.nodes.node_parameters import README_BEGIN, README_END, markdown_table
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    table = text.split(README_BEGIN, 1)[1].split(README_END, 1)[0].lstrip("\n")
+    assert table == markdown_table(), "README parameter table is stale: regenerate it with " \
+        "python -m bushing_ros.nodes.node_parameters"
+    assert "| `speed_limit` | double | m/s (rad/s) | 1000.0 |" in table

@@ -98,6 +98,10 @@ def descriptor(setting: Setting):
     return d
 
 
+def _cell(text):
+    return text.replace("|", "\\|")
+
+
 _TYPE_NAMES = {1: "bool", 2: "int", 3: "double", 4: "string", 9: "string[]"}
 
 
@@ -121,10 +125,14 @@ def markdown_table() -> str:
         elif isinstance(default, list):
             default = "[" + ", ".join(default) + "]"
         rows.append(f"| `{d.name}` | {_TYPE_NAMES[d.type]} | {s.unit} | {default} | {rng} | "
-                    f"{'yes' if d.read_only else 'no'} | {d.description} |")
+                    f"{'yes' if d.read_only else 'no'} | {_cell(d.description)} |")
     for name, kind, unit, default, meaning in MODEL_ROWS:
         rows.append(f"| `{name}` | {kind} | {unit} | {default} |  | yes | {meaning} |")
     return "\n".join(rows) + "\n"
+
+
+README_BEGIN = "<!-- bushing_node parameters: python -m bushing_ros.nodes.node_parameters -->"
+README_END = "<!-- end of bushing_node parameters -->"
 
 
 if __name__ == "__main__":
