@@ -1,14 +1,21 @@
 """Round trip displacement -> force through bushing_node vs a bare echo node, side by side.
 
-Both servers are separate processes with the same message types, QoS, executor and spin loop;
-the echo copies the stamp and returns position[0] as force.x (no model). Lockstep round trips
-alternate between the two in blocks, so both see the same machine load. Then bushing_node
-alone holds 1 kHz input (paced sends, up to a few in flight): latency send -> answer.
+The echo servers are separate processes with the same message types, QoS, executor and spin
+loop as bushing_node, and no model: the wrench echo copies the stamp and returns position[0] as
+force.x (one joint, `force`), the joint echo returns every position as effort (`effort`). Lockstep
+round trips alternate sample by sample between node and echo, so both see the same machine load.
+
+1. one joint: node (default settings) vs the wrench echo; then each holding 1 kHz input;
+2. N = 40 joints, JointState -> JointState: node vs the joint echo, lockstep and at 1 kHz;
+3. N = 1000 joints at 100 Hz for --long-seconds (60): the node alone, every sample answered?
+The client side is bushing_ros.nodes.windowed_client (the rig's and live replay's).
 
     .venv/bin/python bench/bench_node.py [--samples 2000] [--executors single_threaded,events]
+                                         [--long-seconds 60]
 """
 
 import argparse
+import math
 import os
 import random
 import subprocess
@@ -25,30 +32,47 @@ os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 100)))
 
 
-def echo_main(executor_kind):
-    """The bare echo server (run as a subprocess of this script)."""
+def echo_main(kind, executor_kind):
+    """A bare echo server (run as a subprocess of this script), QoS as bushing_node's."""
+    import array
+
     import rclpy
     from geometry_msgs.msg import WrenchStamped
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import JointState
 
     from bushing_ros.nodes.bushing_node import SPIN_SLICE_S, _StopFlag, make_executor
+    from bushing_ros.nodes.node_parameters import BY_NAME
 
+    depth = BY_NAME["qos_depth"].default
     stop = _StopFlag()
     with rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO):
         stop.install()
         node = rclpy.create_node("echo_node")
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        pub = node.create_publisher(WrenchStamped, "force", qos)
-        out = WrenchStamped()
+        in_qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
+                            reliability=ReliabilityPolicy.BEST_AVAILABLE)
+        out_qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
+                             reliability=ReliabilityPolicy.RELIABLE)
+        if kind == "wrench":
+            pub = node.create_publisher(WrenchStamped, "force", out_qos)
+            out = WrenchStamped()
 
-        def on_displacement(msg):
-            out.header.stamp = msg.header.stamp
-            out.wrench.force.x = msg.position[0]
-            pub.publish(out)
+            def on_displacement(msg):
+                out.header.stamp = msg.header.stamp
+                out.wrench.force.x = msg.position[0]
+                pub.publish(out)
+        else:
+            pub = node.create_publisher(JointState, "effort", out_qos)
+            out = JointState()
 
-        node.create_subscription(JointState, "displacement", on_displacement, qos)
+            def on_displacement(msg):
+                out.header.stamp = msg.header.stamp
+                out.name = msg.name
+                out.effort = array.array("d", msg.position)
+                pub.publish(out)
+
+        node.create_subscription(JointState, "displacement", on_displacement, in_qos)
         executor = make_executor(executor_kind)
         executor.add_node(node)
         while not stop.raised and rclpy.ok():
@@ -57,97 +81,93 @@ def echo_main(executor_kind):
         node.destroy_node()
 
 
-class Client:
-    def __init__(self, node, ns):
-        from geometry_msgs.msg import WrenchStamped
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from sensor_msgs.msg import JointState
+class Timed:
+    """A windowed client whose answers are timed: stamp -> perf_counter at arrival."""
 
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub = node.create_publisher(JointState, f"{ns}/displacement", qos)
-        self.sub = node.create_subscription(WrenchStamped, f"{ns}/force", self._on, qos)
-        self.msg = JointState(name=["axial"], position=[0.0])
-        self.answered = {}     # stamp_ns -> perf_counter at arrival
-        self.t_ns = 0
+    def __init__(self, node, executor, ns, joints, answer, depth=1000):
+        from bushing_ros.nodes.windowed_client import WindowedClient
 
-    def _on(self, msg):
-        s = msg.header.stamp
-        self.answered[s.sec * 1_000_000_000 + s.nanosec] = time.perf_counter()
+        self.arrived = {}
+        self.joints = joints
+        self.client = WindowedClient(node, executor, joints, answer=answer, depth=depth,
+                                     timeout=60.0, on_answer=self._on, prefix=f"{ns}/")
+        self.t_ns = 1_000_000_000
+        self.positions = [0.0] * len(joints)
 
-    def send(self, d):
+    def _on(self, stamp, value):
+        self.arrived[stamp] = time.perf_counter()
+
+    def send(self, i):
         self.t_ns += 1_000_000
-        self.msg.header.stamp.sec, self.msg.header.stamp.nanosec = divmod(self.t_ns, 10**9)
-        self.msg.position[0] = d
+        phase = 4e-3 * math.sin(i * 0.01)
+        p = self.positions
+        for j in range(len(p)):
+            p[j] = phase
         sent = time.perf_counter()
-        self.pub.publish(self.msg)
+        self.client.send(self.t_ns, p, self.t_ns)
         return self.t_ns, sent
 
 
-def spin_until(executor, pred, timeout):
-    end = time.perf_counter() + timeout
-    while not pred():
-        if time.perf_counter() > end:
-            return False
-        executor.spin_once(timeout_sec=0.01)
-    return True
-
-
-def handshake(executor, client, timeout=60.0):
-    """Probe until the server's answers reach us (its writer may match our reader after we
-    have seen it), then let the other probes' answers in and forget them all."""
-    end = time.perf_counter() + timeout
-    while not client.answered:
-        if time.perf_counter() > end:
-            raise RuntimeError("server never answered a probe")
-        client.send(0.0)
-        spin_until(executor, lambda: bool(client.answered), 0.05)
-    probes = client.t_ns // 1_000_000
-    spin_until(executor, lambda: len(client.answered) >= probes, 5.0)
-    client.answered.clear()
-
-
-def lockstep(executor, client, n):
+def lockstep(executor, timed, n, start=0):
     rtts = []
-    for i in range(n):
-        stamp, sent = client.send(4e-3 * np.sin(i * 0.01))
-        if not spin_until(executor, lambda s=stamp: s in client.answered, 5.0):
+    for i in range(start, start + n):
+        stamp, sent = timed.send(i)
+        if not timed.client.spin_until(lambda s=stamp: s in timed.arrived, 5.0, slice_s=0.01):
             raise RuntimeError("no answer")
-        rtts.append(client.answered.pop(stamp) - sent)
+        rtts.append(timed.arrived.pop(stamp) - sent)
     return rtts
 
 
-def paced(executor, client, rate_hz, seconds):
+def paced(executor, timed, rate_hz, seconds):
     """Send at rate_hz on the wall clock (answers may overlap sends); latency per sample."""
     period, n = 1.0 / rate_hz, int(rate_hz * seconds)
     sent_at, t0 = {}, time.perf_counter()
+    timed.arrived.clear()
     for i in range(n):
         due = t0 + i * period
         while time.perf_counter() < due:
             executor.spin_once(timeout_sec=max(0.0, min(due - time.perf_counter(), 0.001)))
-        stamp, sent = client.send(4e-3 * np.sin(i * 0.01))
+        stamp, sent = timed.send(i)
         sent_at[stamp] = sent
-    spin_until(executor, lambda: len(client.answered) >= n, 5.0)
-    lat = [client.answered[s] - sent_at[s] for s in sent_at if s in client.answered]
-    late = (time.perf_counter() - t0) - seconds
-    return lat, n - len(lat), late
+    timed.client.spin_until(lambda: len(timed.arrived) >= n, 10.0, slice_s=0.01)
+    lat = [timed.arrived[s] - sent_at[s] for s in sent_at if s in timed.arrived]
+    timed.client.in_flight.clear()
+    return lat, n - len(lat)
 
 
-def run(executor_kind, samples, procs):
+def _spawn(procs, args):
+    procs.append(subprocess.Popen([sys.executable, *args], start_new_session=True,
+                                  stderr=subprocess.DEVNULL))
+
+
+def run(executor_kind, samples, long_s, procs):
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
     tag = executor_kind[:6]
-    node_ns, echo_ns = f"/bench_node_{tag}", f"/bench_echo_{tag}"
-    py = sys.executable
-    procs.append(subprocess.Popen(
-        [py, "-m", "bushing_ros.nodes.bushing_node", "--ros-args", "-r", f"__ns:={node_ns}",
-         "-p", f"executor:={executor_kind}"], start_new_session=True,
-        stderr=subprocess.DEVNULL))
-    procs.append(subprocess.Popen(
-        [py, os.path.abspath(__file__), "--echo", executor_kind, "--ros-args", "-r",
-         f"__ns:={echo_ns}"], start_new_session=True, stderr=subprocess.DEVNULL))
+    me = os.path.abspath(__file__)
+    joints40 = [f"j{k}" for k in range(40)]
+    joints1000 = [f"j{k}" for k in range(1000)]
+    servers = {  # name -> (namespace, joints, answer, command)
+        "node_1": (f"/bn1_{tag}", ["axial"], "force",
+                   ["-m", "bushing_ros.nodes.bushing_node"]),
+        "echo_1": (f"/be1_{tag}", ["axial"], "force", [me, "--echo", "wrench", executor_kind]),
+        "node_40": (f"/bn40_{tag}", joints40, "effort",
+                    ["-m", "bushing_ros.nodes.bushing_node"]),
+        "echo_40": (f"/be40_{tag}", joints40, "effort",
+                    [me, "--echo", "joint", executor_kind]),
+    }
+    if long_s > 0:
+        servers["node_1000"] = (f"/bn1000_{tag}", joints1000, "effort",
+                                ["-m", "bushing_ros.nodes.bushing_node"])
+    for name, (ns, joints, _, cmd) in servers.items():
+        extra = ["-p", f"executor:={executor_kind}"] if name.startswith("node") else []
+        if name.startswith("node") and len(joints) > 1:
+            extra += ["-p", "joints:=[" + ",".join(f"'{j}'" for j in joints) + "]"]
+        _spawn(procs, [*cmd, "--ros-args", "-r", f"__ns:={ns}", *extra])
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    out = {}
     try:
         peer = rclpy.create_node(f"bench_client_{tag}", context=context)
         if executor_kind == "events":
@@ -157,59 +177,76 @@ def run(executor_kind, samples, procs):
             from rclpy.executors import SingleThreadedExecutor
             executor = SingleThreadedExecutor(context=context)
         executor.add_node(peer)
-        clients = {"bushing_node": Client(peer, node_ns), "echo": Client(peer, echo_ns)}
-        for c in clients.values():
-            if not spin_until(executor, lambda c=c: c.pub.get_subscription_count() >= 1
-                              and c.sub.get_publisher_count() >= 1, 60.0):
-                raise RuntimeError("servers not discovered")
-        rtts = {k: [] for k in clients}
-        for c in clients.values():
-            handshake(executor, c)
-            lockstep(executor, c, 100)          # warm-up
-        for _ in range(samples):   # alternate sample by sample: the same load for both
-            for name, c in clients.items():
-                rtts[name] += lockstep(executor, c, 1)
-        held = {name: paced(executor, c, 1000.0, 3.0) for name, c in clients.items()}
+        timed = {name: Timed(peer, executor, ns, joints, answer)
+                 for name, (ns, joints, answer, _) in servers.items()}
+        for t in timed.values():
+            t.client.wait_connected(60.0)
+            t.client.handshake(60.0, slice_s=0.05)
+            lockstep(executor, t, 100)          # warm-up
+        for pair in (("node_1", "echo_1"), ("node_40", "echo_40")):
+            rtts = {k: [] for k in pair}
+            for i in range(samples):   # alternate sample by sample: the same load for both
+                for name in pair:
+                    rtts[name] += lockstep(executor, timed[name], 1, start=i)
+            held = {name: paced(executor, timed[name], 1000.0, 3.0) for name in pair}
+            out[pair] = (rtts, held)
+        if long_s > 0:
+            out["long"] = paced(executor, timed["node_1000"], 100.0, long_s)
         executor.shutdown()
         peer.destroy_node()
     finally:
         rclpy.shutdown(context=context)
-    return rtts, held
+    return out
 
 
 def main():
     if "--echo" in sys.argv:
-        echo_main(sys.argv[sys.argv.index("--echo") + 1])
+        i = sys.argv.index("--echo")
+        echo_main(sys.argv[i + 1], sys.argv[i + 2])
         return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=2000)
     ap.add_argument("--executors", default="single_threaded,events")
+    ap.add_argument("--long-seconds", type=float, default=60.0,
+                    help="N = 1000 at 100 Hz for this long (first executor only; 0: skip)")
     args = ap.parse_args()
     print(f"round trip displacement->force, {args.samples} lockstep samples per server, "
           f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, load average "
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    print(f"{'executor':<16}{'server':<14}{'median us':>10}{'p99 us':>10}{'ratio med':>10}")
-    rows_1k = []
-    for kind in args.executors.split(","):
+    rows, held_rows, long_rows = [], [], []
+    for k, kind in enumerate(args.executors.split(",")):
         procs = []
         try:
-            rtts, held = run(kind, args.samples, procs)
+            res = run(kind, args.samples, args.long_seconds if k == 0 else 0.0, procs)
         finally:
             stop_processes(procs)
-        med = {k: np.median(v) * 1e6 for k, v in rtts.items()}
-        for name, v in rtts.items():
-            print(f"{kind:<16}{name:<14}{med[name]:>10.0f}{np.percentile(v, 99) * 1e6:>10.0f}"
-                  f"{med[name] / med['echo']:>10.3f}")
-        rows_1k += [(kind, name, *v) for name, v in held.items()]
-    print("\nholding 1 kHz input for 3 s (latency send -> answer; lost = overwritten in a "
-          "depth-100 reader)")
-    print(f"{'executor':<16}{'server':<14}{'median us':>10}{'p99 us':>10}{'max us':>10}"
+        for pair, (rtts, held) in ((p, v) for p, v in res.items() if p != "long"):
+            node, echo = pair
+            med = {n: np.median(v) * 1e6 for n, v in rtts.items()}
+            for n in pair:
+                rows.append((kind, n, med[n], np.percentile(rtts[n], 99) * 1e6,
+                             med[n] / med[echo]))
+                lat, lost = held[n]
+                held_rows.append((kind, n, lat, lost))
+        if "long" in res:
+            long_rows.append((kind, *res["long"]))
+    print(f"{'executor':<16}{'server':<11}{'median us':>10}{'p99 us':>10}{'ratio med':>10}")
+    for kind, n, med, p99, ratio in rows:
+        print(f"{kind:<16}{n:<11}{med:>10.0f}{p99:>10.0f}{ratio:>10.3f}")
+    print("\nholding 1 kHz input for 3 s (latency send -> answer; lost = never answered)")
+    print(f"{'executor':<16}{'server':<11}{'median us':>10}{'p99 us':>10}{'max us':>10}"
           f"{'lost':>6}")
-    for kind, name, lat, lost, _late in rows_1k:
+    for kind, n, lat, lost in held_rows:
         lat = np.asarray(lat) * 1e6
-        print(f"{kind:<16}{name:<14}{np.median(lat):>10.0f}{np.percentile(lat, 99):>10.0f}"
+        print(f"{kind:<16}{n:<11}{np.median(lat):>10.0f}{np.percentile(lat, 99):>10.0f}"
               f"{lat.max():>10.0f}{lost:>6}")
-    print("targets: bushing_node median < 1.10 x echo; 1 kHz p99 < 2000 us")
+    for kind, lat, lost in long_rows:
+        lat = np.asarray(lat) * 1e6
+        print(f"\nN = 1000 joints at 100 Hz for {args.long_seconds:g} s ({kind}): "
+              f"{len(lat) + lost} sent, {lost} lost; latency median {np.median(lat):.0f} us, "
+              f"p99 {np.percentile(lat, 99):.0f} us, max {lat.max():.0f} us")
+    print("targets: node median <= 1.10 x echo (N = 1 and N = 40); 1 kHz p99 < 2000 us; "
+          "N = 1000 at 100 Hz: 0 lost")
 
 
 if __name__ == "__main__":

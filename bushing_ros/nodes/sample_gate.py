@@ -51,10 +51,8 @@ class SampleGate:
         self.bank = bank if bank is not None else JointBank(self.models)
         n = len(self.joints)
         self.calibrated_range = np.array([m.calibrated_range_m for m in self.models])
+        self._mapping_cache = {}
         self.set_limits(self.limits)
-        self.last_ns = np.zeros(n, dtype=np.int64)
-        self.last_d = np.zeros(n)
-        self.started = np.zeros(n, dtype=bool)
         self.range_warned = np.zeros(n, dtype=bool)
         self.counts = {k: np.zeros(n, dtype=np.int64) for k in JOINT_COUNTERS}
         self.message_counts = dict.fromkeys(MESSAGE_COUNTERS, 0)
@@ -62,11 +60,25 @@ class SampleGate:
         self._names_key = None       # the last message's names and what they map to
         self._map = None
 
+    # each joint's last stamp, displacement and whether it has started: the bank's own
+    @property
+    def last_ns(self):
+        return self.bank.last_stamp_ns
+
+    @property
+    def last_d(self):
+        return self.bank.displacement
+
+    @property
+    def started(self):
+        return self.bank.started
+
     def set_limits(self, limits: GateLimits):
         self.limits = limits
         # never beyond the core's own backstop (JointBank refuses what lies past it)
         self.hard_limit = np.minimum(limits.limit_factor * self.calibrated_range,
                                      self.bank.d_limit_m)
+        self._names_key = None       # the cached mapping holds limits of its joints
 
     # --- one message ------------------------------------------------------------------
     def _mapping(self, names):
@@ -79,8 +91,13 @@ class SampleGate:
                     pos.append(i)
                     idx.append(j)
             self._names_key = list(names)
-            self._map = (np.array(pos, dtype=np.intp), np.array(idx, dtype=np.intp),
-                         [names[i] for i in pos])
+            pos, idx = np.array(pos, dtype=np.intp), np.array(idx, dtype=np.intp)
+            every = (len(idx) == len(self.joints) and len(names) == len(idx)
+                     and bool((idx == np.arange(len(idx))).all()))
+            # the message is exactly our joints in our order: whole arrays, no gathering
+            self._map = (pos, idx, [names[i] for i in pos], every,
+                         int(pos.max()) if len(pos) else -1, self.hard_limit[idx],
+                         self.calibrated_range[idx])
         return self._map
 
     def step(self, names, positions, stamp_ns: int):
@@ -90,13 +107,18 @@ class SampleGate:
         """
         mc = self.message_counts
         mc["received"] += 1
-        pos, idx, names_out = self._mapping(names)
+        pos, idx, names_out, every, pos_max, hard, calibrated = self._mapping(names)
         if not len(idx):
             mc["dropped_no_joint"] += 1
             self.notices.append(("warn", f"sample dropped: JointState without any of the "
                                  f"joints {self._joint_list()} (names {list(names)})"))
             return idx, np.empty(0), []
         p = np.asarray(positions, dtype=float)
+        if pos_max < len(p):
+            answer = self._step_clean(p, stamp_ns)
+            if answer is not None:
+                mc["answered"] += len(answer[0]) > 0
+                return answer
         counts = self.counts
         have = pos < len(p)
         if not have.all():
@@ -146,9 +168,6 @@ class SampleGate:
         if not good.all():
             self._non_finite_force(idx[~good])
             idx, d, forces, names_out = idx[good], d[good], forces[good], None
-        self.last_ns[idx] = stamp_ns
-        self.last_d[idx] = d
-        self.started[idx] = True
         counts["answered"][idx] += 1
         beyond = np.abs(d) > self.calibrated_range[idx]
         if beyond.any():
@@ -157,6 +176,38 @@ class SampleGate:
             mc["answered"] += 1
         if names_out is None:
             names_out = [self.joints[j] for j in idx.tolist()]
+        return idx, forces, names_out
+
+    def _step_clean(self, p, stamp_ns):
+        """(idx, forces, names) when every sample of the message passes every rule, else None
+        (the general path then decides sample by sample): few whole-array operations."""
+        pos, idx, names_out, every, _, hard, calibrated = self._map
+        d = p if every and len(p) == len(idx) else p[pos]
+        absd = np.abs(d)
+        if not (absd <= hard).all():                  # False for NaN and inf as well
+            return None
+        sel = slice(None) if every else idx
+        if not self.started[sel].all():
+            return None
+        newest = int(self.last_ns[sel].max())
+        if not newest < stamp_ns:
+            return None
+        # the largest move over the shortest step: within the limit, every joint's is
+        move = np.abs(d - self.last_d[sel]).max()
+        if move > self.limits.speed_limit * ((stamp_ns - newest) * 1e-9):
+            return None
+        try:
+            forces = self.bank.step(idx, np.full(len(idx), stamp_ns, dtype=np.int64), d)
+        except NonFiniteForce as exc:        # those joints were reset, the others advanced
+            self._non_finite_force(idx[exc.rejected])
+            good = ~exc.rejected
+            idx, d, forces, absd, calibrated = (idx[good], d[good], exc.forces[good],
+                                                absd[good], calibrated[good])
+            sel, names_out = idx, [self.joints[j] for j in idx.tolist()]
+        self.counts["answered"][sel] += 1
+        beyond = absd > calibrated
+        if beyond.any():
+            self._out_of_range(idx[beyond], d[beyond])
         return idx, forces, names_out
 
     # --- what happens besides answering ------------------------------------------------
@@ -201,8 +252,6 @@ class SampleGate:
         """A fresh specimen for the joints `idx` (all if None)."""
         sel = slice(None) if idx is None else np.asarray(idx, dtype=np.intp)
         self.bank.reset(None if idx is None else sel)
-        self.started[sel] = False
-        self.last_d[sel] = 0.0
         self.range_warned[sel] = False
         if counter:
             self.counts[counter][sel] += 1
