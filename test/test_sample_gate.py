@@ -11,6 +11,7 @@ import pytest
 from conftest import TABLE2
 from test_family import every_member_model
 
+from bushing_ros.model.joint_bank import JointBank
 from bushing_ros.model.params import load_model, model_from_flat
 from bushing_ros.model.pipkin_rogers import BushingState
 from bushing_ros.nodes.sample_gate import GateLimits, SampleGate
@@ -46,8 +47,12 @@ class Reference:
         self.last = None
 
 
-def test_single_joint_good_samples_bit_identical(table2):
-    gate, ref = SampleGate(["axial"], [table2]), Reference(table2)
+BANKS = {"one_state": lambda m: None, "joint_bank": lambda m: JointBank([m])}
+
+
+@pytest.mark.parametrize("bank", BANKS)   # one joint: BushingState itself, or a JointBank of one
+def test_single_joint_good_samples_bit_identical(table2, bank):
+    gate, ref = SampleGate(["axial"], [table2], bank=BANKS[bank](table2)), Reference(table2)
     rng = np.random.default_rng(1)
     t = T0
     for _ in range(300):
@@ -59,8 +64,11 @@ def test_single_joint_good_samples_bit_identical(table2):
     assert gate.totals()["received"] == gate.totals()["answered"] == 300
 
 
-def test_bad_samples_dropped_leave_later_forces_bit_identical(table2):
-    gate, ref = SampleGate(["axial"], [table2], GateLimits(time_jump_ns=10**9)), Reference(table2)
+@pytest.mark.parametrize("bank", BANKS)
+def test_bad_samples_dropped_leave_later_forces_bit_identical(table2, bank):
+    gate = SampleGate(["axial"], [table2], GateLimits(time_jump_ns=10**9),
+                      bank=BANKS[bank](table2))
+    ref = Reference(table2)
     good = [(T0 + k * 5 * MS, 4e-3 * math.sin(k / 7)) for k in range(60)]
     bad_after = {  # sample index -> bad sample sent right after it, and the reason counted
         3: ((T0 + 3 * 5 * MS + MS, math.nan), "dropped_non_finite"),
@@ -132,14 +140,16 @@ def test_time_jump_back_resets_that_joint_only(table2):
     assert f.tolist() == [rb.step(T0 + 70 * MS, 2.6e-3)]
 
 
-def test_non_finite_force_resets_and_is_not_published():
+@pytest.mark.parametrize("bank", BANKS)
+def test_non_finite_force_resets_and_is_not_published(bank):
     # Parameters at the edge of float range: a finite displacement within every limit gives an
     # infinite force (1e300 N/m^3 x (1e3 m)^3); the gate's limits cannot see it coming.
     huge = model_from_flat({"units.displacement": "m", "model.basis": ["d", "d3"],
                             "model.calibrated_range": 1e4, "model.d.g_inf": 1.0,
                             "model.d.g": [0.5], "model.d.tau": [0.1], "model.d3.g_inf": 1e300,
                             "model.d3.g": [0.5], "model.d3.tau": [0.2]})
-    gate = SampleGate(["axial"], [huge], GateLimits(speed_limit=math.inf))
+    gate = SampleGate(["axial"], [huge], GateLimits(speed_limit=math.inf),
+                      bank=BANKS[bank](huge))
     ref = Reference(huge)
     gate.step(["axial"], [1e-3], T0)
     ref.step(T0, 1e-3)
@@ -153,6 +163,29 @@ def test_non_finite_force_resets_and_is_not_published():
     _, f, _ = gate.step(["axial"], [2e-3], T0 + 2 * MS)
     assert f.tolist() == [ref.step(T0 + 2 * MS, 2e-3)]
     assert math.isfinite(f[0])
+
+
+def test_non_finite_force_on_one_joint_the_others_answered(table2):
+    huge = model_from_flat({"units.displacement": "m", "model.basis": ["d3"],
+                            "model.calibrated_range": 1e4, "model.d3.g_inf": 1e300,
+                            "model.d3.g": [0.5], "model.d3.tau": [0.2]})
+    gate = SampleGate(["a", "b", "c"], [table2, huge, table2], GateLimits(speed_limit=math.inf))
+    refs = [Reference(table2), Reference(huge), Reference(table2)]
+    for k, big in enumerate((1e-3, 2e-3, 1e3, 3e-3)):       # all started: the fast path
+        t = T0 + k * MS
+        with np.errstate(over="ignore", invalid="ignore"):
+            idx, f, names = gate.step(["a", "b", "c"], [1e-3 * k, big, 2e-3], t)
+        if big == 1e3:
+            assert names == ["a", "c"] and idx.tolist() == [0, 2]
+            refs[1].reset()
+            expect = [refs[0].step(t, 1e-3 * k), refs[2].step(t, 2e-3)]
+        else:
+            assert names == ["a", "b", "c"]
+            expect = [refs[0].step(t, 1e-3 * k), refs[1].step(t, big), refs[2].step(t, 2e-3)]
+        assert f.tolist() == expect
+    s = gate.stats()
+    assert s["joints.b.non_finite_force_resets"] == 1 and s["non_finite_force_resets"] == 1
+    assert s["joints.a.answered"] == 4 and s["joints.b.answered"] == 3
 
 
 def test_many_joints_different_models_any_subset_any_order(table2):

@@ -230,20 +230,26 @@ class BushingNode(Node):
         self._after_sample(t0)
 
     def _publish(self, idx, forces, names, stamp):
-        if self.effort_pub is not None:
+        # A publisher nobody has matched would only serialise the message for nothing (the
+        # outputs are volatile): skipping it keeps one joint's round trip as short as before.
+        pub = self.effort_pub
+        if pub is not None and pub.get_subscription_count():
             out = self._effort
             out.header.stamp = stamp
             out.name = names
             effort = array.array("d")
             effort.frombytes(forces.tobytes())
             out.effort = effort
-            self.effort_pub.publish(out)
-        if self.wrench_pubs is not None:
+            pub.publish(out)
+        pubs = self.wrench_pubs
+        if pubs is not None:
             w = self._wrench
             w.header.stamp = stamp
-            for j, f in zip(idx.tolist(), forces.tolist()):
-                w.wrench.force.x = f
-                self.wrench_pubs[j].publish(w)
+            for j, f in (((0, float(forces[0])),) if len(pubs) == 1
+                         else zip(idx.tolist(), forces.tolist())):
+                if pubs[j].get_subscription_count():
+                    w.wrench.force.x = f
+                    pubs[j].publish(w)
 
     def _after_sample(self, t0):
         self._latency[self._n_latency % LATENCY_WINDOW] = time.perf_counter() - t0

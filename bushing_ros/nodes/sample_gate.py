@@ -36,6 +36,61 @@ class GateLimits:
     speed_limit: float = 1000.0           # m/s (rad/s for a rotational joint)
 
 
+class OneJoint:
+    """The bank of a single-joint node: one `BushingState`, with JointBank's API.
+
+    JointBank is bit-identical to one BushingState per joint (its tests); for one joint the state
+    itself is the cheaper of the two (floats, no arrays), and the node's latency is the goal
+    there. `step_one(t_ns, d)` is the scalar path.
+    """
+
+    def __init__(self, model):
+        from ..model.pipkin_rogers import BushingState
+
+        self.state = BushingState(model)
+        self.d_limit_m = np.array([self.state.d_limit_m])
+        self._t_ns = np.zeros(1, dtype=np.int64)
+        self._d = np.zeros(1)
+        self._started = np.zeros(1, dtype=bool)
+        self.last_ns, self.last_d, self.running = 0, 0.0, False   # the same, as Python scalars
+
+    # the same read-only views as JointBank's
+    started = property(lambda self: self._started)
+    last_stamp_ns = property(lambda self: self._t_ns)
+    displacement = property(lambda self: self._d)
+
+    def step_one(self, t_ns: int, d: float) -> float:
+        state = self.state
+        dt = (t_ns - self.last_ns) * 1e-9 if self.running else 0.0
+        try:
+            f = state.step_dt(dt, d)
+        finally:        # NonFiniteForce: the state has reset itself
+            if state.started:
+                self.last_ns, self.last_d, self.running = t_ns, d, True
+                self._t_ns[0] = t_ns
+                self._d[0] = d
+                self._started[0] = True
+            else:
+                self.reset()
+        return f
+
+    def step(self, idx, t_ns, d):
+        if not len(idx):
+            return np.empty(0)
+        try:
+            return np.array([self.step_one(int(t_ns[0]), float(d[0]))])
+        except NonFiniteForce as exc:
+            exc.rejected, exc.forces = np.array([True]), np.array([np.nan])
+            raise
+
+    def reset(self, idx=None):
+        self.state.reset()
+        self._started[0] = False
+        self._t_ns[0] = 0
+        self._d[0] = 0.0
+        self.last_ns, self.last_d, self.running = 0, 0.0, False
+
+
 class SampleGate:
     """N joints' gate, counters and states; `step` answers one message."""
 
@@ -48,7 +103,10 @@ class SampleGate:
         self.models = list(models)
         self.limits = limits or GateLimits()
         self.index = {name: j for j, name in enumerate(self.joints)}
-        self.bank = bank if bank is not None else JointBank(self.models)
+        if bank is None:
+            bank = OneJoint(self.models[0]) if len(self.models) == 1 else JointBank(self.models)
+        self.bank = bank
+        self._one = type(bank) is OneJoint
         n = len(self.joints)
         self.calibrated_range = np.array([m.calibrated_range_m for m in self.models])
         self._mapping_cache = {}
@@ -79,6 +137,8 @@ class SampleGate:
         self.hard_limit = np.minimum(limits.limit_factor * self.calibrated_range,
                                      self.bank.d_limit_m)
         self._names_key = None       # the cached mapping holds limits of its joints
+        self._hard_one = float(self.hard_limit[0])
+        self._calibrated_one = float(self.calibrated_range[0])
 
     # --- one message ------------------------------------------------------------------
     def _mapping(self, names):
@@ -113,8 +173,13 @@ class SampleGate:
             self.notices.append(("warn", f"sample dropped: JointState without any of the "
                                  f"joints {self._joint_list()} (names {list(names)})"))
             return idx, np.empty(0), []
+        if self._one and pos_max < len(positions):
+            answer = self._step_one(positions[pos_max], stamp_ns, idx, names_out)
+            if answer is not None:
+                mc["answered"] += len(answer[0]) > 0
+                return answer
         p = np.asarray(positions, dtype=float)
-        if pos_max < len(p):
+        if not self._one and pos_max < len(p):
             answer = self._step_clean(p, stamp_ns)
             if answer is not None:
                 mc["answered"] += len(answer[0]) > 0
@@ -209,6 +274,24 @@ class SampleGate:
         if beyond.any():
             self._out_of_range(idx[beyond], d[beyond])
         return idx, forces, names_out
+
+    def _step_one(self, d, stamp_ns, idx, names_out):
+        """`_step_clean` in floats for a single-joint node: the same rules, no arrays."""
+        bank = self.bank
+        d = float(d)
+        if not (abs(d) <= self._hard_one and bank.running and bank.last_ns < stamp_ns
+                and abs(d - bank.last_d) <= self.limits.speed_limit
+                * ((stamp_ns - bank.last_ns) * 1e-9)):
+            return None
+        try:
+            f = bank.step_one(stamp_ns, d)
+        except NonFiniteForce:
+            self._non_finite_force(idx)
+            return idx[:0], np.empty(0), []
+        self.counts["answered"][0] += 1
+        if abs(d) > self._calibrated_one:
+            self._out_of_range(idx, np.array([d]))
+        return idx, np.array([f]), names_out
 
     # --- what happens besides answering ------------------------------------------------
     def _joint_list(self):

@@ -9,8 +9,9 @@ One client for the rig emulator, live replay, the test peer and the node benchma
 - `handshake()`: seeing the node's answer writer from here does not mean it has matched our
   reader, and answers sent before it has are lost. Our displacement writer has matched the
   node's reader (seen from the writer side), so probes (d = 0, stamped k ns) go out until one
-  answer is back; the reliable, ordered stream then brings the rest. `reset()` (the node's
-  `~/reset`) wipes the history the probes made.
+  answer is back; the reliable, ordered stream then brings the later ones (the earlier ones'
+  answers went out before the match: lost). `reset()` (the node's `~/reset`) wipes the history
+  the probes made.
 Every failure is `NoAnswer` with one line naming the topic or service.
 """
 
@@ -76,7 +77,9 @@ class WindowedClient:
 
     def _answer(self, t_ns, value):
         if t_ns in self.probes:
-            self.probes.discard(t_ns)
+            # Answers come in order: earlier probes not answered by now were answered before
+            # the node's writer matched our reader (or not at all while nobody listened).
+            self.probes = {k for k in self.probes if k > t_ns}
             self.probe_answered = True
             return
         key = self.in_flight.pop(t_ns, _NOT_OURS)
