@@ -101,3 +101,33 @@ def test_not_mcap_is_one_line_exit_2(tmp_path):
     rc, out = check(junk)
     assert rc == 2 and out.strip().count("\n") == 0 and "Traceback" not in out
     assert "not a readable MCAP file" in out
+
+
+def test_a_multi_joint_log_answers_on_effort_and_a_log_without_answers_fails(tmp_path):
+    vehicle = tmp_path / "vehicle.mcap"
+    out = subprocess.run([sys.executable, "-m", "bushing_ros", "simulate", "--params",
+                          str(ROOT / "config" / "vehicle_8.yaml"), "--program", str(SMOKE),
+                          "-o", str(vehicle)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    rc, text = check(vehicle)
+    assert rc == 0, text
+    with open(vehicle, "rb") as fh:
+        topics = {c.topic for c in make_reader(fh).get_summary().channels.values()}
+    assert "/effort" in topics and "/force" not in topics
+    # the same file with its answers renamed away keeps no contract
+    renamed = tmp_path / "renamed.mcap"
+    with open(vehicle, "rb") as fin, open(renamed, "wb") as fout:
+        reader = make_reader(fin)
+        summary = reader.get_summary()
+        w = Writer(fout)
+        w.start(profile="ros2", library="test")
+        sids = {sid: w.register_schema(s.name, s.encoding, s.data)
+                for sid, s in summary.schemas.items()}
+        cids = {cid: w.register_channel("/answers" if c.topic == "/effort" else c.topic,
+                                        c.message_encoding, sids[c.schema_id], dict(c.metadata))
+                for cid, c in summary.channels.items()}
+        for _, ch, msg in reader.iter_messages():
+            w.add_message(cids[ch.id], msg.log_time, msg.data, msg.publish_time, msg.sequence)
+        w.finish()
+    rc, text = check(renamed)
+    assert rc == 1 and "no channel /force (or /effort for a multi-joint log)" in text
