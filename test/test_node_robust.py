@@ -308,3 +308,17 @@ def test_node_declares_every_setting_with_its_descriptor_and_the_model_read_only
         assert not result.successful                         # out of its range
     finally:
         node.destroy_node()
+
+
+def test_joints_file_under_a_node_key_that_does_not_match_is_refused(processes, tmp_path):
+    # joints and joint_params only (no node-level model) under 'bushing_node:', the node
+    # remapped into a namespace: one line naming the file, not a silent single Table 2 joint
+    from conftest import ROOT
+
+    path = ROOT / "config" / "vehicle_8.yaml"
+    proc = processes.start(NODE + ["--ros-args", "-r", "__ns:=/elsewhere", "--params-file",
+                                   str(path)])
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2, err
+    lines = [ln for ln in err.splitlines() if str(path) in ln]
+    assert len(lines) == 1 and "'joints'" in lines[0] and "/elsewhere/bushing_node" in lines[0]

@@ -26,19 +26,25 @@ def _rcl_units(flat):
     return flat
 
 
+def _is_model_key(name):
+    return name.startswith(MODEL_PREFIXES + (JOINT_PREFIX,)) or name == "joints"
+
+
 def node_models(joints, flat: dict, params_source=None, node_fqn="bushing_node"):
-    """([model per joint], where the node's model came from); ParamsError naming the problem."""
+    """([model per joint], where the models came from); ParamsError naming the problem."""
+    reached = any(_is_model_key(k) for k in flat)
     flat = _rcl_units({k: v for k, v in flat.items()
                        if k.startswith(MODEL_PREFIXES + (JOINT_PREFIX,))})
-    if not any(k.startswith(MODEL_PREFIXES) for k in flat) and params_source and any(
-            k.startswith(MODEL_PREFIXES) for k in _flat_of_file(params_source)):
-        # The file has a model, but under a node name that did not match this node's
-        # (e.g. after a namespace remap): running Table 2 instead would be a silent lie.
-        raise ParamsError(
-            f"{params_source}: no 'model.*' parameters reached node '{node_fqn}': the "
-            "file's node key must match it (or use '/**')")
+    if not reached and params_source:
+        if any(_is_model_key(k) for k in _flat_of_file(params_source)):
+            # The file has a model or joints, but under a node name that did not match this
+            # node's (e.g. after a namespace remap): Table 2 instead would be a silent lie.
+            raise ParamsError(
+                f"{params_source}: no model parameters ('model.*', 'joints', "
+                f"'joint_params.*') reached node '{node_fqn}': the file's node key must match "
+                "it (or use '/**')")
     source = params_source or "node parameters"
-    if not any(k.startswith(MODEL_PREFIXES) for k in flat):
+    if not flat:
         source = str(default_params())        # what load_joint_models falls back to
     base = Path(params_source).parent if params_source else None
     _, models = load_joint_models({**flat, "joints": list(joints)}, source=source,

@@ -97,6 +97,7 @@ class BushingNode(Node):
                                    f"{', '.join(s.choices)}, got {value!r}")
             values[s.name] = value
         joints = list(values["joints"])
+        self._joints_given = "joints" in given   # (joint_name: any JointState name, as before)
         if "joints" not in given and "joint_name" in given:
             joints = [values["joint_name"]]
         if not joints or len(set(joints)) != len(joints) or not all(joints):
@@ -120,7 +121,10 @@ class BushingNode(Node):
         return list(self.get_parameters_by_prefix("").keys())
 
     def _load_models(self):
-        flat = {n: p.value for n, p in self.get_parameters_by_prefix("").items()}
+        flat = {n: p.value for n, p in self.get_parameters_by_prefix("").items()
+                if n.startswith(MODEL_PREFIXES + (JOINT_PREFIX,))}
+        if self._joints_given:
+            flat["joints"] = self.joints
         models, self.model_source = node_models(self.joints, flat, self.params_source,
                                                 self.get_fully_qualified_name())
         return models
