@@ -1,6 +1,20 @@
 """Errors the user can act on. `bushing` turns a BadInput into one stderr line and exit code 2."""
 
 
+MAX_MESSAGE_CHARS = 2000
+
+
 class BadInput(ValueError):
     """Unreadable file, invalid parameters or programs, too little data: str() is one line that
-    names the file / field / parameter and what is wrong."""
+    names the file / field / parameter and what is wrong.
+
+    The message quotes what the user gave (a key, an id, a value), which may hold line breaks or
+    be huge: it is kept to one line (breaks shown as \\n) of at most MAX_MESSAGE_CHARS."""
+
+    def __init__(self, *args):
+        if len(args) == 1 and isinstance(args[0], str):
+            text = args[0].replace("\r", "\\r").replace("\n", "\\n")
+            if len(text) > MAX_MESSAGE_CHARS:
+                text = text[:MAX_MESSAGE_CHARS - 3] + "..."
+            args = (text,)
+        super().__init__(*args)

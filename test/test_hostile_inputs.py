@@ -534,3 +534,21 @@ def test_the_largest_rig_settings_allowed_still_discretise():
         b, a = SecondOrderActuator(MAX_SI["actuator.natural_frequency"],
                                    MAX_SI["actuator.damping_ratio"]).discrete(dt)
         assert np.all(np.isfinite(b)) and np.all(np.isfinite(a))
+
+
+def test_a_bad_input_message_stays_one_line_whatever_the_user_wrote():
+    """Fuzz find: a YAML key holding line breaks, quoted in a message."""
+    from bushing_ros.errors import MAX_MESSAGE_CHARS
+
+    msg = str(BadInput("f.yaml: field 'a\nb\rc': unknown"))
+    assert msg == "f.yaml: field 'a\\nb\\rc': unknown"
+    assert len(str(BadInput("x" * 10 * MAX_MESSAGE_CHARS))) == MAX_MESSAGE_CHARS
+
+
+@pytest.mark.parametrize("rate", ["1.0e-320", "1.0e-7", "2.0e+9", ".nan"])
+def test_a_sample_rate_whose_period_int64_ns_cannot_hold_is_refused(tmp_path, rate):
+    """Fuzz find: 1e-320 Hz made the period infinite (OverflowError)."""
+    p = tmp_path / "prog.yaml"
+    p.write_text(f"sample_rate: {rate}\ntests:\n  - {{kind: ramp_hold, amplitude: 1 mm, "
+                 "rise_time: 1 s, hold: 1 s}\n")
+    assert "field 'sample_rate'" in refused(_load_program, str(p))

@@ -241,9 +241,13 @@ def program_from_dict(doc: dict, source: str = "<program>", base_dir=None,
                    source=source)
 
 
+MIN_RATE_HZ, MAX_RATE_HZ = 1e-6, 1e9  # a period from 1 ns to 11.6 days, in int64 ns
+
+
 def _check_rate(rate, source):
-    if not (rate > 0 and math.isfinite(rate)) or round(1e9 / rate) < 1:
-        raise BadInput(f"{source}: field 'sample_rate': must be > 0 and at most 1 GHz")
+    if not (MIN_RATE_HZ <= rate <= MAX_RATE_HZ):
+        raise BadInput(f"{source}: field 'sample_rate': must be from {MIN_RATE_HZ:g} Hz to "
+                       f"{MAX_RATE_HZ:g} Hz, got {rate!r} Hz")
 
 
 def _nonneg(x, where, name):
