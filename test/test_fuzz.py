@@ -49,8 +49,12 @@ def test_the_harness_reports_hangs_memory_and_tracebacks():
     def bug(_):
         return {}["x"]
 
+    class Unflattened(BadInput):  # BadInput itself keeps its message to one line
+        def __str__(self):
+            return "a\nb"
+
     def two_lines(_):
-        raise BadInput("a\nb")
+        raise Unflattened("x")
 
     assert run_case(hang, None, time_s=1.0).kind == "hang"
     assert run_case(hog, None, mem_bytes=64 << 20).kind == "memory"
