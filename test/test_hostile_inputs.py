@@ -552,3 +552,12 @@ def test_a_sample_rate_whose_period_int64_ns_cannot_hold_is_refused(tmp_path, ra
     p.write_text(f"sample_rate: {rate}\ntests:\n  - {{kind: ramp_hold, amplitude: 1 mm, "
                  "rise_time: 1 s, hold: 1 s}\n")
     assert "field 'sample_rate'" in refused(_load_program, str(p))
+
+
+def test_a_301_digit_cycle_count_is_refused_naming_it(tmp_path):
+    """Fuzz find: the samples it would need overflowed a float in the message."""
+    p = tmp_path / "prog.yaml"
+    p.write_text("tests:\n  - {kind: triangle, amplitude: 1 mm, rate: 1 mm/s, cycles: 9"
+                 + "0" * 300 + "}\n")
+    msg = refused(_load_program, str(p))
+    assert "field 'cycles'" in msg and "more than 1e300 samples" in msg

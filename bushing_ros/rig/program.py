@@ -479,7 +479,9 @@ def _check_test_size(spec: TestSpec, period_ns: int, limit: int) -> int:
 
 
 def _size(n: int) -> str:
-    return str(n) if n < 10 ** 7 else f"{float(n):.3g}"
+    if n < 10 ** 7:
+        return str(n)
+    return f"{float(n):.3g}" if n < 10 ** 300 else "more than 1e300"
 
 
 def render_test(spec: TestSpec, period_ns: int):
