@@ -262,9 +262,13 @@ def _check_rest_rate(rest_rate, rate, source):
                        f"({rate:g} Hz), got {rest_rate!r}")
 
 
+MIN_RATE_HZ, MAX_RATE_HZ = 1e-6, 1e9  # a period from 1 ns to 11.6 days, in int64 ns
+
+
 def _check_rate(rate, source):
-    if not (rate > 0 and math.isfinite(rate)) or round(1e9 / rate) < 1:
-        raise BadInput(f"{source}: field 'sample_rate': must be > 0 and at most 1 GHz")
+    if not (MIN_RATE_HZ <= rate <= MAX_RATE_HZ):
+        raise BadInput(f"{source}: field 'sample_rate': must be from {MIN_RATE_HZ:g} Hz to "
+                       f"{MAX_RATE_HZ:g} Hz, got {rate!r} Hz")
 
 
 def _nonneg(x, where, name):
@@ -496,7 +500,9 @@ def _check_test_size(spec: TestSpec, period_ns: int, limit: int) -> int:
 
 
 def _size(n: int) -> str:
-    return str(n) if n < 10 ** 7 else f"{float(n):.3g}"
+    if n < 10 ** 7:
+        return str(n)
+    return f"{float(n):.3g}" if n < 10 ** 300 else "more than 1e300"
 
 
 def render_test(spec: TestSpec, period_ns: int):
