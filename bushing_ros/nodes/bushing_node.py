@@ -65,12 +65,7 @@ def check_params_file(path):
     from ..model.params import read_ros_params_yaml
 
     try:
-        with open(path, "rb"):
-            pass
-    except OSError as exc:
-        return f"{path}: cannot read parameter file ({exc.strerror})"
-    try:
-        read_ros_params_yaml(path)
+        read_ros_params_yaml(path)   # bounded, regular files only (a FIFO or /dev/zero refused)
     except BadInput as exc:
         return _one_line(exc)
     return None
