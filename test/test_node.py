@@ -310,11 +310,11 @@ def test_help_answers_without_ros(processes):
 def test_absurd_displacement_refused_by_the_core_later_forces_exact(fresh, model):
     """Issue 13 item 5: 1e9 m once left every later force off by ~1e32 N; the core refuses it
     (beyond 100x the calibrated range), the node counts it and the history is untouched."""
-    before = fresh.stats.get("dropped_rejected", 0)
+    before = fresh.stats.get("dropped_absurd", 0)
     good = [(T0_NS + i * 10_000_000, 1e-3 * i) for i in range(1, 6)]
     got = [fresh.exchange(*s) for s in good[:2]]
     fresh.send(good[1][0] + 1_000_000, 1e9)
     fresh.send(good[1][0] + 2_000_000, -1e200)
     got += [fresh.exchange(*s) for s in good[2:]]
     assert got == reference_forces(model, good)          # bit for bit, as if never sent
-    assert fresh.spin_until(lambda: fresh.stats.get("dropped_rejected", 0) == before + 2)
+    assert fresh.spin_until(lambda: fresh.stats.get("dropped_absurd", 0) == before + 2)

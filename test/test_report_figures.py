@@ -93,7 +93,9 @@ def test_every_report_figure_is_readable_without_the_paper(monkeypatch, logs, tm
     save = matplotlib.figure.Figure.savefig
 
     def checked_savefig(fig, fname, *a, **kw):
-        seen[str(fname).rsplit("/", 1)[-1]] = problems(fig)
+        # an open file when written atomically (files.save_figure): `.NAME.<random>.part`
+        name = str(getattr(fname, "name", fname)).rsplit("/", 1)[-1]
+        seen[re.sub(r"^\.(.+)\.[^.]+\.part$", r"\1", name)] = problems(fig)
         return save(fig, fname, *a, **kw)
 
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", checked_savefig)
