@@ -5,7 +5,8 @@ A candidate is named only when the tests excite what it changes. Without that, a
 that passes the held-out criterion may be standing in for another cause, so the verdict is
 `inconclusive` with the test that would decide:
   fast_relaxation  a sine at or above FAST_SINE_HZ, or a ramp (rise, or half a triangle cycle)
-                   no longer than FAST_SCALE x its tau;
+                   no longer than FAST_SCALE x its tau (the mode then carries >= ~tau / ramp of the
+                   ramp's force change: measurable);
   mullins          a test repeated after a larger one (same kind and amplitude);
   asymmetry        a negative-displacement test held out (an even term shows only there);
   friction         load-unload loops at two rates RATE_SPREAD x apart (a friction loop keeps its
@@ -18,7 +19,7 @@ candidate against the model it extends.
 import numpy as np
 
 FAST_SINE_HZ = 1.0
-FAST_SCALE = 5.0
+FAST_SCALE = 10.0
 RATE_SPREAD = 3.0
 NEGATIVE_SHARE = 0.2       # a test is negative when min d < -this x the largest |d| of the record
 
