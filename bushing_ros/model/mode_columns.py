@@ -124,7 +124,7 @@ class RecordSteps:
         if hasattr(basis, "power"):
             cs = [np.asarray(c, dtype=float) for c in basis.increment_coefficients(x)]
             gparts, sparts = self._parts_of_groups(basis_name)
-            u_groups = [sum(float(c[g]) * p for c, p in zip(cs, gp)) if len(gp[0]) else None
+            u_groups = [_weighted_sum([float(c[g]) for c in cs], gp) if len(gp[0]) else None
                         for g, gp in enumerate(gparts)]
             u_short = (sum(c[self.short_group] * p for c, p in zip(cs, sparts))
                        if self.short.size else np.empty(0))
@@ -148,8 +148,9 @@ class RecordSteps:
             if off >= 0:
                 y = y_groups[g]
                 before = float(y[off - 1]) if off > 0 else 0.0
-                seg = y[off:off + i1 - i0] + powers[g][:i1 - i0] * (h - before)
-                out[i0:i1] = seg
+                seg = out[i0:i1]
+                np.multiply(powers[g][:i1 - i0], h - before, out=seg)
+                seg += y[off:off + i1 - i0]
                 h = float(seg[-1])
             else:
                 ag = a_list[g]
@@ -158,3 +159,13 @@ class RecordSteps:
                     out[i] = h
                     k += 1
         return out
+
+
+def _weighted_sum(weights, parts):
+    """sum_j w_j P_j with one temporary (the same operations, in the same order, as sum())."""
+    out = weights[0] * parts[0]
+    tmp = np.empty_like(out)
+    for w, p in zip(weights[1:], parts[1:]):
+        np.multiply(p, w, out=tmp)
+        out += tmp
+    return out
