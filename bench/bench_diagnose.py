@@ -86,7 +86,9 @@ def bench_250k():
                           rest_rate_hz=1.0)
     n = len(camp.t_ns)
     t0 = time.perf_counter()
-    cal = calibrate_direct([camp])
+    # the paper's structure (2 modes per basis), as diagnose's baseline; the BIC search of
+    # the default can stop at a fit that does not converge on this campaign
+    cal = calibrate_direct([camp], modes=2)
     t_direct = time.perf_counter() - t0
     lines = []
     t0 = time.perf_counter()
