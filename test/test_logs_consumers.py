@@ -72,3 +72,39 @@ def test_validate_on_every_record_layout(logs, capsys):
     assert [t["kind"] for t in bare["tests"]] == [t["kind"] for t in ref["tests"]]
     np.testing.assert_allclose([t["error_pct"] for t in bare["tests"]],
                                [t["error_pct"] for t in ref["tests"]], rtol=1e-9)
+
+
+def _params(path):
+    from bushing_ros.model.params import load_model
+
+    m = load_model(path)
+    return {t.basis_name: (t.relaxation.g_inf, t.relaxation.g, t.relaxation.tau)
+            for t in m.terms}
+
+
+def test_direct_calibration_on_every_record_layout(logs, capsys, tmp_path):
+    """The direct fit sees the same samples in the bag and in the bare log (records change
+    only the test list, which it does not use); the mixed-rate log keeps 1 rest sample in 50,
+    so its parameters agree within the fit's own uncertainty."""
+    got = {}
+    for name in ("records", "bag", "bare", "mixed"):
+        out = tmp_path / f"{name}.yaml"
+        s = _json(capsys, "calibrate", logs[name], "--method", "direct", "-o", out)
+        got[name] = (s, _params(out))
+    assert got["bag"][1] == got["records"][1]
+    assert got["bare"][1] == got["records"][1]
+    ref = got["records"][1]
+    for basis, (g_inf, g, tau) in got["mixed"][1].items():
+        assert g_inf == pytest.approx(ref[basis][0], rel=0.02), basis
+        assert len(g) == len(ref[basis][1]), basis
+
+
+def test_diagnosis_on_every_record_layout(logs, capsys, tmp_path):
+    """A Table-2 bushing with 0.5 N of load-cell noise: no effect named, whatever the layout;
+    the noise is measured from the samples as recorded (0.5 N within 10 %)."""
+    for name in ("records", "bag", "bare", "mixed"):
+        s = _json(capsys, "diagnose", logs[name], "-o", tmp_path / f"{name}.yaml", "--quiet")
+        named = [e["name"] for e in s["effects"]
+                 if e["name"] not in ("none", "inconclusive", "unexplained")]
+        assert named == [], (name, s["verdict"])
+        assert s["noise_from_tests_N"] == pytest.approx(0.5, rel=0.1), name
