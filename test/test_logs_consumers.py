@@ -94,7 +94,7 @@ def test_direct_calibration_on_every_record_layout(logs, capsys, tmp_path):
     assert got["bag"][1] == got["records"][1]
     assert got["bare"][1] == got["records"][1]
     ref = got["records"][1]
-    for basis, (g_inf, g, tau) in got["mixed"][1].items():
+    for basis, (g_inf, g, _tau) in got["mixed"][1].items():
         assert g_inf == pytest.approx(ref[basis][0], rel=0.02), basis
         assert len(g) == len(ref[basis][1]), basis
 
