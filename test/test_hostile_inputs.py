@@ -17,7 +17,7 @@ from bushing_ros.errors import BadInput
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools" / "fuzz"))
-from cases import warm  # noqa: E402
+from cases import _records, warm  # noqa: E402
 from harness import run_case  # noqa: E402
 
 warm()  # every reader's modules imported here, not in each memory-limited child
@@ -45,17 +45,6 @@ def _campaign_file(path, n=400, chunk=4096, tests=()):
         for rec in tests:
             w.write_test(rec)
     return t
-
-
-def _records(data):
-    out, o = [], 8
-    while o + 9 <= len(data):
-        op, n = struct.unpack_from("<BQ", data, o)
-        if o + 9 + n > len(data):
-            break
-        out.append((o, op, n))
-        o += 9 + n
-    return out
 
 
 def _zstd_bomb(size=1 << 30):

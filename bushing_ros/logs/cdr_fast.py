@@ -30,12 +30,9 @@ def _endian(data) -> str | None:
     return "<" if data[1] == 1 else ">"
 
 
-def joint_layout(data, joint: str):
-    """(structural byte ranges, offset of the value or None for NaN, endianness) of one
-    JointState's CDR bytes; the value is position[names.index(joint)], else position[0]."""
-    e = _endian(data)
-    if e is None:
-        return None
+def _joint_names(data, e):
+    """(joint names as bytes, offset after them) of a JointState's CDR bytes: the header's
+    frame_id skipped, each name's length checked against the buffer; None when malformed."""
     o = 12
     n = struct.unpack_from(e + "I", data, o)[0]
     o += 4 + n
@@ -52,6 +49,19 @@ def joint_layout(data, joint: str):
             return None
         names.append(bytes(data[o + 4:o + 3 + n]))
         o += 4 + n
+    return names, o
+
+
+def joint_layout(data, joint: str):
+    """(structural byte ranges, offset of the value or None for NaN, endianness) of one
+    JointState's CDR bytes; the value is position[names.index(joint)], else position[0]."""
+    e = _endian(data)
+    if e is None:
+        return None
+    head = _joint_names(data, e)
+    if head is None:
+        return None
+    names, o = head
     o = _align(o, 4)
     npos = struct.unpack_from(e + "I", data, o)[0]
     o += 4
@@ -81,22 +91,10 @@ def joint_effort_layout(data, joint: str):
     e = _endian(data)
     if e is None:
         return None
-    o = 12
-    n = struct.unpack_from(e + "I", data, o)[0]
-    o += 4 + n
-    o = _align(o, 4)
-    count = struct.unpack_from(e + "I", data, o)[0]
-    if count > len(data):
+    head = _joint_names(data, e)
+    if head is None:
         return None
-    o += 4
-    names = []
-    for _ in range(count):
-        o = _align(o, 4)
-        n = struct.unpack_from(e + "I", data, o)[0]
-        if n == 0 or o + 4 + n > len(data):
-            return None
-        names.append(bytes(data[o + 4:o + 3 + n]))
-        o += 4 + n
+    names, o = head
     fixed = [(0, 4), (12, o)]
     lengths = []
     for _ in range(3):   # position, velocity, effort
