@@ -103,13 +103,7 @@ def _subscription_reliability(peer, topic):
 def test_best_effort_publisher_gets_answers_in_either_start_order(processes, ros_context,
                                                                  model, order):
     ns = f"/be_{order}"
-    if order == "publisher_first":
-        p = _best_effort_peer(ros_context, ns)
-        p.spin_for(1.0)
-    proc = processes.start(NODE + ["--ros-args", "-r", f"__ns:={ns}"])
-    if order == "node_first":
-        assert _wait_for_node_log_free_start(ros_context, ns)
-        p = _best_effort_peer(ros_context, ns)
+    proc, p = _start_in_order(processes, ros_context, ns, order, _best_effort_peer)
     try:
         p.connect()
         samples = sine(100, step_ns=10 * MS)
@@ -122,6 +116,19 @@ def test_best_effort_publisher_gets_answers_in_either_start_order(processes, ros
     said = [ln for ln in err.splitlines() if "best-effort publisher" in ln]
     # said once; not at all if the publisher was known when the subscription was made
     assert len(said) == 1 if order == "node_first" else len(said) <= 1, err
+
+
+def _start_in_order(processes, context, ns, order, make_peer):
+    """(node process, peer) started publisher first (discovered before the node subscribes)
+    or node first (its subscription made before any publisher exists)."""
+    if order == "publisher_first":
+        p = make_peer(context, ns)
+        p.spin_for(1.0)
+    proc = processes.start(NODE + ["--ros-args", "-r", f"__ns:={ns}"])
+    if order == "node_first":
+        assert _wait_for_node_log_free_start(context, ns)
+        p = make_peer(context, ns)
+    return proc, p
 
 
 def _wait_for_node_log_free_start(context, ns):
@@ -141,13 +148,7 @@ def _wait_for_node_log_free_start(context, ns):
 def test_reliable_publisher_stays_reliable_in_either_start_order(processes, ros_context, model,
                                                                 order):
     ns = f"/rel_{order}"
-    if order == "publisher_first":
-        p = Peer(ros_context, ns)
-        p.spin_for(1.0)
-    proc = processes.start(NODE + ["--ros-args", "-r", f"__ns:={ns}"])
-    if order == "node_first":
-        assert _wait_for_node_log_free_start(ros_context, ns)
-        p = Peer(ros_context, ns)
+    proc, p = _start_in_order(processes, ros_context, ns, order, Peer)
     try:
         p.connect()
         samples = sine(50, step_ns=10 * MS)
