@@ -109,7 +109,6 @@ class SampleGate:
         self._one = type(bank) is OneJoint
         n = len(self.joints)
         self.calibrated_range = np.array([m.calibrated_range_m for m in self.models])
-        self._mapping_cache = {}
         self.set_limits(self.limits)
         self.range_warned = np.zeros(n, dtype=bool)
         self.counts = {k: np.zeros(n, dtype=np.int64) for k in JOINT_COUNTERS}
@@ -144,10 +143,11 @@ class SampleGate:
     def _mapping(self, names):
         """(message positions, joint indexes, names out) for a list of names; cached."""
         if names != self._names_key:
-            pos, idx = [], []
+            pos, idx, seen = [], [], set()
             for i, name in enumerate(names):
                 j = self.index.get(name)
-                if j is not None and j not in idx:   # a name given twice: the first counts
+                if j is not None and j not in seen:   # a name given twice: the first counts
+                    seen.add(j)
                     pos.append(i)
                     idx.append(j)
             self._names_key = list(names)
