@@ -60,12 +60,13 @@ def log_joint_names(path, topic=DISPLACEMENT_TOPIC, limit: int = 1000) -> list:
     library's reader: this runs on files from elsewhere too."""
     import os
 
+    from ..files import open_regular
     from .mcap_io import RECORD_SIZE_LIMIT
 
     scanner = _NameScanner({topic, "/" + topic.lstrip("/"), topic.lstrip("/")}, limit)
     try:
-        size = os.path.getsize(path)
-        with open(path, "rb") as fh:
+        with open_regular(path, "log") as fh:
+            size = os.fstat(fh.fileno()).st_size
             scan_file(fh, size, scanner, min(RECORD_SIZE_LIMIT, size))
     except (OSError, BadInput):
         pass
