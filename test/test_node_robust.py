@@ -99,6 +99,14 @@ def _subscription_reliability(peer, topic):
             if i.node_name == "bushing_node"]
 
 
+def _settled_reliability(peer, topic):
+    """The node's subscription as the peer's ROS graph shows it, once it shows one: the graph
+    cache is filled from discovery messages of its own, which may lag the data matching (a
+    fresh-clone CI run saw an answered exchange and still an empty graph)."""
+    peer.spin_until(lambda: _subscription_reliability(peer, topic) != [])
+    return _subscription_reliability(peer, topic)
+
+
 @pytest.mark.parametrize("order", ["node_first", "publisher_first"])
 def test_best_effort_publisher_gets_answers_in_either_start_order(processes, ros_context,
                                                                  model, order):
@@ -109,7 +117,7 @@ def test_best_effort_publisher_gets_answers_in_either_start_order(processes, ros
         samples = sine(100, step_ns=10 * MS)
         got = [p.exchange(t, d) for t, d in samples]
         assert got == reference_forces(model, samples)
-        assert _subscription_reliability(p, f"{ns}/displacement") == ["BEST_EFFORT"]
+        assert _settled_reliability(p, f"{ns}/displacement") == ["BEST_EFFORT"]
     finally:
         p.close()
     err = stop_node(proc)
@@ -153,7 +161,7 @@ def test_reliable_publisher_stays_reliable_in_either_start_order(processes, ros_
         p.connect()
         samples = sine(50, step_ns=10 * MS)
         assert [p.exchange(t, d) for t, d in samples] == reference_forces(model, samples)
-        assert _subscription_reliability(p, f"{ns}/displacement") == ["RELIABLE"]
+        assert _settled_reliability(p, f"{ns}/displacement") == ["RELIABLE"]
     finally:
         p.close()
     err = stop_node(proc)
