@@ -297,3 +297,71 @@ def test_overflow_in_a_math_basis_resets_instead_of_raising_mid_update():
         bank2.step([1], [2], [0.5])
     assert bank2.started.tolist() == [True, False]
     assert same_bits(bank2.step([0], [3], [2e-3]), ref.step([0], [3], [2e-3]))
+
+
+def polynomial_models():
+    """Joints whose bases are all polynomials: the ones `step_all` serves."""
+    return [TABLE2,
+            BushingModel(terms=(ViscoelasticTerm("d", PronySeries(2e3, (5e2, 1e2, 7e1),
+                                                                  (0.05, 3.0, 90.0))),)),
+            BushingModel(terms=(ViscoelasticTerm("d", PronySeries(1.5e3)),
+                                ViscoelasticTerm("d5", PronySeries(4e11, (1e11,), (0.7,))))),
+            BushingModel(terms=(ViscoelasticTerm("d2", PronySeries(1e5, (2e4,), (1.1,))),
+                                ViscoelasticTerm("d7", PronySeries(1e16, (3e15,), (4.0,)))))]
+
+
+def test_step_all_bit_identical_and_used_only_where_it_applies():
+    """Whole in-order messages at one stamp take `step_all`; partial messages, resets and
+    unequal last stamps fall back to `step`; every force equals one BushingState per joint."""
+    models = polynomial_models() * 2
+    n_joints = len(models)
+    bank, ref = JointBank(models), Reference(models)
+    rng = np.random.default_rng(21)
+    d = np.stack([piecewise_linear(rng, 1200, 6e-3) for _ in range(n_joints)], axis=1)
+    idx_all, t, used, fell_back = np.arange(n_joints), 3_000_000_000, 0, 0
+    for i in range(1200):
+        t += int(rng.choice([1_000_000, 1_000_000, 2_500_000, int(rng.integers(1, 9_000_000))]))
+        if i in (300, 700):
+            bank.reset([2, 5] if i == 300 else None)
+            ref.reset([2, 5] if i == 300 else range(n_joints))
+        if i % 97 == 13:         # a partial message: the joints' last stamps differ afterwards
+            idx = np.array([1, 4, 6])
+            f = bank.step(idx, np.full(3, t, dtype=np.int64), d[i, idx])
+            assert same_bits(f, ref.step(idx, np.full(3, t), d[i, idx]))
+            assert not bank.all_in_step
+            continue
+        f = bank.step_all(t, d[i].copy())
+        if f is None:
+            fell_back += 1
+            f = bank.step(idx_all, np.full(n_joints, t, dtype=np.int64), d[i])
+        else:
+            used += 1
+        assert same_bits(f, ref.step(idx_all, np.full(n_joints, t), d[i])), i
+        assert bank.all_in_step
+    assert used > 1100 and 10 < fell_back < 40     # a fall-back after each partial / reset
+    assert same_bits(bank.displacement, d[-1])
+
+
+def test_step_all_declines_banks_with_per_joint_paths():
+    for other in (mixed_models()[-1],                      # sinh: math, may overflow part-way
+                  load_model(ROOT / "config" / "examples" / "friction.yaml")):  # a member
+        bank = JointBank([TABLE2, other])
+        bank.step([0, 1], [1, 1], [1e-3, 1e-3])
+        assert bank.all_in_step and bank.step_all(2, np.array([2e-3, 2e-3])) is None
+    bank = JointBank([TABLE2, TABLE2])
+    bank.step([0, 1], [5, 5], [1e-3, 1e-3])
+    assert bank.step_all(5, np.array([2e-3, 2e-3])) is None     # not after the last stamp
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+def test_step_all_non_finite_force_resets_that_joint_only():
+    huge = BushingModel(terms=(ViscoelasticTerm("d7", PronySeries(1e300, (1e300,), (1.0,))),),
+                        calibrated_range_m=10.0)
+    bank, ref = JointBank([TABLE2, huge, TABLE2]), Reference([TABLE2, TABLE2])
+    bank.step([0, 1, 2], [1, 1, 1], [1e-3, 1e-3, 2e-3])
+    ref.step([0, 1], [1, 1], [1e-3, 2e-3])
+    with pytest.raises(NonFiniteForce) as err:
+        bank.step_all(2, np.array([2e-3, 100.0, 3e-3]))
+    assert err.value.rejected.tolist() == [False, True, False]
+    assert same_bits(err.value.forces[[0, 2]], ref.step([0, 1], [2, 2], [2e-3, 3e-3]))
+    assert bank.started.tolist() == [True, False, True] and not bank.all_in_step

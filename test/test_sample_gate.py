@@ -296,3 +296,43 @@ def test_readme_parameter_table_is_the_one_the_descriptors_give():
     assert table == markdown_table(), "README parameter table is stale: regenerate it with " \
         "python -m bushing_ros.nodes.node_parameters"
     assert "| `speed_limit` | double | m/s (rad/s) | 1000.0 |" in table
+
+
+def test_whole_messages_in_order_take_the_synced_path_with_every_rule(table2, monkeypatch):
+    """A vehicle's usual message (every joint, in order, one stamp): the bank's `step_all`
+    answers it, and a stale stamp, an impossible speed or a bad value in it still drops
+    exactly what the general rules drop."""
+    joints = [f"j{k}" for k in range(6)]
+    models = [table2, one_mode(), table2, one_mode(2.0, 0.3), table2, one_mode(0.5, 0.02)]
+    gate = SampleGate(joints, models, GateLimits(speed_limit=2.0))
+    refs = [Reference(m) for m in models]
+    calls = []
+    real = gate.bank.step_all
+    monkeypatch.setattr(gate.bank, "step_all", lambda t, d: calls.append(t) or real(t, d))
+    t = T0
+    for k in range(400):
+        t += MS
+        d = [1e-3 * math.sin(k / 30 + j) for j in range(6)]
+        sent, t_sent = list(d), t
+        if k == 100:
+            t_sent = t - 5 * MS                        # stale for every joint: all dropped
+        if k == 200:
+            sent[3] = sent[3] + 0.05                   # 50 mm in 1 ms: over 2 m/s
+        if k == 300:
+            sent[1] = math.nan
+        idx, f, names = gate.step(joints, array_d(sent), t_sent)
+        ok = [j for j in range(6) if not ((k == 100) or (k == 200 and j == 3)
+                                          or (k == 300 and j == 1))]
+        assert idx.tolist() == ok and names == [joints[j] for j in ok]
+        assert f.tolist() == [refs[j].step(t, d[j]) for j in ok], k
+    s = gate.stats()
+    assert s["dropped_stale"] == 6 and s["joints.j3.dropped_speed"] == 1
+    assert s["joints.j1.dropped_non_finite"] == 1
+    assert s["joints.j0.answered"] == 399 and s["joints.j3.answered"] == 398
+    assert len(calls) > 390      # all but the first, the refused and the resynchronising ones
+
+
+def array_d(values):
+    import array
+
+    return array.array("d", values)

@@ -30,6 +30,7 @@ joints did advance.
 
 import numpy as np
 
+from .basis import Monomial
 from .exact_kernels import decay
 from .pipkin_rogers import BushingModel, BushingState
 from .sample_guard import NonFiniteForce, SampleRejected, displacement_limit
@@ -109,12 +110,19 @@ class JointBank:
         self._n_slots = n_slots
         # -0.0 padding: adding it leaves every value, -0.0 included, as it is
         self._table = np.full((n_slots, n), -0.0)
+        self._flat = self._table.reshape(-1)
         self._cache = {}
         self._started = np.zeros(n, dtype=bool)
         self._t_ns = np.zeros(n, dtype=np.int64)
         self._d = np.zeros(n)
         self._arange = np.arange(n)
         self._plans = {}   # idx bytes -> slice(None) (all joints in order) or None: checked
+        # `step_all` applies: no per-joint Python path and only bases whose array increment is
+        # one expression (polynomials; sinh and d|d| may loop or overflow part-way)
+        self.all_in_step = False    # every joint started, all at one last stamp (`step_all`)
+        self.synced_ns = 0          # that stamp, where `all_in_step`
+        self._vector_only = not self._any_slow and all(
+            isinstance(grp.basis, Monomial) for grp in self._groups)
 
     # --- state ---------------------------------------------------------------------------
     @property
@@ -147,6 +155,7 @@ class JointBank:
             mask = np.zeros(self.n_joints, dtype=bool)
             mask[idx] = True
         self._started[mask] = False
+        self.all_in_step = False
         self._t_ns[mask] = 0
         self._d[mask] = 0.0
         for grp in self._groups:
@@ -201,9 +210,7 @@ class JointBank:
                                  "the message's joints were reset")
             err.rejected, err.forces = np.ones(idx.size, dtype=bool), np.full(idx.size, np.nan)
             raise err from None
-        self._d = d_new
-        self._t_ns[ix] = t_ns
-        self._started[ix] = True
+        self._commit(idx, ix, t_ns, d_new, full)
         if not np.isfinite(f).all():
             bad = ~np.isfinite(f)
             self.reset(idx[bad])
@@ -213,6 +220,55 @@ class JointBank:
             err.rejected, err.forces = bad, f
             raise err
         return f
+
+    def step_all(self, t_ns: int, d: np.ndarray) -> np.ndarray:
+        """`step` for the common message: every joint, in joint order, at one stamp `t_ns`
+        after the joints' common last one (`all_in_step`), each |d| within `d_limit_m`
+        (the caller has checked). The same expressions as `step`, so bit-identical to it,
+        without its per-message checks and gathers; None where it does not apply
+        (`all_in_step` false, a per-joint path or a basis that loops): then use `step`.
+        """
+        if not (self.all_in_step and self._vector_only) or t_ns <= self.synced_ns:
+            return None
+        dt = (t_ns - self.synced_ns) * 1e-9
+        coeffs = self._cache.get(dt)
+        if coeffs is None:
+            coeffs = self._cached(dt)
+        d_old = self._d
+        flat = self._flat
+        for grp, (a, w) in zip(self._groups, coeffs):
+            basis, mj = grp.basis, grp.mode_joint
+            grp.h = a * grp.h + basis.increment_array(d_old[mj], d[mj], w)
+            flat[grp.mode_pos] = grp.g * grp.h
+            flat[grp.term_pos] = grp.g_inf * basis.value(d[grp.term_joint])
+        f = 0.0 * d
+        for row in self._table:
+            f = f + row
+        self._d = d.copy()
+        self._t_ns[:] = t_ns
+        self.synced_ns = t_ns
+        if not np.isfinite(f).all():
+            bad = ~np.isfinite(f)
+            self.reset(self._arange[bad])
+            f[bad] = np.nan
+            err = NonFiniteForce(f"non-finite force for joint(s) {self._arange[bad].tolist()}: "
+                                 "their history was reset")
+            err.rejected, err.forces = bad, f
+            raise err
+        return f
+
+    def largest_move(self, d) -> float:
+        """max |d - last d| over all joints (d: every joint, in joint order)."""
+        return np.abs(d - self._d).max()
+
+    def _commit(self, idx, ix, t_ns, d_new, full):
+        self._d = d_new
+        self._t_ns[ix] = t_ns
+        self._started[ix] = True
+        if full and (t_ns == t_ns[0]).all():
+            self.all_in_step, self.synced_ns = True, int(t_ns[0])
+        elif self.all_in_step:
+            self.all_in_step = False
 
     def _forces(self, idx, ix, d, d_new, first, full, adv_joints, dt_adv, uniform, dt_full):
         """Advance the fast-path modes of the message's joints; their forces in idx order."""

@@ -19,7 +19,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -35,6 +35,7 @@ WARN_THROTTLE_S = 1.0
 NOTICE_MIN_PERIOD_S = 0.1       # /diagnostics and ~/stats on a change: at most 10 per second
 LATENCY_WINDOW = 4096           # latest samples whose in-node latency the percentiles cover
 PER_JOINT_STATUS_MAX = 100      # more joints: a status only for those not OK
+DRAIN_MAX = 64                  # displacement samples answered per executor wake, at most
 RELIABILITY = {"best_available": ReliabilityPolicy.BEST_AVAILABLE,
                "reliable": ReliabilityPolicy.RELIABLE,
                "best_effort": ReliabilityPolicy.BEST_EFFORT}
@@ -71,11 +72,13 @@ class BushingNode(Node):
         self._last_report = 0.0
         self._qos_said = False
         self._resubscribe_timer = None
+        self._period_s = settings["diagnostics_period_s"]
         self._publish_reports()
-        # Wall-clock timers: with use_sim_time the ROS clock stands still between /clock messages.
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(settings["diagnostics_period_s"], self._publish_reports, clock=steady)
-        self.create_timer(NOTICE_MIN_PERIOD_S, self._report_if_dirty, clock=steady)
+        # One wall-clock timer for both reports (every entity is rebuilt into rclpy's wait set on
+        # each wake, so fewer of them is a shorter round trip); with use_sim_time the ROS clock
+        # would stand still between /clock messages.
+        self.create_timer(min(NOTICE_MIN_PERIOD_S, self._period_s), self._on_report_tick,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         m0 = models[0]
         self.get_logger().info(
             f"bushing model from {self.model_source}: {m0.n_modes} Prony modes, calibrated "
@@ -160,11 +163,19 @@ class BushingNode(Node):
                            if settings["publish_effort"] else None)
         self._effort = JointState()
         self._set_frame(settings["frame_id"])
-        self.stats_pub = self.create_publisher(String, "~/stats", latched)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # The reports and the reset topic go without rclpy's default QoS-event handlers (two
+        # wait-set entities each, per wake): a peer with an incompatible QoS is told so on its
+        # own side. The displacement and effort topics keep theirs.
+        quiet_pub = PublisherEventCallbacks(use_default_callbacks=False)
+        self.stats_pub = self.create_publisher(String, "~/stats", latched,
+                                               event_callbacks=quiet_pub)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10,
+                                              event_callbacks=quiet_pub)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_subscription(JointState, "~/reset_joints", self._on_reset_joints,
-                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+                                 event_callbacks=SubscriptionEventCallbacks(
+                                     use_default_callbacks=False))
         self._in_qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
                                   reliability=RELIABILITY[settings["qos_reliability"]])
         self.displacement_sub = self._subscribe_displacement()
@@ -217,6 +228,19 @@ class BushingNode(Node):
 
     # --- samples ------------------------------------------------------------------------
     def _on_joint_state(self, msg):
+        self._answer(msg)
+        # Samples that arrived meanwhile are taken here, in order, rather than one per executor
+        # wake: each wake rebuilds rclpy's wait set from every entity, which is most of the
+        # node's time per sample at 1 kHz. Bounded, so timers and services still get their turn.
+        sub = self.displacement_sub
+        for _ in range(DRAIN_MAX):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, False)
+            if taken is None:
+                return
+            self._answer(taken[0])
+
+    def _answer(self, msg):
         t0 = time.perf_counter()
         stamp = msg.header.stamp
         idx, forces, names = self.gate.step(msg.name, msg.position,
@@ -291,8 +315,9 @@ class BushingNode(Node):
         self.gate.reset()
 
     # --- health -------------------------------------------------------------------------
-    def _report_if_dirty(self):
-        if self._dirty and time.monotonic() - self._last_report >= NOTICE_MIN_PERIOD_S:
+    def _on_report_tick(self):
+        since = time.monotonic() - self._last_report
+        if since >= self._period_s or (self._dirty and since >= NOTICE_MIN_PERIOD_S):
             self._publish_reports()
 
     def _publish_reports(self):

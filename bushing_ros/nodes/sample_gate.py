@@ -44,6 +44,8 @@ class OneJoint:
     there. `step_one(t_ns, d)` is the scalar path.
     """
 
+    all_in_step = False      # JointBank's `step_all` is for many joints
+
     def __init__(self, model):
         from ..model.pipkin_rogers import BushingState
 
@@ -247,6 +249,10 @@ class SampleGate:
         """(idx, forces, names) when every sample of the message passes every rule, else None
         (the general path then decides sample by sample): few whole-array operations."""
         pos, idx, names_out, every, _, hard, calibrated = self._map
+        if every and len(p) == len(idx) and self.bank.all_in_step:
+            answer = self._step_synced(p, stamp_ns, idx, names_out, hard, calibrated)
+            if answer is not None:
+                return answer
         d = p if every and len(p) == len(idx) else p[pos]
         absd = np.abs(d)
         if not (absd <= hard).all():                  # False for NaN and inf as well
@@ -270,6 +276,32 @@ class SampleGate:
                                                 absd[good], calibrated[good])
             sel, names_out = idx, [self.joints[j] for j in idx.tolist()]
         self.counts["answered"][sel] += 1
+        beyond = absd > calibrated
+        if beyond.any():
+            self._out_of_range(idx[beyond], d[beyond])
+        return idx, forces, names_out
+
+    def _step_synced(self, d, stamp_ns, idx, names_out, hard, calibrated):
+        """`_step_clean` for the usual message of a vehicle: every joint in order, all at one
+        last stamp, so the speed rule needs one step and the bank's `step_all` applies."""
+        bank = self.bank
+        absd = np.abs(d)
+        if not ((absd <= hard).all() and bank.largest_move(d)
+                <= self.limits.speed_limit * ((stamp_ns - bank.synced_ns) * 1e-9)):
+            return None
+        try:
+            forces = bank.step_all(stamp_ns, d)
+        except NonFiniteForce as exc:        # those joints were reset, the others advanced
+            self._non_finite_force(idx[exc.rejected])
+            good = ~exc.rejected
+            idx, d, forces, absd, calibrated = (idx[good], d[good], exc.forces[good],
+                                                absd[good], calibrated[good])
+            names_out = [self.joints[j] for j in idx.tolist()]
+            self.counts["answered"][idx] += 1
+        else:
+            if forces is None:              # not for this bank (or a stale stamp): the rules
+                return None
+            self.counts["answered"] += 1
         beyond = absd > calibrated
         if beyond.any():
             self._out_of_range(idx[beyond], d[beyond])
