@@ -307,7 +307,9 @@ def polynomial_models():
             BushingModel(terms=(ViscoelasticTerm("d", PronySeries(1.5e3)),
                                 ViscoelasticTerm("d5", PronySeries(4e11, (1e11,), (0.7,))))),
             BushingModel(terms=(ViscoelasticTerm("d2", PronySeries(1e5, (2e4,), (1.1,))),
-                                ViscoelasticTerm("d7", PronySeries(1e16, (3e15,), (4.0,)))))]
+                                ViscoelasticTerm("d7", PronySeries(1e16, (3e15,), (4.0,))))),
+            BushingModel(terms=(ViscoelasticTerm("d_abs_d", PronySeries(3e5, (1e5, 5e4),
+                                                                        (0.2, 8.0))),))]
 
 
 def test_step_all_bit_identical_and_used_only_where_it_applies():

@@ -30,7 +30,7 @@ joints did advance.
 
 import numpy as np
 
-from .basis import Monomial
+from .basis import Monomial, SignedSquare
 from .exact_kernels import decay
 from .pipkin_rogers import BushingModel, BushingState
 from .sample_guard import NonFiniteForce, SampleRejected, displacement_limit
@@ -117,12 +117,12 @@ class JointBank:
         self._d = np.zeros(n)
         self._arange = np.arange(n)
         self._plans = {}   # idx bytes -> slice(None) (all joints in order) or None: checked
-        # `step_all` applies: no per-joint Python path and only bases whose array increment is
-        # one expression (polynomials; sinh and d|d| may loop or overflow part-way)
+        # `step_all` applies: no per-joint Python path and only bases whose array increment
+        # cannot overflow part-way (polynomials, d|d|; sinh is evaluated in math)
         self.all_in_step = False    # every joint started, all at one last stamp (`step_all`)
         self.synced_ns = 0          # that stamp, where `all_in_step`
         self._vector_only = not self._any_slow and all(
-            isinstance(grp.basis, Monomial) for grp in self._groups)
+            isinstance(grp.basis, (Monomial, SignedSquare)) for grp in self._groups)
 
     # --- state ---------------------------------------------------------------------------
     @property
@@ -226,7 +226,7 @@ class JointBank:
         after the joints' common last one (`all_in_step`), each |d| within `d_limit_m`
         (the caller has checked). The same expressions as `step`, so bit-identical to it,
         without its per-message checks and gathers; None where it does not apply
-        (`all_in_step` false, a per-joint path or a basis that loops): then use `step`.
+        (`all_in_step` false, a per-joint path, the sinh basis): then use `step`.
         """
         if not (self.all_in_step and self._vector_only) or t_ns <= self.synced_ns:
             return None
