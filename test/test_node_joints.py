@@ -176,3 +176,39 @@ def test_reset_named_joints_only(peer, vehicle):
     _play(peer, offline, [(t, JOINTS, [1e-3] * 8, JOINTS)])
     assert peer.stats[f"joints.{JOINTS[3]}.resets"] == peer.stats[
         f"joints.{JOINTS[2]}.resets"] - 1
+
+
+@pytest.mark.parametrize("executor", ["single_threaded", "events"])
+def test_forty_joints_burst_answered_in_order_bit_identical(ros_context, executor):
+    """40 polynomial joints (the node's whole-message path) and a burst sent without waiting:
+    the samples that queue up are answered in one executor wake, in order, bit for bit."""
+    from conftest import ProcessGroup
+
+    joints = [f"j{k}" for k in range(40)]
+    ns = f"/burst_{executor}"
+    group = ProcessGroup()
+    proc = group.start(NODE + ["--ros-args", "-r", f"__ns:={ns}", "-p",
+                               f"executor:={executor}", "-p",
+                               "joints:=[" + ",".join(f"'{j}'" for j in joints) + "]"])
+    p = Peer(ros_context, ns, joints=joints, answer="effort", depth=1000)
+    try:
+        p.connect()
+        offline = Offline([load_model(TABLE2)] * 40)
+        sent = []
+        for k in range(400):
+            t = T0_NS + k * MS
+            d = [4e-3 * math.sin(k / 40 + j / 7) for j in range(40)]
+            p.send(t, d)
+            sent.append((t, d))
+        assert p.spin_until(lambda: len(p.forces) == len(sent), timeout=60.0), len(p.forces)
+        for (t, d), (t_got, names, efforts) in zip(sent, p.forces):
+            assert t_got == t and names == joints
+            assert efforts == [offline.step(j, t, d[j]) for j in range(40)], t
+        p.spin_until(lambda: p.stats.get("received", 0) >= len(sent), timeout=10.0)
+        assert p.stats.get("answered") == p.stats.get("received")
+        assert p.stats.get("backlog", 0) > 0      # the burst did queue up: taken in one wake
+    finally:
+        p.close()
+        alive = proc.poll() is None
+        group.close()
+        assert alive, proc.communicate()[1]

@@ -238,6 +238,7 @@ class BushingNode(Node):
                 taken = sub.handle.take_message(sub.msg_type, False)
             if taken is None:
                 return
+            self.gate.message_counts["backlog"] += 1
             self._answer(taken[0])
 
     def _answer(self, msg):

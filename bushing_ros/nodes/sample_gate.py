@@ -24,8 +24,10 @@ from ..model.sample_guard import DISPLACEMENT_LIMIT_FACTOR, NonFiniteForce
 DROP_REASONS = ("non_finite", "stale", "no_position", "absurd", "speed")
 JOINT_COUNTERS = (("answered",) + tuple(f"dropped_{r}" for r in DROP_REASONS)
                   + ("time_jump_resets", "non_finite_force_resets", "out_of_range", "resets"))
-# per-message counters
-MESSAGE_COUNTERS = ("received", "answered", "dropped_no_joint", "lost", "service_resets")
+# per-message counters ("backlog": samples that were already queued when the one before them
+# was answered, i.e. the node ran behind its input; the shell counts them)
+MESSAGE_COUNTERS = ("received", "answered", "dropped_no_joint", "lost", "service_resets",
+                    "backlog")
 
 
 @dataclass
