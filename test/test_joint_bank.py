@@ -349,7 +349,7 @@ def test_step_all_declines_banks_with_per_joint_paths():
                   load_model(ROOT / "config" / "examples" / "friction.yaml")):  # a member
         bank = JointBank([TABLE2, other])
         bank.step([0, 1], [1, 1], [1e-3, 1e-3])
-        assert bank.all_in_step and bank.step_all(2, np.array([2e-3, 2e-3])) is None
+        assert not bank.all_in_step and bank.step_all(2, np.array([2e-3, 2e-3])) is None
     bank = JointBank([TABLE2, TABLE2])
     bank.step([0, 1], [5, 5], [1e-3, 1e-3])
     assert bank.step_all(5, np.array([2e-3, 2e-3])) is None     # not after the last stamp

@@ -117,12 +117,12 @@ class JointBank:
         self._d = np.zeros(n)
         self._arange = np.arange(n)
         self._plans = {}   # idx bytes -> slice(None) (all joints in order) or None: checked
-        # `step_all` applies: no per-joint Python path and only bases whose array increment
+        # `step_all` serves banks without a per-joint Python path whose bases' array increments
         # cannot overflow part-way (polynomials, d|d|; sinh is evaluated in math)
-        self.all_in_step = False    # every joint started, all at one last stamp (`step_all`)
-        self.synced_ns = 0          # that stamp, where `all_in_step`
         self._vector_only = not self._any_slow and all(
             isinstance(grp.basis, (Monomial, SignedSquare)) for grp in self._groups)
+        self.all_in_step = False    # `step_all` applies: every joint at one last stamp
+        self.synced_ns = 0          # that stamp, where `all_in_step`
 
     # --- state ---------------------------------------------------------------------------
     @property
@@ -228,7 +228,7 @@ class JointBank:
         without its per-message checks and gathers; None where it does not apply
         (`all_in_step` false, a per-joint path, the sinh basis): then use `step`.
         """
-        if not (self.all_in_step and self._vector_only) or t_ns <= self.synced_ns:
+        if not self.all_in_step or t_ns <= self.synced_ns:
             return None
         dt = (t_ns - self.synced_ns) * 1e-9
         coeffs = self._cache.get(dt)
@@ -265,7 +265,7 @@ class JointBank:
         self._d = d_new
         self._t_ns[ix] = t_ns
         self._started[ix] = True
-        if full and (t_ns == t_ns[0]).all():
+        if full and self._vector_only and (t_ns == t_ns[0]).all():
             self.all_in_step, self.synced_ns = True, int(t_ns[0])
         elif self.all_in_step:
             self.all_in_step = False
