@@ -21,7 +21,7 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from bushing_ros.logs import mcap_records  # noqa: E402
+from bushing_ros.logs import mcap_scan  # noqa: E402
 from bushing_ros.logs.mcap_io import CampaignWriter, read_campaign, write_campaign_file  # noqa: E402
 from bushing_ros.model import paper_model  # noqa: E402
 from bushing_ros.rig.program import load_program, render  # noqa: E402
@@ -39,11 +39,11 @@ def best(fn, repeat=3):
 
 
 def _unchecked_decompress(compression, data, size):
-    d = mcap_records._ZSTD.get("d")
+    d = mcap_scan._ZSTD.get("d")
     if d is None:
         import zstandard
 
-        d = mcap_records._ZSTD["d"] = zstandard.ZstdDecompressor()
+        d = mcap_scan._ZSTD["d"] = zstandard.ZstdDecompressor()
     return d.decompress(data, max_output_size=size) if compression == "zstd" else bytes(data)
 
 
@@ -67,12 +67,12 @@ def main():
         t_place = best(in_place)
         rows.append(("MCAP write: atomic / in place", t_atomic, t_place))
         t_bounded = best(lambda: read_campaign(path))
-        checked = mcap_records._decompress
-        mcap_records._decompress = _unchecked_decompress
+        checked = mcap_scan._decompress
+        mcap_scan._decompress = _unchecked_decompress
         try:
             t_plain = best(lambda: read_campaign(path))
         finally:
-            mcap_records._decompress = checked
+            mcap_scan._decompress = checked
         rows.append(("MCAP read: bounded / unchecked", t_bounded, t_plain))
     texts = [p.read_text() for p in (ROOT / "config/table2_axial.yaml",
                                      *sorted((ROOT / "config/programs").glob("*.yaml")))]

@@ -85,7 +85,7 @@ def test_mcap_zstd_chunk_claiming_1_gib_is_refused_without_allocating_it(tmp_pat
 
 
 def test_mcap_chunk_size_limit_is_checked_before_decompressing():
-    from bushing_ros.logs import mcap_records as mr
+    from bushing_ros.logs import mcap_scan as mr
 
     body = struct.pack("<QQQI", 0, 0, mr.MAX_CHUNK_BYTES + 1, 0) + struct.pack("<I", 0) \
         + struct.pack("<Q", 0)
@@ -96,7 +96,7 @@ def test_mcap_chunk_size_limit_is_checked_before_decompressing():
 def test_mcap_lz4_frame_longer_than_its_chunk_is_damage():
     import lz4.frame
 
-    from bushing_ros.logs import mcap_records as mr
+    from bushing_ros.logs import mcap_scan as mr
 
     packed = lz4.frame.compress(bytes(10 * MiB))
     with pytest.raises(mr.Damaged, match="lz4"):
@@ -124,7 +124,7 @@ def test_test_record_json_within_the_depth_limit_is_read(tmp_path):
 
 
 def test_json_depth_skips_brackets_inside_strings():
-    from bushing_ros.logs.mcap_records import json_depth
+    from bushing_ros.logs.campaign_layout import json_depth
 
     assert json_depth('[1, [2, [3]]]') == 3
     assert json_depth('["[[[[", "\\"[["]') == 1

@@ -12,8 +12,9 @@ from mcap.writer import Writer
 
 from bushing_ros.errors import BadInput
 from bushing_ros.logs import read_logs
+from bushing_ros.logs.campaign_layout import JOINT_STATE
 from bushing_ros.logs.joint_logs import log_joint_names, write_joint_campaign_file
-from bushing_ros.logs.mcap_io import JOINT_STATE, read_campaign
+from bushing_ros.logs.mcap_io import read_campaign
 from bushing_ros.logs.msgdefs import full_text
 from bushing_ros.model.joint_bank import JointBank
 from bushing_ros.model.joint_params import load_joint_model, load_joint_models

@@ -16,14 +16,10 @@ from mcap_ros2.decoder import DecoderFactory
 
 from bushing_ros.errors import BadInput
 from bushing_ros.logs import read_logs
+from bushing_ros.logs.campaign_layout import qos_yaml
 from bushing_ros.logs.csv_io import read_csv
-from bushing_ros.logs.mcap_io import (
-    CampaignWriter,
-    _Template,
-    qos_yaml,
-    read_campaign,
-    write_campaign_file,
-)
+from bushing_ros.logs.mcap_io import CampaignWriter, read_campaign, write_campaign_file
+from bushing_ros.logs.mcap_writer import _Template
 from bushing_ros.logs.msgdefs import full_text
 from bushing_ros.model import paper_model
 from bushing_ros.rig.config import RigConfig

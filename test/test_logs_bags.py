@@ -18,7 +18,8 @@ from mixed_rate import mixed_rate
 from bushing_ros.errors import BadInput
 from bushing_ros.logs import read_logs
 from bushing_ros.logs.bag_dirs import read_bag, write_bag
-from bushing_ros.logs.mcap_io import qos_yaml, read_campaign, write_campaign_file
+from bushing_ros.logs.campaign_layout import qos_yaml
+from bushing_ros.logs.mcap_io import read_campaign, write_campaign_file
 from bushing_ros.logs.msgdefs import full_text, type_hash
 from bushing_ros.model import paper_model
 from bushing_ros.rig.config import RigConfig

@@ -15,15 +15,9 @@ from mcap_ros2.decoder import DecoderFactory
 
 from bushing_ros.errors import BadInput
 from bushing_ros.logs import cdr_fast
-from bushing_ros.logs.mcap_io import (
-    JOINT_STATE,
-    WRENCH_STAMPED,
-    CampaignWriter,
-    qos_yaml,
-    read_campaign,
-    write_campaign_file,
-)
-from bushing_ros.logs.mcap_records import ChunkWriter
+from bushing_ros.logs.campaign_layout import JOINT_STATE, WRENCH_STAMPED, qos_yaml
+from bushing_ros.logs.mcap_chunk_writer import ChunkWriter
+from bushing_ros.logs.mcap_io import CampaignWriter, read_campaign, write_campaign_file
 from bushing_ros.logs.msgdefs import full_text
 from bushing_ros.model import paper_model
 from bushing_ros.rig.config import RigConfig

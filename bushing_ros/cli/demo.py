@@ -190,7 +190,7 @@ def _record_dds(params, program, rate, rig_file, log, env, window) -> dict:
 
 
 def _check_log(log, prog, model, rig_config) -> dict:
-    from ..logs.mcap_io import read_campaign
+    from ..logs.mcap_reader import read_campaign
     from ..rig.runner import CampaignRunner
 
     contract = _contract_check(log)

@@ -53,7 +53,7 @@ def offline_forces(model, t_ns, d, from_rest=None) -> np.ndarray:
 
 
 def run(args) -> dict:
-    from ..logs.mcap_io import write_campaign_file
+    from ..logs.mcap_writer import write_campaign_file
     from ..model.joint_params import load_joint_model
     from .progress import Progress
 

@@ -41,7 +41,7 @@ def add_arguments(p):
 
 
 def run(args) -> dict:
-    from ..logs.mcap_io import write_campaign_file
+    from ..logs.mcap_writer import write_campaign_file
     from ..model.joint_params import is_multi_joint
     from ..model.params import load_model
     from ..rig.config import RigConfig, load_rig_config

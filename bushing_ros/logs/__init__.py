@@ -20,7 +20,7 @@ CSV_OPTIONS = ("columns", "units", "encoding", "chain", "max_gap_s")
 
 def read_log(path, **options) -> Campaign:
     """One record: a rosbag2 bag directory (or its metadata.yaml) via bag_dirs.read_bag,
-    .mcap via mcap_io.read_campaign, .csv via csv_io.read_csv."""
+    .mcap via mcap_reader.read_campaign, .csv via csv_io.read_csv."""
     from .bag_dirs import is_bag_dir
 
     mcap = {k: v for k, v in options.items() if k in MCAP_OPTIONS and v is not None}
@@ -30,7 +30,7 @@ def read_log(path, **options) -> Campaign:
         return read_bag(path, **mcap)
     ext = Path(str(path)).suffix.lower()
     if ext == ".mcap":
-        from .mcap_io import read_campaign
+        from .mcap_reader import read_campaign
 
         return read_campaign(path, **mcap)
     if ext in (".csv", ".txt"):

@@ -111,10 +111,11 @@ def read_bag(path, displacement_topic=None, force_topic=None, command_topic=None
              joint_name: str = "axial", extra_force_topics=(), engine: str = "fast",
              max_gap_s=None) -> Campaign:
     """A bag directory as one Campaign (from_rest = [0]: the splits are one record)."""
-    from .mcap_io import _Collected, campaign_from_collected, collect_file
+    from .mcap_collect import Collected, collect_file
+    from .mcap_reader import campaign_from_collected
 
     root, files, notes = bag_files(path)
-    got = _Collected()
+    got = Collected()
     got.complete = True
     errors = []
     for k, f in enumerate(files):
@@ -155,7 +156,8 @@ def write_bag(directory, campaign: Campaign, windows=None, *, split_bytes: int |
               split_tests: int | None = None, command: bool = False, meta=None,
               clock: bool = False, extra_forces=None, progress=None, name=None) -> list:
     """Write a campaign as a rosbag2 bag directory; returns the split files written."""
-    from .mcap_io import CampaignWriter, qos_yaml, test_metadata
+    from .campaign_layout import qos_yaml, test_metadata
+    from .mcap_writer import CampaignWriter
     from .msgdefs import type_hash
 
     root = Path(str(directory))

@@ -13,7 +13,7 @@ import struct
 
 import numpy as np
 
-from .mcap_records import MESSAGE_HEAD
+from .mcap_format import MESSAGE_HEAD
 
 ROUNDS = 6
 

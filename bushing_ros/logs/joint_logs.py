@@ -10,7 +10,7 @@ Layout (interfaces.md, "MCAP logs"; what a `bushing_node` serving many joints pu
 There is no `/force` channel: that is how a reader tells a multi-joint log from a single-joint
 one. Each message's log_time is its stamp; every message of `bushing simulate` carries every
 joint, but a recorded log may carry any subset (a joint absent from a message has no sample
-there). Readers pick one joint (`--joint NAME`): `mcap_io.read_campaign(joint_name=...)` reads
+there). Readers pick one joint (`--joint NAME`): `mcap_reader.read_campaign(joint_name=...)` reads
 its position and effort by name, and `joint_samples` below keeps the stamps that have it.
 """
 
@@ -20,20 +20,23 @@ import numpy as np
 from mcap_ros2._dynamic import serialize_dynamic
 
 from ..errors import BadInput
-from .mcap_io import (
+from .campaign_layout import (
     CAMPAIGN_RECORD,
     CHUNK_SIZE,
     CLOCK,
     EFFORT_TOPIC,
     JOINT_STATE,
     LIBRARY,
+    RECORD_SIZE_LIMIT,
     TEST_RECORD,
-    _DirectFile,
-    _stamp,
     qos_yaml,
+    stamp_fields,
     test_metadata,
 )
-from .mcap_records import MESSAGE_HEAD, ChunkWriter, Scanner, scan_file
+from .mcap_chunk_writer import ChunkWriter
+from .mcap_format import MESSAGE_HEAD
+from .mcap_scan import Scanner, scan_file
+from .mcap_writer import DirectFile
 from .msgdefs import full_text, type_hash
 
 DISPLACEMENT_TOPIC = "/displacement"
@@ -56,12 +59,11 @@ def joint_samples(path, joint, displacement_topic, dts, dvs, ets, evs):
 def log_joint_names(path, topic=DISPLACEMENT_TOPIC, limit: int = 1000) -> list:
     """Joint names in the first `limit` messages on a JointState topic, first-seen order.
 
-    Through the project's bounded record walk (mcap_records.scan_file), never the mcap
+    Through the project's bounded record walk (mcap_scan.scan_file), never the mcap
     library's reader: this runs on files from elsewhere too."""
     import os
 
     from ..files import open_regular
-    from .mcap_io import RECORD_SIZE_LIMIT
 
     scanner = _NameScanner({topic, "/" + topic.lstrip("/"), topic.lstrip("/")}, limit)
     try:
@@ -123,7 +125,7 @@ class _RowTemplate:
 
     def __init__(self, encode, names, field):
         probe = [1.2345678901234567e-300 * (k + 2) for k in range(len(names))]
-        msg = {"header": {"stamp": _stamp(0), "frame_id": ""}, "name": list(names),
+        msg = {"header": {"stamp": stamp_fields(0), "frame_id": ""}, "name": list(names),
                "position": [], "velocity": [], "effort": []}
         msg[field] = probe
         base = encode(msg)
@@ -161,7 +163,7 @@ def write_joint_campaign_file(path, t_ns, names, d, f, tests=(), meta=None, cloc
     if d.shape != (len(t_ns), len(names)) or f.shape != d.shape:
         raise ValueError("d and f must be (samples, joints) arrays matching t_ns and names")
     try:
-        fh = _DirectFile(str(path))
+        fh = DirectFile(str(path))
     except OSError as exc:
         raise BadInput(f"{path}: cannot write MCAP file ({exc.strerror})") from None
     w = ChunkWriter(fh, chunk_size=CHUNK_SIZE, compression="zstd")
@@ -210,6 +212,6 @@ def write_joint_campaign_file(path, t_ns, names, d, f, tests=(), meta=None, cloc
 
 class _ClockTemplate(_RowTemplate):
     def __init__(self, encode):
-        base = encode({"clock": _stamp(0)})
+        base = encode({"clock": stamp_fields(0)})
         self.base = np.frombuffer(base, dtype=np.uint8)
         self.size, self.at, self.width = len(base), None, 0

@@ -189,7 +189,7 @@ def run(opts, ros_args, stop) -> dict:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from ..logs.mcap_io import CampaignWriter
+    from ..logs.mcap_writer import CampaignWriter
     from ..rig.config import RigConfig, load_rig_config
     from ..rig.program import load_program
     from ..rig.runner import CampaignRunner

@@ -34,7 +34,6 @@ returns to zero are logged at the full rate.
 import csv
 import io
 import itertools
-import json
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -43,6 +42,7 @@ import numpy as np
 
 from ..errors import BadInput
 from ..files import read_regular
+from ..logs.campaign_layout import metadata_string
 from ..yaml_files import load_yaml_file
 from .units import file_units, quantity, short
 
@@ -143,16 +143,6 @@ class TestWindow:
         for key, value in self.meta.items():
             out[key] = metadata_string(value)
         return out
-
-
-def metadata_string(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return json.dumps([float(v) if isinstance(v, (int, float)) else v for v in value])
-    return str(value)
 
 
 @dataclass
