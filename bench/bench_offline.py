@@ -20,8 +20,9 @@ sys.path.insert(0, str(ROOT))
 from bushing_ros.logs.mcap_io import read_campaign, write_campaign_file  # noqa: E402
 from bushing_ros.model import BushingState, paper_model  # noqa: E402
 from bushing_ros.rig.config import RigConfig  # noqa: E402
-from bushing_ros.rig.program import load_program, render  # noqa: E402
+from bushing_ros.rig.program import load_program  # noqa: E402
 from bushing_ros.rig.runner import CampaignRunner  # noqa: E402
+from bushing_ros.rig.timeline import render  # noqa: E402
 
 
 def timed(fn):

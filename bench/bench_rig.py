@@ -130,7 +130,8 @@ def main():
     ap.add_argument("--window", type=int, default=32)
     args = ap.parse_args()
     from bushing_ros.paths import config_path
-    from bushing_ros.rig.program import load_program, render
+    from bushing_ros.rig.program import load_program
+    from bushing_ros.rig.timeline import render
 
     procs = []
     py = sys.executable

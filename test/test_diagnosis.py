@@ -24,7 +24,8 @@ from bushing_ros.errors import BadInput
 from bushing_ros.logs import read_logs
 from bushing_ros.model.params import load_model
 from bushing_ros.model.pipkin_rogers import BushingState
-from bushing_ros.rig.program import load_program, render
+from bushing_ros.rig.program import load_program
+from bushing_ros.rig.timeline import render
 
 SEED = int(os.environ.get("BUSHING_SEED", "20261216"))
 RATE_HZ = 10.0

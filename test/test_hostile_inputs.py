@@ -146,7 +146,8 @@ def _load_params(path):
 
 
 def _load_program(path):
-    from bushing_ros.rig.program import load_program, render
+    from bushing_ros.rig.program import load_program
+    from bushing_ros.rig.timeline import render
 
     render(load_program(path))
 
@@ -304,7 +305,8 @@ def test_a_program_over_the_sample_limit_is_refused_naming_field_and_size(tmp_pa
 
 def test_program_sample_counts_are_what_render_makes():
     """The pre-count that guards render is the window render then allocates (same rounding)."""
-    from bushing_ros.rig.program import load_program, render, test_sample_counts
+    from bushing_ros.rig.program import load_program
+    from bushing_ros.rig.timeline import render, test_sample_counts
 
     for name in ("smoke.yaml", "paper_table1.yaml", "validation.yaml"):
         prog = load_program(ROOT / "config" / "programs" / name, sample_rate_hz=101.0)
@@ -315,9 +317,10 @@ def test_program_sample_counts_are_what_render_makes():
 
 
 def test_a_whole_program_over_the_limit_is_refused_before_rendering(monkeypatch, tmp_path):
-    from bushing_ros.rig import program as prog_mod
+    from bushing_ros.rig import timeline as prog_mod
+    from bushing_ros.rig.program import load_program
 
-    prog = prog_mod.load_program(ROOT / "config" / "programs" / "smoke.yaml")
+    prog = load_program(ROOT / "config" / "programs" / "smoke.yaml")
     n = len(prog_mod.render(prog))
     monkeypatch.setattr(prog_mod, "MAX_PROGRAM_SAMPLES", n - 1)
     allocated = []
@@ -331,7 +334,8 @@ def test_a_whole_program_over_the_limit_is_refused_before_rendering(monkeypatch,
 
 
 def test_triangle_cycles_tiled_equal_the_cycle_by_cycle_ramps():
-    from bushing_ros.rig.program import TestSpec, _ramp, render_test
+    from bushing_ros.rig.program import TestSpec
+    from bushing_ros.rig.timeline import _ramp, render_test
 
     spec = TestSpec(id="t", kind="triangle", fields={"amplitude_m": -3e-3,
                                                      "rate_m_per_s": 1e-3, "cycles": 3,

@@ -18,7 +18,8 @@ from bushing_ros.logs.mcap_io import read_campaign
 from bushing_ros.logs.msgdefs import full_text
 from bushing_ros.model.joint_bank import JointBank
 from bushing_ros.model.joint_params import load_joint_model, load_joint_models
-from bushing_ros.rig.program import load_program, render
+from bushing_ros.rig.program import load_program
+from bushing_ros.rig.timeline import render
 
 ROOT = Path(__file__).resolve().parent.parent
 SMOKE = ROOT / "config/programs/smoke.yaml"

@@ -9,7 +9,8 @@ from bushing_ros.logs.mcap_io import write_campaign_file
 from bushing_ros.logs.records import Campaign
 from bushing_ros.logs.segment import find_tests
 from bushing_ros.paths import config_path
-from bushing_ros.rig.program import load_program, program_from_dict, render
+from bushing_ros.rig.program import load_program, program_from_dict
+from bushing_ros.rig.timeline import render
 
 # meta compared with the generator's (rel. tolerance); cycles of a sine are whole cycles
 KEYS = {"ramp_hold": ("amplitude_m", "rise_time_s", "hold_s"),

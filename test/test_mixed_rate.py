@@ -16,8 +16,9 @@ from bushing_ros.dynamic import measured
 from bushing_ros.errors import BadInput
 from bushing_ros.model import BushingState, paper_model
 from bushing_ros.rig.config import RigConfig
-from bushing_ros.rig.program import load_program, render
+from bushing_ros.rig.program import load_program
 from bushing_ros.rig.runner import CampaignRunner
+from bushing_ros.rig.timeline import render
 
 SPECS = table1_specs(amplitudes_m=(4e-3, 8e-3), rise_times_s=(2.0, 0.5)) + fast_history_specs()
 

@@ -9,8 +9,9 @@ from bushing_ros.errors import BadInput
 from bushing_ros.model import BushingState, paper_model
 from bushing_ros.rig.actuator import SecondOrderActuator
 from bushing_ros.rig.config import RigConfig, rig_config_from_dict
-from bushing_ros.rig.program import load_program, program_from_dict, render
+from bushing_ros.rig.program import load_program, program_from_dict
 from bushing_ros.rig.runner import CampaignRunner
+from bushing_ros.rig.timeline import render
 
 
 def prog(tests, rate="10 Hz", rest="2 s", **kw):

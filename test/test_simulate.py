@@ -14,7 +14,8 @@ from mcap_ros2.decoder import DecoderFactory
 from bushing_ros.logs.mcap_io import read_campaign
 from bushing_ros.model import BushingState, paper_model
 from bushing_ros.model.params import load_model, write_params_file
-from bushing_ros.rig.program import load_program, render
+from bushing_ros.rig.program import load_program
+from bushing_ros.rig.timeline import render
 
 ROOT = Path(__file__).resolve().parent.parent
 SMOKE = ROOT / "config/programs/smoke.yaml"

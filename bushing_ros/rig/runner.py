@@ -2,7 +2,8 @@
 
 API (stable; `nodes/rig_emulator.py` builds on it):
 
-    from bushing_ros.rig.program import load_program, render
+    from bushing_ros.rig.program import load_program
+    from bushing_ros.rig.timeline import render
     from bushing_ros.rig.config import RigConfig, load_rig_config
     from bushing_ros.rig.runner import CampaignRunner, Sample
 
@@ -38,7 +39,8 @@ import numpy as np
 from ..errors import BadInput
 from ..logs.records import Campaign, TestRecord
 from .config import RigConfig
-from .program import Program, Timeline, render
+from .program import Program
+from .timeline import Timeline, render
 
 
 @dataclass(frozen=True)

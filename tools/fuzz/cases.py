@@ -326,7 +326,8 @@ def read_params(path):
 
 
 def read_program(path):
-    from bushing_ros.rig.program import load_program, render
+    from bushing_ros.rig.program import load_program
+    from bushing_ros.rig.timeline import render
 
     render(load_program(path))
 
@@ -457,6 +458,7 @@ def warm():
     import bushing_ros.model.params as params
     import bushing_ros.rig.config  # noqa: F401
     import bushing_ros.rig.program  # noqa: F401
+    import bushing_ros.rig.timeline  # noqa: F401
 
     params._register_members()
 
