@@ -51,7 +51,7 @@ def _is_bad(text, kind):
 
 
 def numeric_cases():
-    from bushing_ros.nodes.rig_emulator import build_parser as rig_parser
+    from bushing_ros.nodes.rig_options import build_parser as rig_parser
 
     parsers = {f"bushing {n}": (p, ["bushing", n] + REQUIRED[n])
                for n, p in _subparsers(build_parser()).items()}
@@ -69,7 +69,7 @@ def numeric_cases():
 
 def test_no_flag_takes_a_bare_float_or_int():
     """argparse's float() takes nan and inf; every numeric flag uses an argtypes type."""
-    from bushing_ros.nodes.rig_emulator import build_parser as rig_parser
+    from bushing_ros.nodes.rig_options import build_parser as rig_parser
 
     parsers = list(_subparsers(build_parser()).values()) + [rig_parser()]
     numeric = 0
@@ -85,7 +85,7 @@ def test_a_bad_numeric_flag_is_one_line_and_exit_2(name, argv, flag, value, caps
     full = argv[1:] + [f"{flag}={value}"]
     with pytest.raises(SystemExit) as exc:
         if name == "rig_emulator":
-            from bushing_ros.nodes.rig_emulator import build_parser as rig_parser
+            from bushing_ros.nodes.rig_options import build_parser as rig_parser
 
             rig_parser().parse_args(full)
         else:
@@ -109,7 +109,7 @@ def test_duration_type_alone(text, ok):
 
 def test_a_rig_emulator_ros_parameter_is_range_checked_like_its_flag():
     from bushing_ros.errors import BadInput
-    from bushing_ros.nodes.rig_emulator import _coerce
+    from bushing_ros.nodes.rig_options import coerce as _coerce
 
     assert _coerce("timeout", 2, float) == 2.0
     assert _coerce("rate", 0.0, float) == 0.0  # unset
@@ -270,7 +270,7 @@ def test_calibrate_grid_refuses_non_finite_and_huge_grids(text):
     ("bushing replay", "--bushing-node", "a b"), ("rig_emulator", "--bushing-node", "x/"),
 ])
 def test_a_bad_ros_name_is_one_line_before_ros_starts(prog, flag, value, capsys):
-    from bushing_ros.nodes.rig_emulator import build_parser as rig_parser
+    from bushing_ros.nodes.rig_options import build_parser as rig_parser
 
     with pytest.raises(SystemExit) as exc:
         if prog == "rig_emulator":

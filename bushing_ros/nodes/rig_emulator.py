@@ -2,9 +2,10 @@
 
 A thin shell around `rig.runner.CampaignRunner`: the runner says what to send (stamped actual
 and commanded positions) and turns the node's answers into load-cell readings; this module
-only moves them over DDS and hands them to the MCAP writer. In simulated time (the default)
-it keeps a bounded window of samples in flight, as fast as the node answers, and publishes
-`/clock`; with `--realtime` it paces the samples on the wall clock (HIL style).
+only moves them over DDS and hands the answers to `rig.recorder.CampaignRecorder` (the record
+and its MCAP writer); its flags and parameters are `rig_options.py`. In simulated time (the
+default) it keeps a bounded window of samples in flight, as fast as the node answers, and
+publishes `/clock`; with `--realtime` it paces the samples on the wall clock (HIL style).
 Answers are paired with samples by stamp; with reliable QoS and a window no deeper than the
 node's history nothing is lost or reordered.
 """
@@ -15,70 +16,15 @@ import signal
 import sys
 import time
 
+from .rig_options import PARAMETERS, bad, build_parser, coerce, program_path, split_ros_args
 from .windowed_client import NoAnswer  # the rig exits 3 with it
 
 EXIT_BAD_INPUT = 2
 EXIT_NO_ANSWER = 3
-RECORD_BLOCK = 1024          # samples buffered before they go to the MCAP writer (bulk path)
 FLUSH_INTERVAL_S = 1.0       # wall time between flushes: what SIGKILL can lose at most
 SPIN_SLICE_S = 0.05
 
-DESCRIPTION = """\
-Play a campaign program through a running bushing_node over DDS and record it as MCAP.
-Publishes `displacement` (and `displacement_command` with an actuator model) and `/clock`,
-subscribes `force`. ROS arguments (remaps, e.g. -r displacement:=/rig/d) follow --ros-args.
-Exit status: 0 done or interrupted (SIGINT/SIGTERM; the file is finished cleanly),
-2 bad input (program, rig file, output path), 3 no force answer from bushing_node in time.
-Every option is also a ROS parameter of the node (`--ros-args -p program:=paper_table1.yaml
--p output:=table1.mcap`, names with underscores: joint_name, no_reset, ...); -p wins."""
-
-# option name -> ROS parameter default when the CLI left it unset (ROS params need a type)
-PARAMETERS = ("program", "output", "rig", "rate", "seed", "window", "timeout", "realtime",
-              "joint_name", "bushing_node", "no_reset", "executor", "clock")
-
-
-def build_parser():
-    from ..cli import argtypes
-    from ..paths import config_path
-
-    p = argtypes.OneLineParser(prog="rig_emulator", description=DESCRIPTION,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--program", default=str(config_path("programs", "campaign.yaml")),
-                   help="campaign program YAML; a bare name is looked up in config/programs "
-                   "(default: campaign.yaml)")
-    p.add_argument("-o", "--output", default="", help="MCAP file to write (required)")
-    p.add_argument("--rig", default=None, help="rig settings YAML (default: ideal rig)")
-    p.add_argument("--rate", type=argtypes.rate_hz, default=None, metavar="HZ",
-                   help="override the program's sample rate")
-    p.add_argument("--seed", type=argtypes.seed, default=0, help="seed of the load-cell noise")
-    p.add_argument("--window", type=argtypes.window_samples, default=32,
-                   help="samples in flight at most (<= bushing_node qos_depth) [32]")
-    p.add_argument("--timeout", type=argtypes.duration_s, default=10.0, metavar="S",
-                   help="seconds to wait for bushing_node / for a force answer [10]")
-    p.add_argument("--realtime", action="store_true",
-                   help="pace samples on the wall clock instead of simulated time")
-    p.add_argument("--clock", action="store_true",
-                   help="also record /clock (one message per sample) in the MCAP; "
-                   "simulated time only")
-    p.add_argument("--joint-name", default="axial", help="JointState joint name [axial]")
-    p.add_argument("--bushing-node", default="bushing_node", type=argtypes.ros_node_name,
-                   help="node whose ~/reset starts a fresh specimen; relative names resolve "
-                   "in the rig's namespace [bushing_node]")
-    p.add_argument("--no-reset", action="store_true",
-                   help="do not call the node's ~/reset before the campaign")
-    p.add_argument("--json", action="store_true",
-                   help="print one JSON summary object on stdout as the last output")
-    p.add_argument("--executor", choices=("single_threaded", "events"),
-                   default="single_threaded", help="rclpy executor [single_threaded]")
-    return p
-
-
-def split_ros_args(argv):
-    """(user args, ROS args) from an argv without the program name."""
-    if "--ros-args" in argv:
-        i = argv.index("--ros-args")
-        return argv[:i], argv[i:]
-    return argv, []
+__all__ = ["build_parser", "main", "split_ros_args"]
 
 
 class Stop:
@@ -115,16 +61,16 @@ def make_rig_node(opts):
                 default = {"rig": "", "rate": 0.0}.get(name, cli) if cli is None else cli
                 value = self.declare_parameter(name, default, ParameterDescriptor(
                     dynamic_typing=True, read_only=True)).value
-                values[name] = _coerce(name, value, type(default))
+                values[name] = coerce(name, value, type(default))
             values["rig"] = values["rig"] or None
             values["rate"] = values["rate"] or None
             self.opts = argparse.Namespace(**{**vars(opts), **values})
 
         def start(self, runner, writer, executor, stop):
+            from ..rig.recorder import CampaignRecorder
             from .windowed_client import WindowedClient
 
             opts = self.opts
-            self.runner, self.writer = runner, writer
             depth = max(100, 2 * opts.window)
             qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
                              reliability=ReliabilityPolicy.RELIABLE)
@@ -138,14 +84,12 @@ def make_rig_node(opts):
                             if self.command else None)
             self.clock_pub = (None if opts.realtime
                               else self.create_publisher(Clock, "/clock", qos))
-            self.n_recorded = 0
-            self._buf = ([], [], [], [])     # t_ns, d_actual, force measured, d_command
+            self.recorder = CampaignRecorder(runner, writer, self.command)
             self._cmd = JointState()
             self._cmd.name = [opts.joint_name]
             self._cmd.position = [0.0]
             self._position = [0.0]
             self._clock = Clock()
-            self.progress = _NoProgress()
 
         def send(self, sample):
             if self.clock_pub is not None:
@@ -162,25 +106,10 @@ def make_rig_node(opts):
             self.client.send(sample.t_ns, self._position, sample)
 
         def _on_force(self, sample, force):
-            measured = self.runner.record(sample, force)
-            self.n_recorded += 1
-            self.progress.sample_done(sample)
-            t, d, f, c = self._buf
-            t.append(sample.t_ns)
-            d.append(sample.d_actual)
-            f.append(measured)
-            c.append(sample.d_command)
-            if len(t) >= RECORD_BLOCK:
-                self.flush_records()
+            self.recorder.answer(sample, force)
 
         def flush_records(self):
-            t, d, f, c = self._buf
-            if t:
-                self.writer.write_arrays(t, d, f, d_command=c if self.command else None)
-            # (/clock, when recorded, is written by write_arrays: one per sample stamp)
-                self._buf = ([], [], [], [])
-            for w in self.runner.finished_windows():
-                self.writer.write_test(w)
+            self.recorder.flush()
 
     return RigEmulator()
 
@@ -201,19 +130,19 @@ def run(opts, ros_args, stop) -> dict:
         try:
             opts = node.opts
             if not opts.output:
-                raise _bad("-o/--output", "is required (or the ROS parameter 'output')")
+                raise bad("-o/--output", "is required (or the ROS parameter 'output')")
             if opts.window < 1:
-                raise _bad("--window", f"must be >= 1, got {opts.window}")
+                raise bad("--window", f"must be >= 1, got {opts.window}")
             if not (opts.timeout > 0 and math.isfinite(opts.timeout)):
-                raise _bad("--timeout", f"must be a positive number of seconds, "
+                raise bad("--timeout", f"must be a positive number of seconds, "
                            f"got {opts.timeout}")
             if opts.executor not in ("single_threaded", "events"):
-                raise _bad("--executor", f"must be single_threaded or events, "
+                raise bad("--executor", f"must be single_threaded or events, "
                            f"got {opts.executor!r}")
             if opts.clock and opts.realtime:
-                raise _bad("--clock", "/clock is only published in simulated time (not with "
+                raise bad("--clock", "/clock is only published in simulated time (not with "
                            "--realtime)")
-            program = load_program(_program_path(opts.program), sample_rate_hz=opts.rate)
+            program = load_program(program_path(opts.program), sample_rate_hz=opts.rate)
             rig = load_rig_config(opts.rig) if opts.rig else RigConfig()
             runner = CampaignRunner(program, rig, seed=opts.seed)
             writer = CampaignWriter(opts.output, command=rig.actuator is not None,
@@ -242,43 +171,6 @@ def run(opts, ros_args, stop) -> dict:
     return summary
 
 
-def _coerce(name, value, kind):
-    """A ROS parameter value as the option's type (ints pass as floats, not the reverse),
-    in the range the command-line flag allows (0.0 = unset for `rate`)."""
-    import argparse
-
-    from ..cli import argtypes
-
-    ok = (isinstance(value, kind) if kind is not float
-          else isinstance(value, (int, float)) and not isinstance(value, bool))
-    if kind is int and isinstance(value, bool):
-        ok = False
-    if not ok:
-        raise _bad(name, f"ROS parameter must be a {kind.__name__}, got {value!r}")
-    check = {"rate": argtypes.rate_hz, "seed": argtypes.seed, "window": argtypes.window_samples,
-             "timeout": argtypes.duration_s}.get(name)
-    if check is not None and not (name == "rate" and value == 0):
-        try:
-            check(str(value))
-        except argparse.ArgumentTypeError as exc:
-            raise _bad(name, str(exc)) from None
-    return kind(value)
-
-
-def _program_path(name):
-    """A program file, or a bare name of one shipped in config/programs."""
-    from pathlib import Path
-
-    from ..paths import config_path
-
-    path = Path(name)
-    if not path.exists() and not path.is_absolute() and len(path.parts) == 1:
-        shipped = config_path("programs", name)
-        if shipped.exists():
-            return shipped
-    return path
-
-
 def _executor(kind):
     if kind == "events":
         from rclpy.experimental import EventsExecutor
@@ -291,6 +183,9 @@ def _executor(kind):
 
 def _play(node, executor, runner, writer, opts, stop):
     import rclpy
+
+    from ..cli.progress import CampaignProgress
+    from ..rig.recorder import play_summary
 
     client = node.client
     client.wait_connected()
@@ -305,8 +200,8 @@ def _play(node, executor, runner, writer, opts, stop):
     t0_ns = int(runner.t_ns[0]) if len(runner) else 0
     sent = 0
     last_flush = t_start
-    with _RigProgress(runner) as progress:
-        node.progress = progress
+    with CampaignProgress(runner) as progress:
+        node.recorder.progress = progress
         while not stop.name and rclpy.ok():
             while len(client.in_flight) < opts.window:
                 if pending is None:
@@ -338,76 +233,7 @@ def _play(node, executor, runner, writer, opts, stop):
             end = time.monotonic() + min(1.0, opts.timeout)
             while client.in_flight and time.monotonic() < end:
                 executor.spin_once(timeout_sec=SPIN_SLICE_S)
-    wall = time.monotonic() - t_start
-    recorded = int(runner.recorded.sum())
-    return {"samples": recorded, "sent": sent, "planned": len(runner),
-            "tests": len([w for w in runner.windows
-                          if runner.recorded[w.start_index:w.end_index + 1].all()]),
-            "aborted": [w.id for w in runner.windows if w.aborted],
-            "interrupted": stop.name, "wall_s": wall,
-            "samples_per_s": recorded / wall if wall > 0 else 0.0,
-            "unmatched_answers": client.unmatched}
-
-
-class _NoProgress:
-    def sample_done(self, sample):
-        pass
-
-
-class _RigProgress:
-    """Two bars on a terminal: the campaign, and the test under way (samples/s in both).
-
-    Quiet (no tqdm at all) when `cli.progress.wanted()` says so: stderr not a TTY, or CI set.
-    """
-
-    def __init__(self, runner):
-        from ..cli.progress import wanted
-
-        self.runner = runner
-        self.campaign = self.test = None
-        self._test_index = None
-        self._tqdm = None
-        if wanted():
-            try:
-                from tqdm import tqdm
-            except ImportError:
-                return
-            self._tqdm = tqdm
-            self.campaign = tqdm(total=len(runner), desc=f"campaign {runner.program.name}",
-                                 unit="sample", unit_scale=True, file=sys.stderr, position=0,
-                                 leave=True, mininterval=0.2)
-
-    def sample_done(self, sample):
-        if self.campaign is None:
-            return
-        self.campaign.update(1)
-        k = sample.test_index
-        if k < 0:
-            return
-        if k != self._test_index:
-            if self.test is not None:
-                self.test.close()
-            self._test_index = k
-            w = self.runner.windows[k]
-            self.test = self._tqdm(total=w.end_index - w.start_index + 1,
-                                   desc=f"  test {w.id} ({k + 1}/{len(self.runner.windows)})",
-                                   unit="sample", unit_scale=True, file=sys.stderr,
-                                   position=1, leave=False, mininterval=0.2)
-        self.test.update(1)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        for bar in (self.test, self.campaign):
-            if bar is not None:
-                bar.close()
-
-
-def _bad(option, rule):
-    from ..errors import BadInput
-
-    return BadInput(f"option '{option}': {rule}")
+    return play_summary(runner, sent, time.monotonic() - t_start, stop.name, client.unmatched)
 
 
 def main(args=None) -> int:
