@@ -21,7 +21,7 @@ def run(args) -> dict:
     from ..calibration.validation import model_forces, per_test_errors, pooled_error
     from ..model.joint_params import load_joint_model
     from ..paths import default_params
-    from ..report.test_report import write_test_report
+    from ..report.campaign_report import write_campaign_report
 
     params = args.params or default_params()
     model = load_joint_model(params, args.joint_name)
@@ -31,7 +31,7 @@ def run(args) -> dict:
     forces = model_forces(model, campaign)
     errors = per_test_errors(model, [campaign], forces=[forces])
     overall = pooled_error(model, [campaign], None, [forces])
-    out = write_test_report(args.output, campaign, forces, errors, overall, params, args.logs)
+    out = write_campaign_report(args.output, campaign, forces, errors, overall, params, args.logs)
     print(f"report of {len(campaign.tests)} tests against {params}: overall Eq. 20 error "
           f"{overall:.4g} %; wrote {out['report']} and {len(out['figures'])} figures")
     return {"output": str(args.output), "tests": len(campaign.tests),

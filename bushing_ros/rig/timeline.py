@@ -83,10 +83,6 @@ class Timeline:
     def __len__(self):
         return len(self.t_ns)
 
-    def test_id_at(self, i: int) -> str:
-        k = int(self.test_index[i])
-        return self.windows[k].id if k >= 0 else ""
-
 
 def _ramp(d0, d1, n):
     """Samples 1..n of a linear ramp from d0 to d1 (the start sample is the caller's)."""

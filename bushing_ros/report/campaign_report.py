@@ -1,4 +1,4 @@
-"""A test report of a campaign against a model: what a test engineer files after a rig campaign.
+"""The campaign report (`bushing report`): a campaign against a model, as a test engineer files it.
 
 Figures (PNG): the whole campaign, force against time per kind of test with the model over the
 measurement, force-displacement loops of the cyclic tests, and the Eq. 20 error of every test;
@@ -100,7 +100,7 @@ def _error_bars(out, errors):
     return save(fig, out / "errors_per_test.png")
 
 
-def write_test_report(out_dir, campaign, forces, errors, overall_pct, params, logs) -> dict:
+def write_campaign_report(out_dir, campaign, forces, errors, overall_pct, params, logs) -> dict:
     """Figures and report.md for `campaign` against model forces `forces` (continuous record)."""
     out = output_dir(out_dir)
     figs = [_overview(out, campaign, forces)]
