@@ -32,20 +32,13 @@ from .mcap_format import (
     OP_STATISTICS,
     OP_SUMMARY_OFFSET,
     PUBLISH_TIME_AT,
+    lz4_frame,
     message_record,
     pack_map,
     pack_string,
     record,
+    zstandard,
 )
-
-try:
-    import zstandard
-except ImportError:  # pragma: no cover - mcap depends on it
-    zstandard = None
-try:
-    import lz4.frame as lz4_frame
-except ImportError:  # pragma: no cover
-    lz4_frame = None
 
 
 class _ChannelIndex:

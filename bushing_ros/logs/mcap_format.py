@@ -1,10 +1,20 @@
 """MCAP records as the MCAP specification lays them out: opcodes, the fixed message head, and
 the field encodings (length-prefixed strings and maps) packed and parsed without the mcap
-library. `mcap_chunk_writer.py` writes these records, `mcap_scan.py` walks them.
+library; the chunk compressions the spec names (zstd, lz4: mcap's own dependencies).
+`mcap_chunk_writer.py` writes these records, `mcap_scan.py` walks them.
 """
 
 import struct
 from dataclasses import dataclass
+
+try:
+    import zstandard
+except ImportError:  # pragma: no cover - mcap depends on it
+    zstandard = None
+try:
+    import lz4.frame as lz4_frame
+except ImportError:  # pragma: no cover
+    lz4_frame = None
 
 MAGIC = b"\x89MCAP0\r\n"
 

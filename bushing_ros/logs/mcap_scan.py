@@ -26,20 +26,13 @@ from .mcap_format import (
     ChannelRec,
     Damaged,
     SchemaRec,
+    lz4_frame,
     parse_channel,
     parse_metadata,
     parse_schema,
     read_string,
+    zstandard,
 )
-
-try:
-    import zstandard
-except ImportError:  # pragma: no cover - mcap depends on it
-    zstandard = None
-try:
-    import lz4.frame as lz4_frame
-except ImportError:  # pragma: no cover
-    lz4_frame = None
 
 CUT_AT_RECORD = "file ends without a footer"  # scan_file's reason for a clean cut
 
