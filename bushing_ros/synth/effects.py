@@ -1,0 +1,251 @@
+"""Hidden effects: the truth behind a synthetic campaign, and where each effect lives in it.
+
+Truth = the paper's Table-2 bushing plus zero, one or more effects of the discrepancy catalogue
+(or backlash in the fixture, which is outside it), each at a given magnitude or at one drawn
+from a realistic range with a seed. The truth runs through the core model family
+(`BushingState` with the members switched on), not through the vectorised columns the
+diagnosis fits with, so a diagnosis test compares two codes.
+
+This module is the one place that maps an effect name to its parameters (SI, with units and
+bounds), its drawn range and its place in the model (`truth_model`); point it at the model
+family's registry when there is one.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..diagnosis.columns import D_REF_M
+from ..errors import BadInput
+from ..model.extensions import (
+    DahlFriction,
+    MullinsSoftening,
+    SensorDrift,
+    ShiftFactor,
+    with_member,
+)
+from ..model.pipkin_rogers import (
+    BushingModel,
+    BushingState,
+    PronySeries,
+    ViscoelasticTerm,
+    paper_model,
+)
+
+MM = 1e-3
+CATALOGUE = ("fast_relaxation", "slow_relaxation", "elastic_nonlinearity", "asymmetry",
+             "amplitude_dependent_relaxation", "friction", "mullins", "sensor_drift")
+OUTSIDE = ("backlash",)
+EFFECTS = CATALOGUE + OUTSIDE
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str          # SI, the unit in the name where it has one
+    unit: str
+    lo: float | None   # bounds of a given value (None: unbounded)
+    hi: float | None
+    lo_open: bool
+    meaning: str
+
+
+def _p(name, unit, lo, hi, meaning, lo_open=False):
+    return Param(name, unit, lo, hi, lo_open, meaning)
+
+
+_MODE = "an extra Prony mode on d and d^3"
+PARAMS = {
+    "fast_relaxation": (
+        _p("tau_s", "s", 0.0, 1e6, "time constant of the extra mode", lo_open=True),
+        _p("g_d", "N/m", 0.0, 1e9, f"{_MODE}: its d coefficient"),
+        _p("g_d3", "N/m^3", 0.0, 1e15, f"{_MODE}: its d^3 coefficient")),
+    "slow_relaxation": (
+        _p("tau_s", "s", 0.0, 1e6, "time constant of the extra mode", lo_open=True),
+        _p("g_d", "N/m", 0.0, 1e9, f"{_MODE}: its d coefficient"),
+        _p("g_d3", "N/m^3", 0.0, 1e15, f"{_MODE}: its d^3 coefficient")),
+    "elastic_nonlinearity": (
+        _p("g_inf_d5", "N/m^5", -1e20, 1e20, "long-time coefficient of a d^5 basis"),),
+    "asymmetry": (
+        _p("g_inf_d2", "N/m^2", -1e12, 1e12, "long-time coefficient of a d^2 (even) basis"),),
+    "amplitude_dependent_relaxation": (
+        _p("c", "-", -4.0, 4.0, "shift factor log10 a(d) = -c (d/d_ref)^2"),
+        _p("d_ref_m", "m", 0.0, 1.0, "reference displacement of the shift factor",
+           lo_open=True)),
+    "friction": (
+        _p("force_N", "N", 0.0, 1e6, "Dahl sliding force", lo_open=True),
+        _p("slip_m", "m", 0.0, 1.0, "Dahl slip (force builds up over it)", lo_open=True)),
+    "mullins": (
+        _p("softening", "-", 0.0, 1.0, "softening below the largest |d| seen so far"),
+        _p("width_m", "m", 0.0, 1.0, "width of the softening's transition", lo_open=True)),
+    "sensor_drift": (
+        _p("offset_N", "N", -1e6, 1e6, "load-cell zero offset"),
+        _p("rate_N_per_s", "N/s", -1e4, 1e4, "load-cell zero drift")),
+    "backlash": (
+        _p("gap_m", "m", 0.0, 0.1, "play in the fixture: the specimen follows the actuator "
+           "once it is taken up", lo_open=True),),
+}
+# which parameters set an effect's size (scaled together by `size`)
+SIZE_KEYS = {"fast_relaxation": ("g_d", "g_d3"), "slow_relaxation": ("g_d", "g_d3"),
+             "elastic_nonlinearity": ("g_inf_d5",), "asymmetry": ("g_inf_d2",),
+             "amplitude_dependent_relaxation": ("c",), "friction": ("force_N",),
+             "mullins": ("softening",), "sensor_drift": ("offset_N", "rate_N_per_s"),
+             "backlash": ("gap_m",)}
+# the ranges draw_truth draws from, as the user reads them (size 1)
+DRAWN = {
+    "fast_relaxation": "tau_s 0.15-0.35 s; g_d, g_d3 10-25 % of Table 2's g_inf",
+    "slow_relaxation": "tau_s 250-600 s; g_d, g_d3 8-15 % of Table 2's g_inf",
+    "elastic_nonlinearity": "a d^5 term worth 4-10 % of the d^3 force at 8 mm",
+    "asymmetry": "a d^2 term worth 4-10 % of the d^3 force at 8 mm, either sign",
+    "amplitude_dependent_relaxation": f"c 0.35-0.7, d_ref_m {D_REF_M:g}",
+    "friction": "force_N 8-20 N, slip_m 0.05-0.15 mm",
+    "mullins": "softening 0.08-0.2, width_m 1-3 mm",
+    "sensor_drift": "offset_N 4-10 N, rate_N_per_s 4-8 mN/s, either sign each",
+    "backlash": "gap_m 0.15-0.3 mm",
+}
+
+
+@dataclass
+class Truth:
+    """The hidden model: Table 2 plus effects, each with its parameters (SI)."""
+
+    effects: dict = field(default_factory=dict)   # name -> {param: value}
+    noise_n: float = 0.5
+
+    def describe(self) -> str:
+        parts = [f"{k}({', '.join(f'{p}={v:.4g}' for p, v in ps.items())})"
+                 for k, ps in self.effects.items()]
+        return " + ".join(parts) if parts else "clean"
+
+
+def draw_truth(effects, rng, noise_n=0.5) -> Truth:
+    """Magnitudes drawn from ranges that a real bushing or rig shows, loud enough to matter."""
+    base = paper_model()
+    g1, g3 = base.terms[0].relaxation.g_inf, base.terms[1].relaxation.g_inf
+    out = {}
+    for name in effects:
+        u = rng.uniform
+        if name == "fast_relaxation":
+            rho = u(0.10, 0.25)
+            out[name] = {"tau_s": u(0.15, 0.35), "g_d": rho * g1, "g_d3": rho * g3}
+        elif name == "slow_relaxation":
+            # below ~8 % the baseline's own longest mode takes up most of it (its held-out
+            # error is then under 2x the noise floor, too close for a 50 % gain to show)
+            rho = u(0.08, 0.15)
+            out[name] = {"tau_s": u(250.0, 600.0), "g_d": rho * g1, "g_d3": rho * g3}
+        elif name == "elastic_nonlinearity":
+            # a d^5 stiffening worth 4..10 % of the force at 8 mm
+            share = u(0.04, 0.10)
+            out[name] = {"g_inf_d5": share * g3 * (8 * MM) ** 3 / (8 * MM) ** 5}
+        elif name == "asymmetry":
+            share = u(0.04, 0.10) * rng.choice([-1.0, 1.0])
+            out[name] = {"g_inf_d2": share * g3 * (8 * MM) ** 3 / (8 * MM) ** 2}
+        elif name == "amplitude_dependent_relaxation":
+            out[name] = {"c": u(0.35, 0.7), "d_ref_m": D_REF_M}
+        elif name == "friction":
+            out[name] = {"force_N": u(8.0, 20.0), "slip_m": u(0.05, 0.15) * MM}
+        elif name == "mullins":
+            out[name] = {"softening": u(0.08, 0.2), "width_m": u(1.0, 3.0) * MM}
+        elif name == "sensor_drift":
+            # a 25 kN cell's zero moves ~5 N per degree C: offsets of a few N and a drift of
+            # ~10 N over the campaign. Below ~4 N the paper model absorbs part of it (a d mode
+            # of ~800 s with a negative g_inf), and the held-out error is then within 2x of
+            # the noise floor, where a 50 % gain cannot be shown.
+            out[name] = {"offset_N": u(4.0, 10.0) * rng.choice([-1.0, 1.0]),
+                         "rate_N_per_s": u(4e-3, 8e-3) * rng.choice([-1.0, 1.0])}
+        elif name == "backlash":
+            out[name] = {"gap_m": u(0.15, 0.3) * MM}
+        else:
+            raise ValueError(f"unknown effect {name!r}")
+    return Truth(out, noise_n)
+
+
+def scale(truth: Truth, name: str, size: float) -> None:
+    """Scale effect `name` of the truth by `size` (its SIZE_KEYS together)."""
+    for key in SIZE_KEYS[name]:
+        truth.effects[name][key] *= size
+
+
+def check_value(effect: str, param: str, value: float, where: str) -> float:
+    """A given parameter value within its bounds, or a one-line BadInput naming it."""
+    known = {p.name: p for p in PARAMS[effect]}
+    if param not in known:
+        raise BadInput(f"{where}: {effect} has no parameter {param!r} (known: "
+                       f"{', '.join(known)}, size)")
+    p = known[param]
+    if not np.isfinite(value):
+        raise BadInput(f"{where}: {effect}.{param} must be finite, got {value!r}")
+    if p.lo is not None and (value < p.lo or (p.lo_open and value == p.lo)):
+        raise BadInput(f"{where}: {effect}.{param} must be {'>' if p.lo_open else '>='} "
+                       f"{p.lo:g} {p.unit}, got {value!r}")
+    if p.hi is not None and value > p.hi:
+        raise BadInput(f"{where}: {effect}.{param} must be <= {p.hi:g} {p.unit}, "
+                       f"got {value!r}")
+    return float(value)
+
+
+def make_truth(requests, rng, noise_n=0.5) -> Truth:
+    """requests: [(effect, {param: value}, size)]: each effect's parameters drawn from its
+    range with rng (in the order given), the given ones put in their place, then the size
+    applied. An effect twice is refused."""
+    names = [name for name, _given, _size in requests]
+    for name in names:
+        if name not in PARAMS:
+            raise BadInput(f"--effect: unknown effect {name!r} (known: {', '.join(EFFECTS)})")
+    if len(set(names)) != len(names):
+        raise BadInput(f"--effect: an effect is named twice: {', '.join(names)}")
+    truth = draw_truth(names, rng, noise_n)
+    for name, given, size in requests:
+        for param, value in given.items():
+            truth.effects[name][param] = check_value(name, param, value, "--effect")
+        if size != 1.0:
+            scale(truth, name, size)
+            for param in SIZE_KEYS[name]:
+                check_value(name, param, truth.effects[name][param], f"--effect {name} size")
+    return truth
+
+
+def truth_model(truth: Truth) -> BushingModel:
+    """The truth as a model of the family (extra modes and bases, members switched on).
+    Backlash is in the fixture, not the model: see `true_force`."""
+    base = paper_model()
+    terms = {t.basis_name: [t.relaxation.g_inf, list(t.relaxation.g), list(t.relaxation.tau)]
+             for t in base.terms}
+    eff = truth.effects
+    for name in ("fast_relaxation", "slow_relaxation"):
+        if name in eff:
+            for b in ("d", "d3"):
+                terms[b][1].append(eff[name][f"g_{b}"])
+                terms[b][2].append(eff[name]["tau_s"])
+    if "elastic_nonlinearity" in eff:
+        terms["d5"] = [eff["elastic_nonlinearity"]["g_inf_d5"], [], []]
+    if "asymmetry" in eff:
+        terms["d2"] = [eff["asymmetry"]["g_inf_d2"], [], []]
+    model = BushingModel(terms=tuple(
+        ViscoelasticTerm(b, PronySeries(v[0], tuple(v[1]), tuple(v[2])))
+        for b, v in terms.items()))
+    members = {"amplitude_dependent_relaxation": lambda p: ShiftFactor(p["c"], p["d_ref_m"]),
+               "friction": lambda p: DahlFriction(p["force_N"], p["slip_m"]),
+               "mullins": lambda p: MullinsSoftening(p["softening"], p["width_m"]),
+               "sensor_drift": lambda p: SensorDrift(p["offset_N"], p["rate_N_per_s"])}
+    for name, make in members.items():
+        if name in eff:
+            model = with_member(model, name, make(eff[name]))
+    return model
+
+
+def _play(d, gap):
+    """Backlash: the specimen follows the actuator only after the gap is taken up."""
+    out = np.empty(len(d))
+    s = 0.0
+    half = 0.5 * gap
+    for i, x in enumerate(d.tolist()):
+        s = min(max(s, x - half), x + half)
+        out[i] = s
+    return out
+
+
+def true_force(truth: Truth, t_ns, d_actuator):
+    """Noise-free force (N) the load cell sees, and the displacement the specimen saw."""
+    eff = truth.effects
+    d = _play(d_actuator, eff["backlash"]["gap_m"]) if "backlash" in eff else d_actuator
+    return BushingState(truth_model(truth)).simulate_ns(t_ns, d), d
