@@ -74,12 +74,12 @@ def bench_case(label, params, env):
 
 def bench_250k():
     from bushing_ros.calibration.direct_method import calibrate_direct
-    from bushing_ros.calibration.synthetic import (
+    from bushing_ros.model.pipkin_rogers import paper_model
+    from bushing_ros.synth import (
         build_campaign,
         fast_history_specs,
         table1_specs,
     )
-    from bushing_ros.model.pipkin_rogers import paper_model
 
     camp = build_campaign(paper_model(), table1_specs() + fast_history_specs(),
                           sample_rate_hz=50.0, rest_s=300.0, noise_n=0.5, seed=5,

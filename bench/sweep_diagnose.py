@@ -25,10 +25,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bushing_ros.diagnosis import diagnose, generator  # noqa: E402
+from bushing_ros import synth  # noqa: E402
+from bushing_ros.diagnosis import diagnose  # noqa: E402
 from bushing_ros.logs.records import Campaign, TestRecord  # noqa: E402
 
-MM = 1e-3
 NOISES = (0.1, 0.5, 2.0)
 RATES = ("constant", "mixed")
 PROGRAMS = ("table1", "table1+validation", "small")
@@ -38,27 +38,10 @@ SIZES = (0.25, 0.5, 1.0)
 SEEDS_POWER = 5
 TEST_RATE_HZ = 10.0
 REST_RATE_HZ = 1.0
-# which parameters of an effect set its size (scaled together)
-SIZE_KEYS = {"fast_relaxation": ("g_d", "g_d3"), "slow_relaxation": ("g_d", "g_d3"),
-             "elastic_nonlinearity": ("g_inf_d5",), "asymmetry": ("g_inf_d2",),
-             "amplitude_dependent_relaxation": ("c",), "friction": ("force_N",),
-             "mullins": ("softening",), "sensor_drift": ("offset_N", "rate_N_per_s")}
 
 
 def program(name, length):
-    hold = 60.0 if length == "hold60" else 30.0
-    if name == "table1":
-        return [generator.ramp_hold(f"T1_d{a:g}_r{r:g}", a * MM, r, hold, rest_s=30.0)
-                for a in (4.0, 6.0, 8.0) for r in (4.0, 1.0, 0.5)]
-    if name == "table1+validation":
-        return generator.reduced_program(table1_hold_s=hold, long_hold_s=5 * hold)
-    return [generator.ramp_hold("rh_d4", 4 * MM, 1.0, hold), generator.ramp_hold("rh_d8",
-                                                                                 8 * MM, 1.0,
-                                                                                 hold),
-            generator.triangle("tri_fast", 6 * MM, 6 * MM), generator.triangle("tri_slow",
-                                                                               6 * MM,
-                                                                               1.5 * MM),
-            generator.sine("sine_1Hz", 3 * MM, 1.0, 5)]
+    return synth.named_program(name, 60.0 if length == "hold60" else 30.0)
 
 
 def mixed_rate(camp, rest_rate_hz=REST_RATE_HZ):
@@ -87,7 +70,7 @@ def jobs(part):
     if part in ("power", "all"):
         # seeds outermost, sizes from the largest: a partial run covers every effect
         for seed, size, effect in itertools.product(range(SEEDS_POWER), SIZES[::-1],
-                                                    generator.CATALOGUE):
+                                                    synth.CATALOGUE):
             out.append({"part": "power", "effect": effect, "size": size, "seed": 200 + seed,
                         "noise_N": 0.5, "rate": "constant", "program": "table1+validation",
                         "length": "hold60"})
@@ -97,13 +80,12 @@ def jobs(part):
 def run_job(job):
     rng = np.random.default_rng(job["seed"])
     effects = [job["effect"]] if job["effect"] else []
-    truth = generator.draw_truth(effects, rng, job["noise_N"])
+    truth = synth.draw_truth(effects, rng, job["noise_N"])
     for name in effects:
-        for key in SIZE_KEYS[name]:
-            truth.effects[name][key] *= job["size"]
-    camp, _ = generator.generate(effects, seed=job["seed"], rate_hz=TEST_RATE_HZ,
-                                 tests=program(job["program"], job["length"]),
-                                 noise_n=job["noise_N"], truth=truth)
+        synth.scale(truth, name, job["size"])
+    camp, _ = synth.generate(effects, seed=job["seed"], rate_hz=TEST_RATE_HZ,
+                             tests=program(job["program"], job["length"]),
+                             noise_n=job["noise_N"], truth=truth)
     if job["rate"] == "mixed":
         camp = mixed_rate(camp)
     t0 = time.perf_counter()
@@ -150,7 +132,7 @@ def tables(rows) -> str:
     if power:
         lines += ["", "| effect | size x generator magnitude: named / seeds | smallest size "
                   "named in >= 90 % | wrong names (count) |", "|---|---|---|---|"]
-        for eff in generator.CATALOGUE:
+        for eff in synth.CATALOGUE:
             rs = [r for r in power if r["effect"] == eff]
             if not rs:
                 continue

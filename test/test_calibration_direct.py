@@ -6,7 +6,6 @@ import pytest
 
 from bushing_ros.calibration.direct_method import calibrate_direct, unit_mode_response
 from bushing_ros.calibration.paper_method import calibrate_paper
-from bushing_ros.calibration.synthetic import build_campaign, fast_history_specs, table1_specs
 from bushing_ros.calibration.validation import campaign_steps_s, per_test_errors
 from bushing_ros.errors import BadInput
 from bushing_ros.model.pipkin_rogers import (
@@ -16,6 +15,7 @@ from bushing_ros.model.pipkin_rogers import (
     ViscoelasticTerm,
     paper_model,
 )
+from bushing_ros.synth import build_campaign, fast_history_specs, table1_specs
 
 
 def _params(model):

@@ -6,7 +6,6 @@ import pytest
 
 from bushing_ros.calibration import paper_method as pm
 from bushing_ros.calibration.ramp_hold import ramp_hold_timing
-from bushing_ros.calibration.synthetic import build_campaign, ramp_hold, table1_specs
 from bushing_ros.calibration.validation import relative_error
 from bushing_ros.errors import BadInput
 from bushing_ros.logs.records import TestRecord
@@ -16,6 +15,7 @@ from bushing_ros.model.pipkin_rogers import (
     ViscoelasticTerm,
     paper_model,
 )
+from bushing_ros.synth import TestSpec, build_campaign, ramp_hold_points, table1_specs
 
 RISE = np.array([8.0, 6.0, 4.0, 2.0, 1.0, 0.5])
 
@@ -122,8 +122,8 @@ def test_nominal_rise_time_that_differs_is_reported():
     for a in (4e-3, 6e-3):
         for r in (4.0, 2.0, 1.0):
             # the program said r, the actuator took 10 % longer
-            specs.append((f"t{a}{r}", "ramp_hold", ramp_hold(a, r * 1.1, 70.0),
-                          {"amplitude_m": a, "rise_time_s": r}))
+            specs.append(TestSpec(f"t{a}{r}", "ramp_hold", ramp_hold_points(a, r * 1.1, 70.0),
+                                  {"amplitude_m": a, "rise_time_s": r}))
     camp = build_campaign(paper_model(), specs, sample_rate_hz=20.0, rest_s=200.0)
     res = pm.calibrate_paper([camp])
     assert len(res.timing_notes) == 6

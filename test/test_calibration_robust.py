@@ -243,22 +243,24 @@ def test_noisy_load_cell_on_a_paper_bushing_is_not_called_a_misfit(capsys, tmp_p
 def test_matrix_of_one_sign_and_repeats_found_without_nominal_rise_times():
     """A compression-only matrix is used as such (the positive test is the one left out), and a
     log without the program's records still finds the repeat from the measured rise times."""
-    from bushing_ros.calibration.synthetic import build_campaign, ramp_hold
     from bushing_ros.model.pipkin_rogers import paper_model
+    from bushing_ros.synth import TestSpec, build_campaign, ramp_hold_points
 
-    specs = [(f"n{a}_{r}", "ramp_hold", ramp_hold(-a * 1e-3, r, 70.0), {})
-             for a in (4, 6, 8) for r in (4.0, 2.0, 1.0)]
-    specs += [("pos", "ramp_hold", ramp_hold(6e-3, 2.0, 70.0), {}),
-              ("again", "ramp_hold", ramp_hold(-6e-3, 2.0, 70.0), {})]
+    def rh(tid, a, r):
+        return TestSpec(tid, "ramp_hold", ramp_hold_points(a, r, 70.0), {})
+
+    specs = [rh(f"n{a}_{r}", -a * 1e-3, r) for a in (4, 6, 8) for r in (4.0, 2.0, 1.0)]
+    specs += [rh("pos", 6e-3, 2.0), rh("again", -6e-3, 2.0)]
     camp = build_campaign(paper_model(), specs, sample_rate_hz=10.0, rest_s=300.0)
     res = pm.calibrate_paper([camp])
-    assert sorted(res.tests_used) == sorted(s[0] for s in specs[:9])
+    assert sorted(res.tests_used) == sorted(s.id for s in specs[:9])
     why = dict(res.skipped)
     assert set(why) == {"pos", "again"}
     assert "positive amplitude" in why["pos"] and "repeat of n6_2.0" in why["again"]
     assert all(a < 0 for a in res.amplitudes_m)
     # the model is odd in d: the compression matrix gives what the mirrored tension one gives
-    mirror = [(i, k, [(t, -d) for t, d in pts], m) for i, k, pts, m in specs[:9]]
+    mirror = [TestSpec(s.id, s.kind, [(t, -d) for t, d in s.waypoints], s.meta)
+              for s in specs[:9]]
     pos = pm.calibrate_paper([build_campaign(paper_model(), mirror, sample_rate_hz=10.0,
                                              rest_s=300.0)])
     for neg_term, pos_term in zip(res.model.terms, pos.model.terms):

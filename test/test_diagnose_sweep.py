@@ -31,8 +31,8 @@ def test_clean_campaign_names_no_effect(job):
 
 def test_mixed_rate_keeps_measured_samples_only():
     job = dict(SLICE[0], rate="mixed")
-    camp, _ = sweep.generator.generate([], seed=job["seed"], rate_hz=sweep.TEST_RATE_HZ,
-                                       tests=sweep.program(job["program"], job["length"]))
+    camp, _ = sweep.synth.generate([], seed=job["seed"], rate_hz=sweep.TEST_RATE_HZ,
+                                   tests=sweep.program(job["program"], job["length"]))
     mixed = sweep.mixed_rate(camp)
     assert len(mixed.t_ns) < 0.8 * len(camp.t_ns)
     idx = sweep.np.searchsorted(camp.t_ns, mixed.t_ns)

@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 from conftest import LAB_CSV_COLUMNS, LAB_CSV_UNITS, ROOT, write_lab_csv
 
-from bushing_ros.diagnosis import dataset, diagnose, fit, generator
+from bushing_ros import synth
+from bushing_ros.diagnosis import dataset, diagnose, fit
 from bushing_ros.diagnosis.evidence import fmt, loop_widths
 from bushing_ros.errors import BadInput
 from bushing_ros.logs import read_logs
@@ -48,10 +49,10 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 def _generated_log(tmp_path, effects, seed):
-    camp, truth = generator.generate(effects, seed=seed, rate_hz=RATE_HZ, noise_n=NOISE_N)
+    camp, truth = synth.generate(effects, seed=seed, rate_hz=RATE_HZ, noise_n=NOISE_N)
     print(f"scenario {effects or 'clean'}: BUSHING_SEED={seed} truth {truth.describe()}")
     log = tmp_path / "campaign.mcap"
-    generator.write_mcap(camp, log)
+    synth.write_mcap(camp, log)
     return log, camp, truth
 
 
@@ -161,8 +162,8 @@ def test_backlash_is_unexplained_not_a_wrong_name(tmp_path):
 
 def test_one_short_test_is_inconclusive_not_refused():
     """One 30 s ramp-hold: nothing can be held out, so no verdict stronger than the data."""
-    tests = [generator.ramp_hold("only", 6e-3, 1.0, 30.0)]
-    camp, _ = generator.generate(["friction"], seed=SEED + 21, rate_hz=RATE_HZ, tests=tests)
+    tests = [synth.ramp_hold("only", 6e-3, 1.0, 30.0)]
+    camp, _ = synth.generate(["friction"], seed=SEED + 21, rate_hz=RATE_HZ, tests=tests)
     s = diagnose.run(camp).summary
     assert s["verdict"] == ["inconclusive"] and s["heldout_tests"] == []
     (e,) = s["effects"]
@@ -171,9 +172,9 @@ def test_one_short_test_is_inconclusive_not_refused():
 
 
 def test_two_unlike_tests_get_a_split_that_is_shown():
-    tests = [generator.ramp_hold("rh", 6e-3, 1.0, 60.0),
-             generator.triangle("tri", 6e-3, 1.5e-3)]
-    camp, _ = generator.generate([], seed=SEED + 22, rate_hz=RATE_HZ, tests=tests)
+    tests = [synth.ramp_hold("rh", 6e-3, 1.0, 60.0),
+             synth.triangle("tri", 6e-3, 1.5e-3)]
+    camp, _ = synth.generate([], seed=SEED + 22, rate_hz=RATE_HZ, tests=tests)
     s = diagnose.run(camp).summary
     assert s["fit_tests"] == ["rh"] and s["heldout_tests"] == ["tri"]
     assert "every second test in time order is held out" in s["split"]
@@ -184,8 +185,8 @@ def test_two_unlike_tests_get_a_split_that_is_shown():
 def test_asymmetry_without_negative_tests_is_inconclusive():
     """An even elastic term, but no negative-displacement test: asymmetry and an odd power
     cannot be told apart, and the verdict says which test would."""
-    tests = [t for t in generator.reduced_program() if not t.id.startswith("neg_")]
-    camp, truth = generator.generate(["asymmetry"], seed=SEED + 23, rate_hz=RATE_HZ,
+    tests = [t for t in synth.reduced_program() if not t.id.startswith("neg_")]
+    camp, truth = synth.generate(["asymmetry"], seed=SEED + 23, rate_hz=RATE_HZ,
                                      tests=tests)
     print(truth.describe())
     s = diagnose.run(camp).summary
@@ -196,9 +197,9 @@ def test_asymmetry_without_negative_tests_is_inconclusive():
 
 
 def test_too_few_samples_is_bad_input():
-    tests = [generator.ramp_hold("a", 6e-3, 0.5, 1.0, unload_s=0.5, rest_s=0.5),
-             generator.ramp_hold("b", 6e-3, 0.5, 1.0, unload_s=0.5, rest_s=0.5)]
-    camp, _ = generator.generate([], seed=SEED + 24, rate_hz=2.0, tests=tests)
+    tests = [synth.ramp_hold("a", 6e-3, 0.5, 1.0, unload_s=0.5, rest_s=0.5),
+             synth.ramp_hold("b", 6e-3, 0.5, 1.0, unload_s=0.5, rest_s=0.5)]
+    camp, _ = synth.generate([], seed=SEED + 24, rate_hz=2.0, tests=tests)
     with pytest.raises(BadInput, match="samples in the fit tests"):
         diagnose.run(camp)
 
@@ -212,7 +213,7 @@ def test_friction_recorded_through_dds_is_named(processes, tmp_path):
     text = (ROOT / "config" / "examples" / "friction.yaml").read_text()
     truth_file.write_text(text.replace("\nbushing_node:\n", '\n"/**":\n', 1))
     program = tmp_path / "diagnosis_program.yaml"
-    program.write_text(generator.program_yaml(generator.reduced_program(), RATE_HZ))
+    program.write_text(synth.program_yaml(synth.reduced_program(), RATE_HZ))
     log = tmp_path / "dds.mcap"
     seed = SEED % 100000
     print(f"DDS friction (force 10 N, slip 0.2 mm): rig --seed {seed}")
@@ -226,7 +227,7 @@ def test_friction_recorded_through_dds_is_named(processes, tmp_path):
     _, err = rig.communicate(timeout=300)
     assert rig.returncode == 0, err
     camp = read_logs([log])
-    t_ns, d, _w = generator.render(generator.reduced_program(), RATE_HZ)
+    t_ns, d, _w = synth.render(synth.reduced_program(), RATE_HZ)
     assert np.array_equal(camp.t_ns, t_ns)                   # the generator's history, played
     assert np.allclose(camp.d, d, rtol=0.0, atol=1e-15)
     diag = diagnose.run(camp)
@@ -280,12 +281,12 @@ def _check_report(rep, named):
 
 def test_generator_program_plays_the_same_history(tmp_path):
     """The rig program the generator writes renders to the generator's own samples."""
-    tests = generator.reduced_program()
+    tests = synth.reduced_program()
     for rate in (RATE_HZ, 20.0):
         path = tmp_path / f"p{rate:g}.yaml"
-        path.write_text(generator.program_yaml(tests, rate))
+        path.write_text(synth.program_yaml(tests, rate))
         tl = render(load_program(path))
-        t_ns, d, _w = generator.render(tests, rate)
+        t_ns, d, _w = synth.render(tests, rate)
         assert np.array_equal(tl.t_ns, t_ns)
         assert np.allclose(tl.d_command, d, rtol=0.0, atol=1e-15)
         assert [w.id for w in tl.windows] == [s.id for s in tests]
@@ -293,9 +294,9 @@ def test_generator_program_plays_the_same_history(tmp_path):
 
 def test_paper_method_needs_several_rise_times():
     """One rise time per level (another lab's relaxation tests): only the direct method."""
-    tests = [generator.ramp_hold(f"r{a:g}", a * 1e-3, 1.0, 60.0) for a in (4.0, 6.0, 8.0)]
-    tests.append(generator.triangle("tri", 6e-3, 1.5e-3))
-    camp, _truth = generator.generate([], seed=SEED, rate_hz=RATE_HZ, tests=tests)
+    tests = [synth.ramp_hold(f"r{a:g}", a * 1e-3, 1.0, 60.0) for a in (4.0, 6.0, 8.0)]
+    tests.append(synth.triangle("tri", 6e-3, 1.5e-3))
+    camp, _truth = synth.generate([], seed=SEED, rate_hz=RATE_HZ, tests=tests)
     rec = dataset.to_record(camp)
     ids = [s[0] for s in rec.segments]
     out, model = diagnose.paper_baseline(camp, rec, ids, rec.mask_of(ids))
@@ -306,9 +307,9 @@ def test_columns_match_the_core_family():
     """The diagnosis's vectorised columns reproduce the core BushingState for every member."""
     for eff in ("amplitude_dependent_relaxation", "friction", "mullins", "sensor_drift",
                 "fast_relaxation"):
-        camp, truth = generator.generate([eff], seed=SEED, noise_n=0.0)
+        camp, truth = synth.generate([eff], seed=SEED, noise_n=0.0)
         rec = dataset.to_record(camp)
-        m = generator.truth_model(truth)
+        m = synth.truth_model(truth)
         taus = [tau for t in m.terms for tau in t.relaxation.tau]
         st = fit.Structure(elastic=tuple(t.basis_name for t in m.terms),
                            modes=tuple((t.basis_name,) for t in m.terms
@@ -327,7 +328,7 @@ def test_columns_match_the_core_family():
 
 def test_a_stamp_glitch_is_refused_not_resampled():
     # a forward jump of 11.6 days in the stamps would be a 1e7-point grid at 10 Hz
-    camp, _ = generator.generate([], seed=1, rate_hz=RATE_HZ)
+    camp, _ = synth.generate([], seed=1, rate_hz=RATE_HZ)
     i = len(camp.t_ns) // 2
     camp.t_ns = camp.t_ns.copy()
     camp.t_ns[i:] += 10**15

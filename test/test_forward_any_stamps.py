@@ -10,7 +10,6 @@ import pytest
 from test_family import CATALOGUE, EXAMPLES, every_member_model
 
 from bushing_ros.calibration.direct_method import unit_mode_response
-from bushing_ros.calibration.synthetic import build_campaign, table1_specs
 from bushing_ros.calibration.validation import model_forces
 from bushing_ros.diagnosis.columns import hereditary_column
 from bushing_ros.model import (
@@ -23,6 +22,7 @@ from bushing_ros.model import (
 from bushing_ros.model.mode_columns import RecordSteps
 from bushing_ros.model.params import load_model
 from bushing_ros.model.step_runs import first_order, run_bounds
+from bushing_ros.synth import build_campaign, table1_specs
 
 
 def mixed_stamps(seed=0):

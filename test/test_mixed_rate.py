@@ -7,17 +7,18 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from bushing_ros import synth
 from bushing_ros.calibration.direct_method import calibrate_direct
 from bushing_ros.calibration.paper_method import calibrate_paper
-from bushing_ros.calibration.synthetic import build_campaign, fast_history_specs, table1_specs
 from bushing_ros.calibration.validation import model_forces, per_test_errors
-from bushing_ros.diagnosis import dataset, diagnose, generator, selection
+from bushing_ros.diagnosis import dataset, diagnose, selection
 from bushing_ros.dynamic import measured
 from bushing_ros.errors import BadInput
 from bushing_ros.model import BushingState, paper_model
 from bushing_ros.rig.config import RigConfig
 from bushing_ros.rig.program import load_program, render
 from bushing_ros.rig.runner import CampaignRunner
+from bushing_ros.synth import build_campaign, fast_history_specs, table1_specs
 
 SPECS = table1_specs(amplitudes_m=(4e-3, 8e-3), rise_times_s=(2.0, 0.5)) + fast_history_specs()
 
@@ -132,8 +133,8 @@ def test_direct_fit_on_mixed_steps_is_filter_fast():
 
 
 def test_dynamic_stiffness_is_the_same_on_both_logs():
-    const, _ = generator.generate([], seed=2, rate_hz=20.0, noise_n=0.0)
-    mixed, _ = generator.generate([], seed=2, rate_hz=20.0, noise_n=0.0, rest_rate_hz=1.0)
+    const, _ = synth.generate([], seed=2, rate_hz=20.0, noise_n=0.0)
+    mixed, _ = synth.generate([], seed=2, rate_hz=20.0, noise_n=0.0, rest_rate_hz=1.0)
     assert len(mixed.t_ns) < 0.8 * len(const.t_ns)
     kc = measured.analyse_tests(const.tests)
     km = measured.analyse_tests(mixed.tests)
@@ -145,7 +146,7 @@ def test_dynamic_stiffness_is_the_same_on_both_logs():
 def test_diagnose_gives_the_same_answer_on_both_logs():
     out = {}
     for rr in (None, 1.0):
-        camp, _truth = generator.generate([], seed=4, rate_hz=20.0, noise_n=0.5,
+        camp, _truth = synth.generate([], seed=4, rate_hz=20.0, noise_n=0.5,
                                           rest_rate_hz=rr)
         out[rr] = diagnose.run(camp).summary
     a, b = out[None], out[1.0]

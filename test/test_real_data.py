@@ -17,15 +17,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bushing_ros import synth
 from bushing_ros.calibration.direct_method import calibrate_direct
 from bushing_ros.calibration.validation import pooled_error
-from bushing_ros.diagnosis import diagnose, generator
+from bushing_ros.diagnosis import diagnose
 from bushing_ros.logs import read_logs
 
 DATA = Path(os.environ.get("BUSHING_VHB4910_DIR", "/nonexistent"))
 pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason="BUSHING_VHB4910_DIR not set (a "
                                 "converted copy of the VHB4910 data set, see the docstring)")
-VOCABULARY = set(generator.CATALOGUE) | {"none", "unexplained", "inconclusive"}
+VOCABULARY = set(synth.CATALOGUE) | {"none", "unexplained", "inconclusive"}
 
 
 def test_vhb4910_relaxations_predict_cycles():

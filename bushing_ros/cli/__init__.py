@@ -16,7 +16,7 @@ from .argtypes import OneLineParser
 
 # Subcommand name -> module; a module that does not exist yet is left out of the tool.
 SUBCOMMANDS = ("simulate", "replay", "calibrate", "validate", "diagnose", "dynamic", "report",
-               "demo")
+               "demo", "synth")
 # Subcommands that write report.md files: `--html` adds report.html beside each.
 REPORTING = frozenset({"calibrate", "diagnose", "dynamic", "report", "demo"})
 

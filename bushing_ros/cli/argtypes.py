@@ -75,6 +75,7 @@ def int_in(lo, hi, name="whole number"):
 rate_hz = positive_float(hi=1e9, name="rate")                  # sample rate, Hz
 max_rate_hz = positive_float(hi=1e9, name="rate")
 duration_s = positive_float(hi=1e9, name="duration")           # a window / timeout, s
+noise_n = finite_float(lo=0.0, hi=1e6, name="noise")         # a standard deviation, N
 window_samples = int_in(1, 1_000_000, name="sample count")
 seed = int_in(0, MAX_SEED, name="seed")
 modes = int_in(1, 64, name="mode count")

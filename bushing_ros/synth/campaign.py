@@ -15,15 +15,19 @@ import numpy as np
 from ..logs.records import Campaign, TestRecord
 from ..model.pipkin_rogers import BushingState
 from . import programs, sampling
-from .effects import Truth, draw_truth, true_force
+from .effects import Truth, draw_truth, make_truth, true_force
 
 
 def generate(effects=(), seed=0, rate_hz=20.0, tests=None, noise_n=0.5, truth=None,
-             rest_rate_hz=None):
-    """A measured campaign (in memory) and the truth behind it. rest_rate_hz: log the rests
-    at that lower rate (a mixed-rate record, as labs log them)."""
+             rest_rate_hz=None, requests=None):
+    """A measured campaign (in memory) and the truth behind it. One random stream from
+    `seed`: the truth's magnitudes are drawn first, then the noise. requests: effects with
+    given parameters or sizes (`effects.make_truth`) instead of `effects`. rest_rate_hz: log
+    the rests at that lower rate (a mixed-rate record, as labs log them)."""
     rng = np.random.default_rng(seed)
-    truth = truth or draw_truth(effects, rng, noise_n)
+    if truth is None:
+        truth = (draw_truth(effects, rng, noise_n) if requests is None
+                 else make_truth(requests, rng, noise_n))
     tests = tests or programs.reduced_program()
     t_ns, d_cmd, windows = sampling.render(tests, rate_hz)
     if rest_rate_hz is not None:
@@ -40,13 +44,14 @@ def generate(effects=(), seed=0, rate_hz=20.0, tests=None, noise_n=0.5, truth=No
 
 
 def build_campaign(model, specs, sample_rate_hz=50.0, rest_s=300.0, unload_s=2.0,
-                   noise_n=0.0, seed=0, lead_s=1.0, rest_rate_hz=None) -> Campaign:
+                   noise_n=0.0, seed=0, lead_s=1.0, rest_rate_hz=None, rng=None) -> Campaign:
     """Run `model` (a BushingModel, or a Truth) over tests one after another (unload ramp and
     rest at zero between them).
 
     specs: `programs.TestSpec`s whose waypoints start at the test start (a sine spec is taken
     at 64 breakpoints per cycle). Breakpoint times are rounded to the sample grid. noise_n adds
-    white Gaussian load-cell noise (N, standard dev.) drawn with `seed`. rest_rate_hz: log the
+    white Gaussian load-cell noise (N, standard dev.) drawn with `seed` (or from `rng`, where
+    a truth was drawn before). rest_rate_hz: log the
     rests (d = 0, after each unload) at this lower rate: every k-th sample of the test rate's
     grid, so the stamps are those of the constant-rate campaign minus the rest samples.
     """
@@ -86,7 +91,8 @@ def build_campaign(model, specs, sample_rate_hz=50.0, rest_s=300.0, unload_s=2.0
     else:
         f = BushingState(model).simulate_ns(t_ns, d)
     if noise_n > 0:   # drawn on the full grid: the kept samples read as at the full rate
-        f = f + sampling.loadcell_noise(np.random.default_rng(seed), noise_n, n)[kept]
+        rng = rng if rng is not None else np.random.default_rng(seed)
+        f = f + sampling.loadcell_noise(rng, noise_n, n)[kept]
     tests = []
     grid = np.round(t_ns / period_ns).astype(np.int64)   # index on the test-rate grid
     for spec, start, end in windows:
@@ -102,17 +108,17 @@ def build_campaign(model, specs, sample_rate_hz=50.0, rest_s=300.0, unload_s=2.0
     return Campaign(t_ns, d, f, tests, meta=meta, source="synthetic")
 
 
-def from_program(program, truth: Truth, seed=0) -> Campaign:
+def from_program(program, truth: Truth, rng) -> Campaign:
     """A rig program (`rig.program.Program`, its rate and rest rate set) rendered by the rig's
-    own rules, the truth's force and load-cell noise (truth.noise_n, seeded) at the samples a
-    logger keeps."""
+    own rules, the truth's force and load-cell noise (truth.noise_n, from `rng`) at the samples
+    a logger keeps."""
     from ..rig.program import render
 
     tl = render(program)
     keep = np.ones(len(tl.t_ns), bool) if tl.logged is None else tl.logged
     t_ns, d = tl.t_ns[keep], tl.d_command[keep]
     f_true, _ = true_force(truth, t_ns, d)
-    f = f_true + sampling.loadcell_noise(np.random.default_rng(seed), truth.noise_n, len(d))
+    f = f_true + sampling.loadcell_noise(rng, truth.noise_n, len(d))
     index = np.cumsum(keep) - 1
     records = []
     for w in tl.windows:

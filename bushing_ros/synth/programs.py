@@ -146,7 +146,7 @@ def lab_program():
 NAMED = {
     "table1+validation": (lambda hold: reduced_program(table1_hold_s=hold, long_hold_s=5 * hold),
                           "Table 1 subset (3 amplitudes x 3 rise times), negative ramp-holds, "
-                          "triangles at 4 rates, a 0.5 Hz sine, a long hold, a repeat: 19 tests"),
+                          "triangles at 4 rates, a 0.5 Hz sine, a long hold, a repeat: 18 tests"),
     "table1": (table1_program, "Table 1 subset alone: 9 ramp-holds (4, 6, 8 mm; 4, 1, 0.5 s)"),
     "small": (small_program, "2 ramp-holds, 2 triangles, a 1 Hz sine"),
     "lab": (lambda hold: lab_program(),
