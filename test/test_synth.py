@@ -1,0 +1,203 @@
+"""`bushing synth`: campaigns with a known hidden effect, checked against independent paths:
+the diagnosis names what was hidden, the paper's method gives Table 2 back from a clean one,
+the truth file is a model the params loader (and so bushing_node) runs and reproduces the
+log with, the rig's own runner (`bushing simulate`) gives the same forces from the same
+program, and the log meets the contract (tools/check_log_contract.py)."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from bushing_ros import synth
+from bushing_ros.cli import main
+from bushing_ros.logs import read_logs
+from bushing_ros.model.params import load_model
+from bushing_ros.model.pipkin_rogers import BushingState, paper_model
+
+SMOKE = ROOT / "config" / "programs" / "smoke.yaml"
+CONTRACT = ROOT / "tools" / "check_log_contract.py"
+
+
+def _synth(capsys, *args):
+    capsys.readouterr()
+    rc = main(["synth", *map(str, args), "--json"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def _contract(path, *flags):
+    proc = subprocess.run([sys.executable, str(CONTRACT), str(path), *flags],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert " 0 problems" in proc.stdout
+    return proc.stdout
+
+
+def test_given_friction_is_named_by_diagnose(tmp_path, capsys):
+    """The round trip a lab runs: synth with a friction of 12 N, diagnose sees only the log."""
+    log = tmp_path / "friction.mcap"
+    s = _synth(capsys, log, "--effect", "friction=force_N:12,slip_m:1e-4", "--seed", "5")
+    assert s["effects"] == {"friction": {"force_N": 12.0, "slip_m": 1e-4}}
+    capsys.readouterr()
+    rc = main(["diagnose", str(log), "-o", str(tmp_path / "ext.yaml"), "--json", "--quiet"])
+    d = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert rc == 0 and d["verdict"] == ["friction"]
+    fitted = d["effects"][0]["parameters"]
+    assert fitted["force_N"] == pytest.approx(12.0, rel=0.2)     # test_diagnosis's figures
+    assert fitted["slip_m"] == pytest.approx(1e-4, rel=0.4)
+
+
+def test_clean_lab_campaign_calibrates_back_to_table2(tmp_path, capsys):
+    """Clean lab-like campaign (Table 1 in full) -> `calibrate --method paper`: Table 2 within
+    the figures of test_calibration_paper's round trip."""
+    log = tmp_path / "lab.mcap"
+    s = _synth(capsys, log, "--program", "lab", "--rate", "10", "--noise", "0")
+    assert s["tests"] == 33 and s["effects"] == {}
+    params = tmp_path / "cal.yaml"
+    capsys.readouterr()
+    assert main(["calibrate", str(log), "--method", "paper", "-o", str(params), "--json"]) == 0
+    c = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert len(c["tests_used"]) == 30
+    assert c["E1_pct"] < 0.1 and c["E3_pct"] < 0.1
+    assert max(v for row in c["table3_pct"].values() for v in row.values()) < 0.5
+    for fit, true in zip(load_model(params).terms, paper_model().terms):
+        r, q = fit.relaxation, true.relaxation
+        assert r.g_inf == pytest.approx(q.g_inf, rel=0.01)
+        np.testing.assert_allclose(r.g, q.g, rtol=0.01)
+        np.testing.assert_allclose(r.tau, q.tau, rtol=0.02)
+
+
+@pytest.mark.parametrize("effect", synth.CATALOGUE)
+def test_truth_file_loads_and_reproduces_the_log(effect, tmp_path, capsys):
+    """The truth file through the params loader: the same forces as the log (no noise), at
+    the log's own stamps (rests at 1 Hz), up to the mm <-> m round trip of its numbers."""
+    log, truth = tmp_path / "c.mcap", tmp_path / "truth.yaml"
+    s = _synth(capsys, log, "--effect", effect, "--program", "small", "--hold", "20",
+               "--rate", "5", "--rest-rate", "1", "--noise", "0", "--seed", "3",
+               "--truth", truth)
+    assert s["truth"] == str(truth) and set(s["effects"]) == {effect}
+    camp = read_logs([log])
+    assert {int(x) for x in np.unique(np.diff(camp.t_ns))} >= {int(2e8), int(1e9)}
+    model = load_model(truth)
+    f = BushingState(model).simulate_ns(camp.t_ns, camp.d)
+    assert np.max(np.abs(f - camp.f)) < 1e-9 * np.max(np.abs(camp.f))
+    assert effect not in ("friction", "mullins", "sensor_drift",
+                          "amplitude_dependent_relaxation") or effect in model.extensions
+    assert "Table 2 + " + effect in truth.read_text().splitlines()[0]
+
+
+def test_backlash_truth_says_it_is_outside_the_parameters(tmp_path, capsys):
+    truth = tmp_path / "t.yaml"
+    _synth(capsys, tmp_path / "b.mcap", "--effect", "backlash=gap_m:2e-4", "--program",
+           "small", "--rate", "5", "--truth", truth)
+    text = truth.read_text()
+    assert "backlash {'gap_m': 0.0002}: in the fixture, outside the model family" in text
+    assert load_model(truth).extensions == {}
+
+
+def test_cli_equals_the_package_and_the_log_is_the_contract(tmp_path, capsys):
+    """`bushing synth --effect NAME --seed S` is synth.generate([NAME], seed=S) as recorded:
+    stamps, displacement and force bit for bit; the log meets the contract."""
+    log = tmp_path / "c.mcap"
+    s = _synth(capsys, log, "--effect", "mullins", "--seed", "11")
+    camp, truth = synth.generate(["mullins"], seed=11, rate_hz=10.0, noise_n=0.5)
+    assert s["effects"] == truth.effects
+    rec = read_logs([log])
+    assert np.array_equal(rec.t_ns, camp.t_ns)
+    assert np.array_equal(rec.d, camp.d) and np.array_equal(rec.f, camp.f)
+    assert [t.id for t in rec.tests] == [t.id for t in camp.tests]
+    assert "18 test records" in _contract(log, "--require-test-records")
+
+
+def test_bare_log_and_csv(tmp_path, capsys):
+    log, out = tmp_path / "bare.mcap", tmp_path / "csv"
+    s = _synth(capsys, log, "--program", "table1", "--hold", "30", "--no-test-records",
+               "--rest-rate", "1", "--csv", out)
+    assert "0 test records" in _contract(log)
+    lab = read_logs([out / "campaign.csv"])
+    bare = read_logs([log])
+    assert s["csv"] == str(out / "campaign.csv")
+    # the CSV holds the log's samples (time from the first sample), floats as written
+    assert np.array_equal(lab.d, bare.d) and np.array_equal(lab.f, bare.f)
+    assert np.allclose((lab.t_ns - lab.t_ns[0]) * 1e-9, (bare.t_ns - bare.t_ns[0]) * 1e-9,
+                       rtol=0, atol=1e-9)
+    assert len(lab.tests) == 9
+
+
+def test_program_file_gives_the_rigs_own_forces(tmp_path, capsys):
+    """A rig program file: the samples and forces `bushing simulate` (the rig runner) gives
+    with the truth file as its params, without noise."""
+    log, truth = tmp_path / "s.mcap", tmp_path / "truth.yaml"
+    _synth(capsys, log, "--program", SMOKE, "--effect",
+           "sensor_drift=offset_N:5,rate_N_per_s:0.01", "--effect", "fast_relaxation",
+           "--noise", "0", "--truth", truth)
+    sim = tmp_path / "sim.mcap"
+    capsys.readouterr()
+    assert main(["simulate", "--params", str(truth), "--program", str(SMOKE), "-o",
+                 str(sim)]) == 0
+    a, b = read_logs([log]), read_logs([sim])
+    assert np.array_equal(a.t_ns, b.t_ns) and np.array_equal(a.d, b.d)
+    assert np.max(np.abs(a.f - b.f)) < 1e-9 * np.max(np.abs(b.f))
+    assert [t.id for t in a.tests] == [t.id for t in b.tests]
+
+
+def test_list_effects_names_every_parameter_with_its_unit(capsys):
+    s = _synth(capsys, "--list-effects")
+    assert list(s["effects"]) == list(synth.EFFECTS)
+    for name, entry in s["effects"].items():
+        assert [p["name"] for p in entry["parameters"]] == [p.name for p in synth.PARAMS[name]]
+        assert all(p["unit"] for p in entry["parameters"])
+    assert s["effects"]["backlash"]["catalogue"] is False
+
+
+def test_given_values_and_sizes():
+    a, _ = synth.generate(["friction"], seed=2, rate_hz=5.0, tests=synth.small_program(20))
+    truth = synth.make_truth([("friction", {}, 0.5)], np.random.default_rng(2))
+    drawn = synth.draw_truth(["friction"], np.random.default_rng(2))
+    assert truth.effects["friction"]["force_N"] == 0.5 * drawn.effects["friction"]["force_N"]
+    assert truth.effects["friction"]["slip_m"] == drawn.effects["friction"]["slip_m"]
+    b, tb = synth.generate(seed=2, rate_hz=5.0, tests=synth.small_program(20),
+                           requests=[("friction", {}, 1.0)])
+    assert np.array_equal(a.f, b.f)        # requests without values: the same draw as effects
+    given = synth.make_truth([("mullins", {"softening": 0.3}, 1.0)], np.random.default_rng(0))
+    assert given.effects["mullins"]["softening"] == 0.3
+
+
+BAD = [
+    (["--effect", "stiction"], "unknown effect 'stiction'"),
+    (["--effect", "friction=force:3"], "friction has no parameter 'force'"),
+    (["--effect", "friction=force_N:-3"], "friction.force_N must be > 0 N"),
+    (["--effect", "friction=force_N:nan"], "must be a finite number"),
+    (["--effect", "friction=force_N:1e400"], "must be a finite number"),
+    (["--effect", "friction=force_N:abc"], "'abc' is not a number"),
+    (["--effect", "friction=force_N"], "'force_N' is not param:value"),
+    (["--effect", "friction="], "expected param:value"),
+    (["--effect", "friction=size:0"], "size must be > 0"),
+    (["--effect", "mullins=size:10"], "mullins.softening must be <= 1"),
+    (["--effect", "friction", "--effect", "friction"], "named twice"),
+    (["--effect", "mullins=softening:0.1,softening:0.2"], "softening is given twice"),
+    (["--program", "nonesuch"], "neither a named program"),
+    (["--program", "missing.yaml"], "missing.yaml"),
+    (["--rate", "5", "--rest-rate", "10"], "above the test rate"),
+]
+
+
+@pytest.mark.parametrize("argv,message", BAD, ids=[" ".join(a)[:40] for a, _ in BAD])
+def test_bad_values_are_one_line_exit_2(argv, message, tmp_path):
+    out = tmp_path / "x.mcap"
+    proc = subprocess.run([sys.executable, "-m", "bushing_ros", "synth", str(out), *argv],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in proc.stderr
+    assert not out.exists()
+
+
+def test_output_is_required(capsys):
+    assert main(["synth"]) == 2
+    assert "give the output MCAP path" in capsys.readouterr().err
