@@ -184,18 +184,27 @@ BAD = [
     (["--program", "nonesuch"], "neither a named program"),
     (["--program", "missing.yaml"], "missing.yaml"),
     (["--rate", "5", "--rest-rate", "10"], "above the test rate"),
+    (["--truth", "{out}"], "is the output log itself"),
 ]
 
 
 @pytest.mark.parametrize("argv,message", BAD, ids=[" ".join(a)[:40] for a, _ in BAD])
-def test_bad_values_are_one_line_exit_2(argv, message, tmp_path):
+def test_bad_values_are_one_line_exit_2(argv, message, tmp_path, capsys):
     out = tmp_path / "x.mcap"
-    proc = subprocess.run([sys.executable, "-m", "bushing_ros", "synth", str(out), *argv],
-                          capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0] and "Traceback" not in proc.stderr
-    assert not out.exists()
+    capsys.readouterr()
+    assert main(["synth", str(out), *(a.format(out=out) for a in argv)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], lines
+    assert not out.exists() and not (tmp_path / "x.truth.yaml").exists()
+
+
+def test_bad_value_from_the_shell(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "bushing_ros", "synth", str(tmp_path / "x.mcap"),
+                           "--effect", "friction=slip_m:0"], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == ("bushing synth: error: --effect: friction.slip_m must be "
+                                   "> 0 m, got 0.0")
 
 
 def test_output_is_required(capsys):

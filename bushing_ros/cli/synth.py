@@ -66,10 +66,10 @@ def parse_effect(text: str):
     """'NAME' or 'NAME=param:value,...' (size:X among them) -> (name, {param: value}, size)."""
     if len(text) > 1000:
         raise BadInput(f"--effect: {text[:40]!r}...: too long")
-    name, _, rest = text.partition("=")
+    name, eq, rest = text.partition("=")
     name = name.strip()
     given, size = {}, 1.0
-    if _ and not rest.strip():
+    if eq and not rest.strip():
         raise BadInput(f"--effect {name}: expected param:value after '='")
     for item in filter(None, (x.strip() for x in rest.split(","))):
         param, sep, value = item.partition(":")
@@ -183,10 +183,12 @@ def run(args) -> dict:
         return list_effects()
     if args.output is None:
         raise BadInput("give the output MCAP path (or --list-effects)")
+    truth_path = args.truth or args.output.with_name(args.output.stem + ".truth.yaml")
+    if truth_path.resolve() == args.output.resolve():
+        raise BadInput(f"--truth {truth_path}: is the output log itself")
     requests = _requests(args.effect)
     t0 = time.perf_counter()
     camp, truth, program, rate = _campaign(args, requests, np.random.default_rng(args.seed))
-    truth_path = args.truth or args.output.with_name(args.output.stem + ".truth.yaml")
     meta = dict(camp.meta, program=program, writer="bushing synth")
     meta = {k: str(v) for k, v in meta.items()}
     write_mcap(camp, args.output, records=not args.no_test_records, meta=meta,
