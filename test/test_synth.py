@@ -210,3 +210,18 @@ def test_bad_value_from_the_shell(tmp_path):
 def test_output_is_required(capsys):
     assert main(["synth"]) == 2
     assert "give the output MCAP path" in capsys.readouterr().err
+
+
+def test_lab_program_is_the_benchmarks_campaign(tmp_path, capsys):
+    """`--program lab` is synth.build_campaign over Table 1 + fast histories (the 250 k-sample
+    benchmark's campaign at 50 Hz), recorded bit for bit: the truth path (clean Truth) and the
+    model path agree, and the noise is the seed's stream."""
+    log = tmp_path / "lab.mcap"
+    _synth(capsys, log, "--program", "lab", "--rate", "5", "--rest-rate", "1", "--seed", "5")
+    want = synth.build_campaign(paper_model(), synth.lab_program(), sample_rate_hz=5.0,
+                                rest_s=300.0, noise_n=0.5, seed=5, rest_rate_hz=1.0)
+    got = read_logs([log])
+    assert np.array_equal(got.t_ns, want.t_ns) and np.array_equal(got.d, want.d)
+    assert np.array_equal(got.f, want.f)
+    assert [(t.id, t.start_ns, t.end_ns) for t in got.tests] == [
+        (t.id, t.start_ns, t.end_ns) for t in want.tests]
