@@ -185,6 +185,10 @@ BAD = [
     (["--program", "missing.yaml"], "missing.yaml"),
     (["--rate", "5", "--rest-rate", "10"], "above the test rate"),
     (["--truth", "{out}"], "is the output log itself"),
+    (["--program", "lab", "--rig-program", "p.yaml"], "'lab' has no rig form here"),
+    (["--rig-program", "{out}"], "is another output of this command"),
+    (["--program", "small", "--rate", "5", "--rig-program", "p.yaml"],
+     "1.0 Hz has 5.0 samples per cycle at this sample rate, need >= 10"),
 ]
 
 
@@ -225,3 +229,26 @@ def test_lab_program_is_the_benchmarks_campaign(tmp_path, capsys):
     assert np.array_equal(got.f, want.f)
     assert [(t.id, t.start_ns, t.end_ns) for t in got.tests] == [
         (t.id, t.start_ns, t.end_ns) for t in want.tests]
+
+
+def test_rig_program_plays_the_log_through_the_rig(tmp_path, capsys):
+    """--rig-program: `bushing simulate` with the truth file and that program (the rig's
+    runner, which rig_emulator drives over DDS) gives the log's samples and forces."""
+    log, truth, prog = tmp_path / "c.mcap", tmp_path / "t.yaml", tmp_path / "p.yaml"
+    _synth(capsys, log, "--effect", "friction", "--program", "small", "--hold", "20",
+           "--rate", "10", "--noise", "0", "--truth", truth, "--rig-program", prog)
+    sim = tmp_path / "sim.mcap"
+    capsys.readouterr()
+    assert main(["simulate", "--params", str(truth), "--program", str(prog), "-o",
+                 str(sim)]) == 0
+    a, b = read_logs([log]), read_logs([sim])
+    # the program ends with a sine: the rig's record has one more sample at rest at the end
+    # (programs.program_yaml); every sample before it is the log's
+    n = len(a.t_ns)
+    assert len(b.t_ns) == n + 1 and b.d[-1] == 0.0
+    assert np.array_equal(a.t_ns, b.t_ns[:n])
+    assert np.allclose(a.d, b.d[:n], rtol=0, atol=1e-15)
+    assert np.max(np.abs(a.f - b.f[:n])) < 1e-9 * np.max(np.abs(a.f))
+    # tests start at the same sample (a ramp-hold's window ends after its unload here, where
+    # the rig's return_time follows its window)
+    assert [(t.id, t.start_ns) for t in a.tests] == [(t.id, t.start_ns) for t in b.tests]

@@ -52,6 +52,10 @@ def add_arguments(p):
     p.add_argument("--csv", type=Path, default=None, metavar="DIR",
                    help="also write DIR/campaign.csv (time_s, displacement_m, force_N, "
                         "test_id; rests with an empty test_id)")
+    p.add_argument("--rig-program", type=Path, default=None, metavar="FILE.yaml",
+                   help="also write a named program as a rig program file (rig_emulator "
+                        "--program, bushing simulate --program): the same commanded samples "
+                        "at --rate, for the truth file run through bushing_node over DDS")
     p.add_argument("--no-test-records", action="store_true",
                    help="leave out the bushing_ros.test records (readers then find the tests "
                         "from the signal)")
@@ -169,6 +173,34 @@ def _campaign(args, requests, rng):
     return from_program(program, truth, rng), truth, program.name, program.sample_rate_hz
 
 
+def _check_rig_program(args, truth_path):
+    from ..synth.programs import NAMED
+
+    if args.rig_program is None:
+        return
+    if args.program not in NAMED or args.program == "lab":
+        raise BadInput(f"--rig-program: the program {args.program!r} has no rig form here "
+                       "(table1+validation, table1 and small have; a program file is one)")
+    if args.rig_program.resolve() in (args.output.resolve(), truth_path.resolve()):
+        raise BadInput(f"--rig-program {args.rig_program}: is another output of this command")
+
+
+def _rig_program(args, name, rate) -> str:
+    """The named program as the rig reads it; the rig logs rests by its own rule (each rest's
+    every k-th sample and its last), so with a rest rate the rests it keeps differ."""
+    import yaml
+
+    from ..rig.program import program_from_dict, render
+    from ..synth.programs import named_program, program_yaml
+
+    text = program_yaml(named_program(name, args.hold), rate, name=name)
+    if args.rest_rate is not None:
+        text = text.replace("tests:\n", f"rest_rate: {args.rest_rate:g} Hz\ntests:\n", 1)
+    # the rig's own rules (e.g. >= 10 samples per sine cycle), before anything is written
+    render(program_from_dict(yaml.safe_load(text), source=f"--rig-program {args.rig_program}"))
+    return text
+
+
 def _check_rest_rate(rest_rate, rate):
     if rest_rate is not None and rest_rate > rate:
         raise BadInput(f"--rest-rate: {rest_rate:g} Hz is above the test rate {rate:g} Hz")
@@ -177,6 +209,7 @@ def _check_rest_rate(rest_rate, rate):
 def run(args) -> dict:
     import numpy as np
 
+    from ..files import write_text
     from ..synth.outputs import write_csv, write_mcap, write_truth
 
     if args.list_effects:
@@ -186,9 +219,11 @@ def run(args) -> dict:
     truth_path = args.truth or args.output.with_name(args.output.stem + ".truth.yaml")
     if truth_path.resolve() == args.output.resolve():
         raise BadInput(f"--truth {truth_path}: is the output log itself")
+    _check_rig_program(args, truth_path)
     requests = _requests(args.effect)
     t0 = time.perf_counter()
     camp, truth, program, rate = _campaign(args, requests, np.random.default_rng(args.seed))
+    rig_text = None if args.rig_program is None else _rig_program(args, program, rate)
     meta = dict(camp.meta, program=program, writer="bushing synth")
     meta = {k: str(v) for k, v in meta.items()}
     write_mcap(camp, args.output, records=not args.no_test_records, meta=meta,
@@ -198,15 +233,19 @@ def run(args) -> dict:
             + f", seed {args.seed}")
     write_truth(truth, truth_path, note=note)
     csv_path = write_csv(camp, args.csv) if args.csv is not None else None
+    if rig_text is not None:
+        write_text(args.rig_program, rig_text, "program file")
     wall = time.perf_counter() - t0
     n = len(camp.t_ns)
     print(f"synthesised {program}: {len(camp.tests)} tests, {n} samples, tests at {rate:g} Hz"
           + (f", rests at {args.rest_rate:g} Hz" if args.rest_rate else "")
           + f"; truth: Table 2 + {truth.describe()}, noise {args.noise:g} N; wrote "
           f"{args.output}, {truth_path}" + (f", {csv_path}" if csv_path else "")
+          + (f", {args.rig_program}" if args.rig_program else "")
           + f" in {wall:.2f} s")
     return {"output": str(args.output), "truth": str(truth_path),
-            "csv": str(csv_path) if csv_path else None, "samples": n,
+            "csv": str(csv_path) if csv_path else None,
+            "rig_program": str(args.rig_program) if args.rig_program else None, "samples": n,
             "tests": len(camp.tests), "program": program, "sample_rate_hz": rate,
             "rest_rate_hz": args.rest_rate, "noise_N": args.noise, "seed": args.seed,
             "effects": truth.effects, "truth_text": truth.describe(), "wall_s": wall}

@@ -165,6 +165,8 @@ def program_yaml(tests, rate_hz: float, name: str = "diagnosis_reduced",
 
     Histories match `sampling.render`'s: a ramp-hold's unload is the program's return_time,
     each test's rest follows it. Sines start at d = 0 (offset 0), as the generated ones do.
+    When the last test is not a ramp-hold the rig's record ends one sample later (its return
+    to zero takes >= 1 sample, and its final rest is the lead-in, which cannot give it back).
     """
     lines = [f"name: {name}", f"sample_rate: {rate_hz:g} Hz", f"lead_in: {lead_in_s:g} s",
              "tests:"]
