@@ -187,6 +187,9 @@ BAD = [
     (["--truth", "{out}"], "is the output log itself"),
     (["--program", "lab", "--rig-program", "p.yaml"], "'lab' has no rig form here"),
     (["--rig-program", "{out}"], "is another output of this command"),
+    (["--rate", "1e9"], "over the limit of 20000000; lower --rate or --hold"),
+    (["--hold", "1e9", "--program", "small"], "(hold 1e+09 s), over the limit"),
+    (["--program", "lab", "--rate", "2000"], "over the limit"),
     (["--program", "small", "--rate", "5", "--rig-program", "p.yaml"],
      "1.0 Hz has 5.0 samples per cycle at this sample rate, need >= 10"),
 ]

@@ -147,6 +147,7 @@ def _campaign(args, requests, rng):
     if name in NAMED:
         rate = args.rate or DEFAULT_RATE_HZ.get(name, 10.0)
         _check_rest_rate(args.rest_rate, rate)
+        _check_size(name, args.hold, rate)
         truth = make_truth(requests, rng, args.noise)
         _check_truth_loads(truth)
         if name == "lab":
@@ -199,6 +200,21 @@ def _rig_program(args, name, rate) -> str:
     # the rig's own rules (e.g. >= 10 samples per sine cycle), before anything is written
     render(program_from_dict(yaml.safe_load(text), source=f"--rig-program {args.rig_program}"))
     return text
+
+
+def _check_size(name, hold_s, rate):
+    """A named program's samples at the test rate within the rig's limit, before anything
+    is allocated (a rate or hold out of proportion is refused, not run out of memory)."""
+    from ..rig.program import MAX_PROGRAM_SAMPLES
+    from ..synth.programs import named_program
+
+    tests = named_program(name, hold_s)
+    lab = name == "lab"
+    seconds = 5.0 + sum(t.duration_s + (302.0 if lab else t.rest_s) for t in tests)
+    if seconds * rate > MAX_PROGRAM_SAMPLES:
+        raise BadInput(f"--program {name}: {seconds * rate:.3g} samples at {rate:g} Hz "
+                       f"(hold {hold_s:g} s), over the limit of {MAX_PROGRAM_SAMPLES}; "
+                       "lower --rate or --hold")
 
 
 def _check_rest_rate(rest_rate, rate):
