@@ -17,6 +17,7 @@ from bushing_ros.cli import main
 from bushing_ros.logs import read_logs
 from bushing_ros.model.params import load_model
 from bushing_ros.model.pipkin_rogers import BushingState, paper_model
+from bushing_ros.synth.effects import DRAWN, check_value
 
 SMOKE = ROOT / "config" / "programs" / "smoke.yaml"
 CONTRACT = ROOT / "tools" / "check_log_contract.py"
@@ -255,3 +256,17 @@ def test_rig_program_plays_the_log_through_the_rig(tmp_path, capsys):
     # tests start at the same sample (a ramp-hold's window ends after its unload here, where
     # the rig's return_time follows its window)
     assert [(t.id, t.start_ns) for t in a.tests] == [(t.id, t.start_ns) for t in b.tests]
+
+
+def test_effects_are_the_catalogue_and_backlash():
+    """synth names the catalogue as shipped (one example params file per member) plus backlash,
+    and every effect has its parameters, size keys and drawn range."""
+    shipped = {p.stem for p in (ROOT / "config" / "examples").glob("*.yaml")}
+    assert set(synth.CATALOGUE) == shipped and synth.OUTSIDE == ("backlash",)
+    for name in synth.EFFECTS:
+        keys = {p.name for p in synth.PARAMS[name]}
+        assert set(synth.SIZE_KEYS[name]) <= keys and name in DRAWN
+        drawn = synth.draw_truth([name], np.random.default_rng(0)).effects[name]
+        assert set(drawn) == keys
+        for key, value in drawn.items():       # a drawn value is a value one may give
+            assert check_value(name, key, value, "drawn") == value
