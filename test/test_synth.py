@@ -186,12 +186,12 @@ BAD = [
     (["--program", "missing.yaml"], "missing.yaml"),
     (["--rate", "5", "--rest-rate", "10"], "above the test rate"),
     (["--truth", "{out}"], "is the output log itself"),
-    (["--program", "lab", "--rig-program", "p.yaml"], "'lab' has no rig form here"),
+    (["--program", "lab", "--rig-program", "{out}.yaml"], "'lab' has no rig form here"),
     (["--rig-program", "{out}"], "is another output of this command"),
     (["--rate", "1e9"], "over the limit of 20000000; lower --rate or --hold"),
     (["--hold", "1e9", "--program", "small"], "(hold 1e+09 s), over the limit"),
     (["--program", "lab", "--rate", "2000"], "over the limit"),
-    (["--program", "small", "--rate", "5", "--rig-program", "p.yaml"],
+    (["--program", "small", "--rate", "5", "--rig-program", "{out}.yaml"],
      "1.0 Hz has 5.0 samples per cycle at this sample rate, need >= 10"),
 ]
 
@@ -203,7 +203,7 @@ def test_bad_values_are_one_line_exit_2(argv, message, tmp_path, capsys):
     assert main(["synth", str(out), *(a.format(out=out) for a in argv)]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], lines
-    assert not out.exists() and not (tmp_path / "x.truth.yaml").exists()
+    assert list(tmp_path.iterdir()) == []          # nothing written
 
 
 def test_bad_value_from_the_shell(tmp_path):
