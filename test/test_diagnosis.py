@@ -22,6 +22,7 @@ from bushing_ros.diagnosis import dataset, diagnose, fit, generator
 from bushing_ros.diagnosis.evidence import fmt, loop_widths
 from bushing_ros.errors import BadInput
 from bushing_ros.logs import read_logs
+from bushing_ros.model import family
 from bushing_ros.model.params import load_model
 from bushing_ros.model.pipkin_rogers import BushingState
 from bushing_ros.rig.program import load_program, render
@@ -313,9 +314,7 @@ def test_columns_match_the_core_family():
         st = fit.Structure(elastic=tuple(t.basis_name for t in m.terms),
                            modes=tuple((t.basis_name,) for t in m.terms
                                        for _ in t.relaxation.tau),
-                           shift=eff == "amplitude_dependent_relaxation",
-                           friction=eff == "friction", mullins=eff == "mullins",
-                           drift=eff == "sensor_drift")
+                           members=(eff,) if family.get(eff).kernel else ())
         shapes = {f"tau[{i}]": tau for i, tau in enumerate(taus)}
         p = truth.effects[eff]
         shapes.update({"shift_c": p.get("c"), "friction_slip_m": p.get("slip_m"),

@@ -1,17 +1,19 @@
 """Fit the parameters of the switched-on members of the model family from Campaign records.
 
 The forward model is the whole continuous record run through one `BushingState` (so each test
-inherits the real memory of the earlier ones: relaxation, Mullins d_max, friction state, drift
-clock); the residual is model minus measured force over the samples of the chosen test windows.
-`scipy.optimize.least_squares` works on a parameter vector x <-> model mapping:
+inherits the real memory of the earlier ones: relaxation, every member's own state, the
+instrument's clock); the residual is model minus measured force over the samples of the chosen
+test windows. `scipy.optimize.least_squares` works on a parameter vector x <-> model mapping,
+each coordinate from the parameter's declared bound (`model/members/`, `member.Parameter`):
 
-    positive scales (friction force/slip, Mullins width, sinh d_ref)  x = log(value)
-    bounded numbers (Mullins softening, shift c)                      x = value, bounds
-    signed numbers (drift offset/rate, Prony g's with fit_prony)      x = value / start scale
+    positive scales (bound > 0 only; and a basis's own lengths)   x = log(value)
+    bounded numbers (a lower or upper bound)                       x = value, those bounds
+    signed numbers (no bound; Prony g's with fit_prony)            x = value / start scale
 
 Uncertainties come from the Jacobian at the optimum: cov_x = s^2 (J^T J)^-1 with
 s^2 = 2 cost / (m - p), mapped to the parameters' own units (value * sigma_x for log ones).
-The shift factor's d_ref is held fixed (only c / d_ref^2 is identifiable), as are the taus.
+A parameter declared `fitted=False` is held (e.g. a shift factor's d_ref: only c / d_ref^2 is
+identifiable), as are the taus.
 """
 
 from dataclasses import dataclass, replace
@@ -20,15 +22,18 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..errors import BadInput
-from ..model import BushingState, PronySeries
+from ..model import BushingState, PronySeries, family
 
-# member -> [(field, transform, lower, upper)]; transform "log" | "lin" | "scaled"
-MEMBER_PARAMETERS = {
-    "amplitude_dependent_relaxation": [("c", "lin", -4.0, 4.0)],
-    "friction": [("force_N", "log", None, None), ("slip_m", "log", None, None)],
-    "mullins": [("softening", "lin", 0.0, 0.99), ("width_m", "log", None, None)],
-    "sensor_drift": [("offset_N", "scaled", None, None), ("rate_N_per_s", "scaled", None, None)],
-}
+
+def fitted_parameters(name: str) -> list:
+    """[(field, transform, lower, upper)] of a member, from its declaration in the registry:
+    the bounds are the parameter file's own (an open end one ulp inside)."""
+    out = []
+    for p in family.get(name).parameters:
+        if p.fitted:
+            lo, hi = p.bound.closed() if p.transform == "lin" else (None, None)
+            out.append((p.field, p.transform, lo, hi))
+    return out
 
 
 @dataclass
@@ -58,10 +63,11 @@ class _Mapping:
         for name in members:
             if name not in model.extensions:
                 raise BadInput(f"member_fit: member '{name}' is not switched on in the model")
-            if name not in MEMBER_PARAMETERS:
+            fitted = fitted_parameters(name)
+            if not fitted:
                 raise BadInput(f"member_fit: no fittable parameters for member '{name}'")
             member = model.extensions[name]
-            for field, tr, lo, hi in MEMBER_PARAMETERS[name]:
+            for field, tr, lo, hi in fitted:
                 self.slots.append(("member", name, field, tr, lo, hi, getattr(member, field)))
         for ti, term in enumerate(model.terms):
             if term.law is not None:
@@ -163,7 +169,7 @@ def fit_members(campaign, model, members=None, fit_prony=False, test_ids=None,
                 max_nfev=200) -> MemberFit:
     """Fit every switched-on member (or those named) of `model` to the campaign's forces."""
     if members is None:
-        members = [n for n in model.extensions if n in MEMBER_PARAMETERS]
+        members = [n for n in model.extensions if fitted_parameters(n)]
     mapping = _Mapping(model, list(members), fit_prony)
     t_ns = np.asarray(campaign.t_ns, dtype=np.int64)
     if t_ns.size < 3:

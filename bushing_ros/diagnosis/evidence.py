@@ -1,28 +1,20 @@
 """Evidence from residuals: errors per test and phase, noise, force at rest, and the fitted
 model turned back into a family model (so it can be written as a params file)."""
 
+import sys
+
 import numpy as np
 
-from ..model.extensions import (
-    DahlFriction,
-    MullinsSoftening,
-    SensorDrift,
-    ShiftFactor,
-    with_member,
-)
+from ..model import family
 from ..model.pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
-from .columns import D_REF_M
 
-WHERE = {  # design.md: where each entry shows
-    "fast_relaxation": "peaks after the fastest ramps",
-    "slow_relaxation": "force still falling late in the long holds",
-    "elastic_nonlinearity": "the long-time force versus d, largest at the ends of the d range",
-    "asymmetry": "the negative-displacement tests",
-    "amplitude_dependent_relaxation": "relaxation curves at different d that do not collapse",
-    "friction": "load-unload loops whose width does not shrink at slow rates",
-    "mullins": "tests repeated after larger ones, which read lower",
-    "sensor_drift": "non-zero force at rest between tests",
-}
+
+def where(name) -> str:
+    """Where the data show a member (design.md), as its declaration says."""
+    try:
+        return family.get(name).where
+    except KeyError:
+        return name
 
 
 def relative_error_pct(pred, meas) -> float:
@@ -168,82 +160,45 @@ def fmt(fig) -> str:
     return f"{body} {fig['unit']}"
 
 
-def _rest_trend(rec, residual):
+def rest_mean_and_trend(rec, residual):
     """Residual at rest: mean (N) and its straight-line slope (N/s) over the record."""
     t, r, _off, slope = rest_trend(rec, residual)
     return (float(np.mean(r)) if len(r) else 0.0), slope
 
 
+class _Evidence:
+    """What a member's `describe(ctx)` works with: the record, the fitted step and its
+    parameters (`p`), the baseline's residual (`r`, named `who`), `add` for each figure, and
+    this module's record analyses (`ev`)."""
+
+    def __init__(self, step, rec, baseline_pred, base_label):
+        self.step, self.rec, self.baseline_pred, self.base_label = (step, rec, baseline_pred,
+                                                                     base_label)
+        self.p = step.parameters
+        self.r = rec.f - baseline_pred
+        self.who = f"the {base_label} residual"
+        self.ev = sys.modules[__name__]
+        self.figs, self.parts = [], []
+
+    def add(self, what, value, unit, source, text, same_clause=False):
+        self.figs.append(figure(what, value, unit, source))
+        if same_clause:
+            self.parts[-1] += " " + text.format(fmt(self.figs[-1]))
+        else:
+            self.parts.append(text.format(fmt(self.figs[-1])))
+
+
 def describe(name, step, rec, baseline_pred, base_label="paper model"):
     """(sentence, figures): every number of the sentence is one of the figures, computed from
     the fitted extension (step.parameters) or from the residual of the model it names."""
-    r = rec.f - baseline_pred
-    who = f"the {base_label} residual"
-    figs, parts = [], []
-
-    def add(what, value, unit, source, text, same_clause=False):
-        figs.append(figure(what, value, unit, source))
-        if same_clause:
-            parts[-1] += " " + text.format(fmt(figs[-1]))
-        else:
-            parts.append(text.format(fmt(figs[-1])))
-
-    p = step.parameters
-    if name == "sensor_drift":
-        # what the load cell reads at rest once the fitted material force is taken away: its
-        # trend is the drift the data show (the baseline's residual is not: the baseline's
-        # longest mode takes up part of a drift, and may even turn its trend's sign)
-        material = step.fit.prediction - (p["offset_N"] + p["rate_N_per_s"] * rec.t)
-        mean_r, slope_r = _rest_trend(rec, rec.f - material)
-        src = "measured minus the extended model's material force"
-        add("fitted offset", p["offset_N"], "N", "fitted model", "fitted offset {}")
-        add("fitted drift", 60.0 * p["rate_N_per_s"], "N/min", "fitted model",
-            "fitted drift {}")
-        add("force at rest minus material force, mean", mean_r, "N", src,
-            f"{src}, at rest: mean {{}}")
-        add("force at rest minus material force, trend", 60.0 * slope_r, "N/min", src,
-            "trend {}", same_clause=True)
-    elif name == "asymmetry":
-        neg = [rec.windows[t] for t, _k, _s, _m in rec.segments
-               if len(rec.d[rec.windows[t]]) and rec.d[rec.windows[t]].min() < 0]
-        pos = [rec.windows[t] for t, _k, _s, _m in rec.segments
-               if len(rec.d[rec.windows[t]]) and rec.d[rec.windows[t]].min() >= 0]
-        add("fitted even term g_inf_d2", p["g_inf_d2_SI"], "N/m^2", "fitted model",
-            "fitted d^2 term {}")
-        if neg and pos:
-            rn = np.concatenate([r[s] for s in neg])
-            rp = np.concatenate([r[s] for s in pos])
-            add("residual on negative-displacement tests, mean", np.mean(rn), "N", who,
-                f"{who} on negative-displacement tests: mean {{}}")
-            add("residual on positive-displacement tests, mean", np.mean(rp), "N", who,
-                "on positive ones {} (opposite signs: an even term)")
-    elif name == "elastic_nonlinearity":
-        add("fitted d^5 term g_inf_d5", p["g_inf_d5_SI"], "N/m^5", "fitted model",
-            "fitted d^5 term {}")
-    elif name == "friction":
-        add("fitted friction force", p["force_N"], "N", "fitted model", "fitted friction {}")
-        rows = loop_widths(rec, (baseline_pred, step.fit.prediction))
-        if len(rows) >= 2:
-            (t0, v0, w0, (b0, _e0)), (t1, v1, w1, _pair1) = rows[0], rows[-1]
-            add(f"measured loop width at {v0 * 1e3:.3g} mm/s ({t0})", w0, "N", "measured",
-                f"loop width at {v0 * 1e3:.3g} mm/s {{}}")
-            add(f"measured loop width at {v1 * 1e3:.3g} mm/s ({t1})", w1, "N", "measured",
-                f"at {v1 * 1e3:.3g} mm/s {{}}")
-            add(f"{base_label} loop width at {v0 * 1e3:.3g} mm/s ({t0})", b0, "N",
-                base_label, f"the {base_label} gives {{}} at the slow rate")
-    elif name == "mullins":
-        add("fitted softening", 100.0 * p["softening"], "%", "fitted model",
-            "fitted softening {}")
-        pairs = repeats(rec)
-        if pairs:
-            first, again = pairs[0]
-            rf = np.mean(r[rec.windows[again]])
-            add(f"residual on {again} (repeat of {first}), mean", rf, "N", who,
-                f"{who} on the repeat {again}: mean {{}}")
-    elif name in ("fast_relaxation", "slow_relaxation"):
-        add("fitted extra mode tau", p["tau_s"], "s", "fitted model", "extra mode tau {}")
-    elif name == "amplitude_dependent_relaxation":
-        add("fitted shift-factor constant c", p["c"], "", "fitted model", "fitted c {}")
+    ctx = _Evidence(step, rec, baseline_pred, base_label)
+    try:
+        member = family.get(name)
+    except KeyError:
+        member = None
+    if member is not None and member.describe is not None:
+        member.describe(ctx)
+    add = ctx.add
     add("held-out SSE removed, share of the excess over noise", 100.0 * step.excess_share, "%",
         "held-out residuals", "it removes {} of the held-out SSE above the noise")
     add("held-out gain in noise standard errors", step.z, "sigma", "held-out residuals",
@@ -251,8 +206,8 @@ def describe(name, step, rec, baseline_pred, base_label="paper model"):
     for rival, z in step.separation.items():
         add(f"held-out margin over {rival}", z, "sigma", "held-out residuals",
             f"and beats {rival} by {{}}", same_clause=True)
-    text = (f"The {base_label} misses {WHERE.get(name, name)}: " + "; ".join(parts) + ".")
-    return text, figs
+    text = (f"The {base_label} misses {where(name)}: " + "; ".join(ctx.parts) + ".")
+    return text, ctx.figs
 
 
 def sentence(name, step, rec, baseline_pred, ho_ids=None, base_label="paper model") -> str:
@@ -272,16 +227,6 @@ def family_model(fit, calibrated_range_m=8e-3) -> BushingModel:
                                                                      tuple(v[2])))
                                      for b, v in per_basis.items()),
                          calibrated_range_m=calibrated_range_m)
-    if s.shift:
-        model = with_member(model, "amplitude_dependent_relaxation",
-                            ShiftFactor(sh["shift_c"], D_REF_M))
-    if s.friction:
-        model = with_member(model, "friction", DahlFriction(a["friction.force_N"],
-                                                            sh["friction_slip_m"]))
-    if s.mullins:
-        model = with_member(model, "mullins", MullinsSoftening(sh["mullins_softening"],
-                                                               sh["mullins_width_m"]))
-    if s.drift:
-        model = with_member(model, "sensor_drift", SensorDrift(a["drift.offset_N"],
-                                                               a["drift.rate_N_per_s"]))
+    for cand in s.candidates():
+        model = family.with_member(model, cand.name, cand.kernel_from_fit(a, sh))
     return model

@@ -2,9 +2,10 @@
 
 The model is run over the whole record (rests included), so every test inherits the real memory
 of the tests before it; only the samples of the fitting tests enter the loss. For fixed shape
-parameters the force is linear in the amplitudes (g_inf, g, friction force, drift), which are
+parameters the force is linear in the amplitudes (g_inf, g, the members' own), which are
 solved by least squares; the few shape parameters are searched by `scipy.optimize.least_squares`
-on the projected residual.
+on the projected residual. Which columns a member adds, and how, its candidate says
+(model/members/, `member.Candidate`).
 """
 
 from dataclasses import dataclass, field, replace
@@ -13,41 +14,44 @@ import numpy as np
 import scipy.linalg
 from scipy.optimize import least_squares
 
+from ..model import family
 from ..model.mode_columns import RecordSteps
 from . import columns
 
 
 @dataclass(frozen=True)
 class Structure:
-    """Which columns a family member has. Each mode group is the bases sharing one tau."""
+    """Which columns a family member has. Each mode group is the bases sharing one tau;
+    `members` the family's members with a kernel (model/family.py), in the catalogue's order."""
 
     elastic: tuple = ("d", "d3")
     modes: tuple = (("d",), ("d",), ("d3",), ("d3",))
-    shift: bool = False
-    friction: bool = False
-    mullins: bool = False
-    drift: bool = False
+    members: tuple = ()
 
     def extended(self, **kw) -> "Structure":
         return replace(self, **kw)
 
+    def with_member(self, name: str) -> "Structure":
+        have = set(self.members) | {name}
+        return replace(self, members=tuple(n for n in family.names() if n in have))
+
+    def candidates(self) -> list:
+        """The candidate (model/member.py) of each member in the structure."""
+        return [family.get(n).candidate for n in self.members]
+
+    def at_stage(self, stage: str) -> list:
+        return [family.get(n).candidate for n in self.members if family.get(n).stage == stage]
+
     def shape_names(self) -> list:
         names = [f"tau[{i}]" for i in range(len(self.modes))]
-        if self.shift:
-            names.append("shift_c")
-        if self.friction:
-            names.append("friction_slip_m")
-        if self.mullins:
-            names += ["mullins_softening", "mullins_width_m"]
+        for cand in self.candidates():
+            names += [name for name, _log in cand.shapes]
         return names
 
-
-# Shape parameters are searched in these coordinates (log for scale parameters).
-_LOG_SHAPES = ("tau", "friction_slip_m", "mullins_width_m")
-
-
-def _is_log(name):
-    return name.startswith(_LOG_SHAPES)
+    def log_shapes(self) -> set:
+        """Shape parameters searched in log coordinates (time constants, scales)."""
+        return {f"tau[{i}]" for i in range(len(self.modes))} | {
+            name for cand in self.candidates() for name, log in cand.shapes if log}
 
 
 @dataclass
@@ -116,8 +120,14 @@ class Fit:
 
 
 def design(structure: Structure, shapes: dict, rec: Record):
-    """Columns (n x p) and their names for the given shape parameters."""
-    shift_c = shapes.get("shift_c") if structure.shift else None
+    """Columns (n x p) and their names for the given shape parameters: the elastic and
+    hereditary columns (on the material clock of a `clock` member), scaled by the `scale`
+    members, then the `parallel` and `reading` members' own columns."""
+    clocks = [(c.inverse_clock(shapes), tuple(shapes[n] for n, _ in c.shapes))
+              for c in structure.at_stage("clock")]
+    inverse_a, clock_key = clocks[0] if clocks else (None, None)
+    if inverse_a is None:
+        clock_key = None
     cols, names = [], []
     for b in structure.elastic:
         cols.append(rec.cached(("f", b), lambda b=b: columns.get_basis(b).value(rec.d)))
@@ -125,25 +135,18 @@ def design(structure: Structure, shapes: dict, rec: Record):
     for gi, group in enumerate(structure.modes):
         tau = shapes[f"tau[{gi}]"]
         for b in group:
-            cols.append(rec.cached(("h", b, tau, shift_c), lambda b=b, tau=tau: (
+            cols.append(rec.cached(("h", b, tau, clock_key), lambda b=b, tau=tau: (
                 columns.hereditary_column(b, tau, rec.steps, rec.d, rec.from_rest,
-                                          shift_c=shift_c, steps=rec.mode_steps))))
+                                          inverse_a=inverse_a, steps=rec.mode_steps))))
             names.append(f"{b}.g@tau[{gi}]")
-    if structure.mullins:
-        w = shapes["mullins_width_m"]
-        soft = 1.0 - shapes["mullins_softening"] * rec.cached(
-            ("m", w), lambda: columns.mullins_softness(rec.d, w, rec.from_rest))
-        cols = [c * soft for c in cols]
-    if structure.friction:
-        y = shapes["friction_slip_m"]
-        cols.append(rec.cached(("fr", y), lambda: columns.friction_column(rec.d, y,
-                                                                          rec.from_rest)))
-        names.append("friction.force_N")
-    if structure.drift:
-        cols.append(np.ones_like(rec.t))
-        names.append("drift.offset_N")
-        cols.append(rec.t.copy())
-        names.append("drift.rate_N_per_s")
+    for cand in structure.at_stage("scale"):
+        factor = cand.factor(rec, shapes)
+        cols = [c * factor for c in cols]
+    for stage in ("parallel", "reading"):
+        for cand in structure.at_stage(stage):
+            for name, col in cand.columns(rec, shapes):
+                cols.append(col)
+                names.append(name)
     return np.column_stack(cols), names
 
 
@@ -183,12 +186,13 @@ def fit(structure: Structure, rec: Record, mask, start: dict, bounds: dict,
     searched in log coordinates.
     """
     names = structure.shape_names()
+    logs = structure.log_shapes()
 
     def to_u(name, v):
-        return np.log(v) if _is_log(name) else v
+        return np.log(v) if name in logs else v
 
     def from_u(u):
-        return {n: (float(np.exp(x)) if _is_log(n) else float(x)) for n, x in zip(names, u)}
+        return {n: (float(np.exp(x)) if n in logs else float(x)) for n, x in zip(names, u)}
 
     u0 = np.array([to_u(n, start[n]) for n in names])
     lo = np.array([to_u(n, bounds[n][0]) for n in names])

@@ -19,6 +19,7 @@ from ..model.extensions import (
     ShiftFactor,
     with_member,
 )
+from ..model.members.amplitude_dependent_relaxation import D_REF_M
 from ..model.pipkin_rogers import (
     BushingModel,
     BushingState,
@@ -26,7 +27,6 @@ from ..model.pipkin_rogers import (
     ViscoelasticTerm,
     paper_model,
 )
-from .columns import D_REF_M
 
 MM = 1e-3
 CATALOGUE = ("fast_relaxation", "slow_relaxation", "elastic_nonlinearity", "asymmetry",

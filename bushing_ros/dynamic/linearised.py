@@ -26,13 +26,15 @@ of the steady force is exactly sum_n N_n(A, d0) G_n*(w), with N_n the describing
 of f_n (`describing_gain`: 3 d0^2 + 3/4 A^2 for d^3). That is the model's own amplitude
 dependence; it tends to K* as A -> 0.
 
-Extension members of the model family (issue 5): friction (Dahl: rate-independent hysteresis,
-not differentiable at a reversal) and Mullins softening (a kink at the largest past
-displacement, which the oscillation itself moves) have no linearisation and are treated by
-simulation (`simulated.py`); `by_simulation(model)` names them. Sensor drift is an instrument
-offset with no first harmonic in steady state. A shift factor a(d) linearises to time constants
-a(d0) tau (in `dynamic_stiffness`; the finite-amplitude `harmonic_stiffness` holds for the
-viscoelastic terms alone, so `measured.predict` simulates once any material member is on).
+Extension members of the model family (issue 5) say themselves whether this covers them
+(`Member.linearised`, model/members/): an instrument offset has no first harmonic in steady
+state, and a member that sets the material clock a(d) (stage `clock`) linearises to time
+constants a(d0) tau (in `dynamic_stiffness`; the finite-amplitude `harmonic_stiffness` holds for
+the viscoelastic terms alone, so `measured.predict` simulates once any material member is on).
+The others (a rate-independent element not differentiable at a reversal, a softening with a
+kink at the largest past displacement, which the oscillation itself moves) have no
+linearisation and are treated by simulation (`simulated.py`); `by_simulation(model)` names
+them.
 
 Everything is SI inside (N/m, rad, rad/s); `*_N_per_mm` / `*_deg` helpers are for reports.
 """
@@ -40,12 +42,8 @@ Everything is SI inside (N/m, rad, rad/s); `*_N_per_mm` / `*_deg` helpers are fo
 import numpy as np
 from scipy.optimize import brentq
 
+from ..model import family
 from ..model.pipkin_rogers import BushingModel, PronySeries
-
-SHIFT_FACTOR = "amplitude_dependent_relaxation"
-# Extensions that `dynamic_stiffness` covers: an instrument offset has no first harmonic in
-# steady state; the shift factor linearises to scaled time constants.
-LINEARISED_MEMBERS = frozenset({"sensor_drift", SHIFT_FACTOR})
 
 
 def complex_modulus(relaxation: PronySeries, omega):
@@ -99,8 +97,8 @@ def dynamic_stiffness(model: BushingModel, frequency_hz, d0_m: float = 0.0):
     its modulation by the oscillation multiplies a first-order increment, so it is second order.
     """
     omega = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
-    shift = model.extensions.get(SHIFT_FACTOR)
-    scale = float(shift.a(float(d0_m))) if shift is not None else 1.0
+    clocks = family.on(model, "clock")
+    scale = float(clocks[0][1].a(float(d0_m))) if clocks else 1.0
     out = 0j * omega
     for term in model.terms:
         r = term.relaxation
@@ -133,7 +131,7 @@ def harmonic_stiffness(model: BushingModel, frequency_hz, amplitude_m: float,
 
 def by_simulation(model: BushingModel) -> list:
     """Names of the model's extension members that `dynamic_stiffness` does not cover."""
-    return sorted(k for k in model.extensions if k not in LINEARISED_MEMBERS)
+    return sorted(k for k in model.extensions if not family.get(k).linearised)
 
 
 def loss_angle_deg(k_star):

@@ -17,43 +17,33 @@ file, the parameter and the rule broken.
 """
 
 import math
-import re
 import warnings
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from ..errors import BadInput
 from ..files import write_text
-from ..rig.units import digits
 from ..rig.units import short as _short
 from ..yaml_files import load_yaml_file
+from . import family
 from .basis import BASES, PARAMETRIC_BASES, make_basis
+from .param_rules import (  # noqa: F401  (the unit tables and ParamsError are this API too)
+    ANGLE_UNITS,
+    DISPLACEMENT_UNITS,
+    FORCE_UNITS,
+    TIME_UNITS,
+    TORQUE_UNITS,
+    ParamsError,
+    units_of,
+)
+from .param_rules import fail as _fail
+from .param_rules import number as _number
 from .pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
 
-DISPLACEMENT_UNITS = {"m": 1.0, "mm": 1000.0, "um": 1e6, "in": 1.0 / 0.0254,
-                      "rad": 1.0, "mrad": 1000.0, "deg": 180.0 / math.pi}
-FORCE_UNITS = {"N": 1.0, "kN": 1e-3, "lbf": 1.0 / 4.4482216152605,
-               "N.m": 1.0, "Nm": 1.0, "N·m": 1.0, "N.mm": 1000.0}
-# A rotational joint (issue 15: a 6-DOF bushing is six joints): angle in, torque out (SI rad, N·m)
-ANGLE_UNITS = ("rad", "mrad", "deg")
-TORQUE_UNITS = ("N.m", "Nm", "N·m", "N.mm")
-TIME_UNITS = {"s": 1.0, "ms": 1000.0}
 MAX_FILE_BYTES = 4 * 1024 * 1024
 MAX_PRONY_TERMS = 64  # per basis; the paper's model has 2, a fitted one rarely more than 6
 DEFAULT_NODE_NAME = "bushing_node"
-
-# Extension parsers (issue 5) register here: key -> callable(flat, source, units) -> object.
-EXTENSION_PARSERS = {}
-
-
-class ParamsError(BadInput):
-    """A parameter file or mapping that breaks a rule; str() is one line for the user."""
-
-
-def _fail(source, name, rule):
-    raise ParamsError(f"{source}: parameter '{name}': {rule}")
 
 
 def read_ros_params_yaml(path, node_name=None) -> dict:
@@ -93,27 +83,6 @@ def unflatten(flat: dict) -> dict:
     return tree
 
 
-_YAML11_FLOAT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
-
-
-def _number(source, name, value, positive=False, nonneg=False):
-    if isinstance(value, str) and _YAML11_FLOAT.match(value.strip()):
-        value = float(value)  # '1e-3': YAML 1.1 reads a string, rcl's parser a double
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        _fail(source, name, f"must be a number, got {_short(value)}")
-    try:
-        value = float(value)
-    except OverflowError:  # an integer of hundreds of digits
-        _fail(source, name, f"is out of range (an integer of {digits(value)} digits)")
-    if not math.isfinite(value):
-        _fail(source, name, f"must be finite, got {value!r}")
-    if positive and not value > 0:
-        _fail(source, name, f"must be > 0, got {value!r}")
-    if nonneg and value < 0:
-        _fail(source, name, f"must be >= 0, got {value!r}")
-    return value
-
-
 def _numbers(source, name, value, positive=False):
     if value is None:
         return ()
@@ -121,25 +90,6 @@ def _numbers(source, name, value, positive=False):
         value = [value]
     return tuple(_number(source, f"{name}[{i}]", v, positive=positive)
                  for i, v in enumerate(value))
-
-
-def _unit(source, flat, key, table, default):
-    value = flat.get(key, default)
-    if not isinstance(value, str) or value not in table:
-        _fail(source, key, f"unknown unit {_short(value)} (known: {', '.join(table)})")
-    return value
-
-
-def units_of(flat: dict, source: str) -> dict:
-    units = {
-        "displacement": _unit(source, flat, "units.displacement", DISPLACEMENT_UNITS, "mm"),
-        "force": _unit(source, flat, "units.force", FORCE_UNITS, "N"),
-        "time": _unit(source, flat, "units.time", TIME_UNITS, "s"),
-    }
-    if (units["displacement"] in ANGLE_UNITS) != (units["force"] in TORQUE_UNITS):
-        _fail(source, "units.force", f"{units['force']!r} does not go with displacement unit "
-              f"{units['displacement']!r} (an angle takes a torque: rad with N.m)")
-    return units
 
 
 def model_from_flat(flat: dict, source: str = "<parameters>") -> BushingModel:
@@ -160,7 +110,6 @@ def model_from_flat(flat: dict, source: str = "<parameters>") -> BushingModel:
             _fail(source, f"model.basis[{i}]", f"must be a basis name, got {_short(name)}")
     if len(set(basis)) != len(basis):
         _fail(source, "model.basis", f"names a basis twice: {list(basis)}")
-    _register_members()
     terms = []
     for name in basis:
         if name not in BASES and name not in PARAMETRIC_BASES:
@@ -195,10 +144,11 @@ def model_from_flat(flat: dict, source: str = "<parameters>") -> BushingModel:
     rng = _number(source, "model.calibrated_range",
                   flat.get("model.calibrated_range", 8e-3 * per_m), positive=True)
     extensions = {}
-    for key, parser in EXTENSION_PARSERS.items():
-        ext = parser(flat, source, units)
+    for member in family.with_kernel():
+        ext = member.from_flat(flat, source, units)
         if ext is not None:
-            extensions[key] = ext
+            extensions[member.name] = ext
+    sections = {member.name for member in family.with_kernel()}
     known = {"units.displacement", "units.force", "units.time", "model.basis",
              "model.calibrated_range"}
     for name in basis:
@@ -207,7 +157,7 @@ def model_from_flat(flat: dict, source: str = "<parameters>") -> BushingModel:
             known |= {f"model.{name}.{_file_key(p)}" for p in PARAMETRIC_BASES[name][1]}
     for key in flat:
         top = key.split(".")[1] if key.startswith("model.") and key.count(".") >= 1 else None
-        if key.startswith("model.") and key not in known and top not in EXTENSION_PARSERS:
+        if key.startswith("model.") and key not in known and top not in sections:
             _fail(source, key, "is not a known model parameter")
     return BushingModel(terms=tuple(terms), calibrated_range_m=rng / per_m,
                         extensions=extensions)
@@ -227,17 +177,6 @@ def _parametric_basis(flat, source, name, per_m):
             _fail(source, key, f"is required for basis {name!r} (a length, > 0)")
         values[p] = _number(source, key, flat[key], positive=True) / per_m
     return make_basis(name, **values)
-
-
-def _register_members():
-    """Register the model family's member parsers (imported late: they use this module)."""
-    if not _MEMBERS_REGISTERED:
-        from .extensions import register
-        register(EXTENSION_PARSERS)
-        _MEMBERS_REGISTERED.append(True)
-
-
-_MEMBERS_REGISTERED = []
 
 
 def load_model(path, node_name=None) -> BushingModel:
@@ -262,9 +201,8 @@ def model_to_flat(model: BushingModel, units: str = "mm") -> dict:
         if term.law is not None:
             for p in PARAMETRIC_BASES[term.basis_name][1]:
                 flat[f"{key}.{_file_key(p)}"] = float(getattr(term.law, p) * per_m)
-    for ext in model.extensions.values():
-        if hasattr(ext, "to_flat"):
-            flat.update(ext.to_flat(units))
+    for name, ext in model.extensions.items():
+        flat.update(family.get(name).to_flat(ext, units))
     return flat
 
 

@@ -20,6 +20,7 @@ from math import exp
 import numpy as np
 from scipy.signal import lfilter
 
+from . import family
 from .basis import PAPER_BASIS, get_basis
 from .exact_kernels import decay
 from .sample_guard import NonFiniteForce, SampleRejected, displacement_limit
@@ -214,13 +215,17 @@ class BushingState:
         self._coeffs = _ModeCoefficients(model)
         self.d_limit_m = displacement_limit(model)
         self._plan = _output_plan(model)
-        ext = model.extensions
-        self._shift = ext.get("amplitude_dependent_relaxation")
-        self._mullins = ext.get("mullins")
-        self._friction = ext.get("friction")
-        self._drift = ext.get("sensor_drift")
-        # members acting after the viscoelastic force; None keeps the paper's path untouched
-        self._post = bool(self._mullins or self._friction or self._drift)
+        # members of the family by the stage they act at (member.py); none: the paper's path
+        clocks = family.on(model, "clock")
+        self._shift = clocks[0][1] if clocks else None
+        if len(clocks) > 1:
+            raise ValueError(f"at most one member may set the material clock, got "
+                             f"{[n for n, _ in clocks]}")
+        self._material = [k for stage in ("scale", "parallel") for _, k in family.on(model, stage)]
+        self._reading = [k for _, k in family.on(model, "reading")]
+        self._post = bool(self._material or self._reading)
+        self._memory_names = [family.get(n).memory_name for stage in ("scale", "parallel")
+                              for n, _ in family.on(model, stage)]
         self._shift_modes = [(term.basis, tuple(term.relaxation.tau))
                              for term in model.terms] if self._shift else None
         self.reset()
@@ -230,9 +235,19 @@ class BushingState:
         self.t_first = 0.0
         self.d = 0.0
         self.h = [[0.0] * len(term.relaxation.tau) for term in self.model.terms]
-        self.d_max = 0.0            # Mullins memory: largest |d| since reset
-        self.friction_force = 0.0   # Dahl element state (N)
+        # each material member's own state (its `memory_name`: e.g. d_max, friction_force)
+        self.memory = [0.0] * len(self._material)
         self.material_force = 0.0   # last force without the instrument members (N)
+
+    def __getattr__(self, name):
+        """A member's state by its `memory_name` (its initial value while the member is off)."""
+        names = self.__dict__.get("_memory_names")
+        if names is not None and name in names:
+            return self.memory[names.index(name)]
+        for member in family.with_kernel():
+            if member.memory_name == name:
+                return 0.0
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     @property
     def started(self) -> bool:
@@ -323,18 +338,15 @@ class BushingState:
             basis.advance_reduced(hs, taus, d0, d1, dpsi)
 
     def _members(self, d0: float, d1: float, f: float) -> float:
-        """Mullins, friction, then the instrument, on one sample (floats)."""
-        if self._mullins is not None:
-            a1 = abs(d1)
-            if a1 > self.d_max:
-                self.d_max = a1
-            f = f * self._mullins.eta_scalar(d1, self.d_max)
-        if self._friction is not None:
-            self.friction_force = self._friction.advance(self.friction_force, d0, d1)
-            f = f + self.friction_force
+        """The material members (stage order), then the instrument, on one sample (floats)."""
+        memory = self.memory
+        for i, kernel in enumerate(self._material):
+            f, memory[i] = kernel.act(memory[i], d0, d1, f, 0.0)
         self.material_force = f
-        if self._drift is not None:
-            f = self._drift.apply(self.t - self.t_first, f)
+        if self._reading:
+            elapsed = self.t - self.t_first
+            for kernel in self._reading:
+                f, _ = kernel.act(None, d0, d1, f, elapsed)
         return f
 
     @_guarded_record
@@ -465,25 +477,13 @@ class BushingState:
 
     def _members_array(self, d0, d1, f, elapsed):
         """`_members` over a record: the same float operations, sample by sample."""
-        if self._mullins is not None:
-            d_max = np.maximum.accumulate(np.concatenate(([self.d_max], np.abs(d1))))[1:]
-            eta = self._mullins.eta_scalar
-            f = f * np.array([eta(a, b) for a, b in zip(d1.tolist(), d_max.tolist())])
-            self.d_max = float(d_max[-1])
-        if self._friction is not None:
-            advance = self._friction.advance
-            ff = self.friction_force
-            out = []
-            for a, b in zip(d0.tolist(), d1.tolist()):
-                ff = advance(ff, a, b)
-                out.append(ff)
-            self.friction_force = ff
-            f = f + np.array(out)
+        memory = self.memory
+        for i, kernel in enumerate(self._material):
+            f, memory[i] = kernel.act_array(memory[i], d0, d1, f, None)
         self.material_force = float(f[-1])
-        if self._drift is not None:
-            f = self._drift.apply(np.array(elapsed), f)
+        for kernel in self._reading:
+            f, _ = kernel.act_array(None, d0, d1, f, elapsed)
         return f
-
 
 def simulate(model: BushingModel, t, d) -> np.ndarray:
     """Force history (N) of a fresh specimen for displacement samples d (m) at times t (s)."""

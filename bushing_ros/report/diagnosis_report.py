@@ -11,6 +11,7 @@ import numpy as np
 
 from ..diagnosis import evidence
 from ..files import output_dir, write_text
+from ..model import family
 from . import figures
 
 MM = 1e-3
@@ -164,96 +165,29 @@ def _overlay_tests(out, rec, base, ext, ids, name, title):
     return name
 
 
+class _FigureContext:
+    """What a member's `figure(ctx)` draws with: the record, the paper (`base`) and extended
+    (`ext`) predictions, the file to write (`out / fname`), the figure helpers (`figures`),
+    the evidence's record analyses (`ev`) and this report's ramp-hold helpers."""
+
+    def __init__(self, out, name, step, rec, base, ext, ho_ids):
+        self.out, self.name, self.step, self.rec = out, name, step, rec
+        self.base, self.ext, self.ho_ids = base, ext, ho_ids
+        self.fname = f"cause_{name}.png"
+        self.figures, self.ev = figures, evidence
+        self.ramp_holds = _ramp_holds
+        self.relaxation_curves = _relaxation_curves
+
+
 def _cause_figure(out, name, step, rec, base, ext, ho_ids):
-    """One plot per named cause, showing where design.md says it shows."""
-    fname = f"cause_{name}.png"
-    if name == "friction":
-        rows = evidence.loop_widths(rec, (base, ext))
-        if not rows:
-            return None
-        rate = [r[1] / MM for r in rows]
-        fig, ax = figures.new_figure("Load-unload loop width at half the amplitude vs "
-                                     "displacement rate", "displacement rate (mm/s)",
-                                     "loading − unloading force at half amplitude (N)")
-        ax.plot(rate, [r[2] for r in rows], "ko-", label="measured")
-        ax.plot(rate, [r[3][0] for r in rows], "s--", label="paper model")
-        ax.plot(rate, [r[3][1] for r in rows], "^--", label="extended model")
-        ax.set_xscale("log")
-        ax.set_ylim(bottom=0)
-        ax.legend()
-        figures.save(fig, out / fname)
-        return fname, "loop width vs rate: a friction loop does not close at slow rates"
-    if name == "mullins":
-        pairs = evidence.repeats(rec)
-        if not pairs:
-            return None
-        first, again = pairs[0]
-        fig, ax = figures.new_figure(f"A test repeated after larger ones ({again}) against "
-                                     f"its first run ({first})", "time since test start (s)",
-                                     "axial force (N)")
-        for tid, style in ((first, "-"), (again, "--")):
-            w = rec.windows[tid]
-            t = rec.t[w] - rec.t[w][0]
-            ax.plot(t, rec.f[w], style, color="k", lw=1, label=f"measured {tid}")
-            ax.plot(t, base[w], style, color="C0", lw=0.8, label=f"paper model {tid}")
-            ax.plot(t, ext[w], style, color="C1", lw=0.8, label=f"extended model {tid}")
-        ax.legend(fontsize=7)
-        figures.save(fig, out / fname)
-        return fname, "the repeated test reads lower than the first one; the paper model cannot"
-    if name == "sensor_drift":
-        t, f, _o, _s = evidence.rest_trend(rec)
-        _, fb, _, _ = evidence.rest_trend(rec, base)
-        _, fe, _, _ = evidence.rest_trend(rec, ext)
-        fig, ax = figures.new_figure("Force read at rest (zero displacement, not moving) vs "
-                                     "time", "time since campaign start (s)",
-                                     "axial force at rest (N)")
-        ax.plot(*figures.thin(t, f), "k.", ms=1, label="measured")
-        ax.plot(*figures.thin(t, fb), ".", ms=1, label="paper model")
-        ax.plot(*figures.thin(t, fe), ".", ms=1, label="extended model")
-        ax.legend(markerscale=8)
-        figures.save(fig, out / fname)
-        return fname, "force at rest against time: an offset and a drift no material gives"
-    if name in ("elastic_nonlinearity", "asymmetry"):
-        rh = _ramp_holds(rec)
-        if not rh:
-            return None
-        pts = []
-        for tid, m in rh:
-            w = rec.windows[tid]
-            held = np.flatnonzero(np.abs(rec.d[w] - m["amplitude_m"]) <= 1e-9)
-            if not len(held):
-                continue
-            i = w.start + int(held[-1])     # the last sample of the hold
-            pts.append((m["amplitude_m"] / MM, rec.f[i], base[i], ext[i]))
-        pts.sort()
-        x = [p[0] for p in pts]
-        fig, ax = figures.new_figure("Force at the end of each hold, relative to the paper "
-                                     "model,\nvs step displacement", "step displacement (mm)",
-                                     "force minus the paper model's (N)")
-        ax.plot(x, [p[1] - p[2] for p in pts], "ko", label="measured − paper model")
-        ax.plot(x, [p[3] - p[2] for p in pts], "s--", label="extended − paper model")
-        ax.axhline(0.0, color="grey", lw=0.5)
-        ax.legend()
-        figures.save(fig, out / fname)
-        return fname, ("long-time force vs d, relative to the paper model: the missing term's "
-                       "shape (odd and growing at the ends: d^5; even: d^2)")
-    if name == "amplitude_dependent_relaxation":
-        rise, meas = _relaxation_curves(rec, rec.f)
-        _, model = _relaxation_curves(rec, ext)
-        if len(meas) < 2:
-            return None
-        fig, ax = figures.new_figure(f"Normalised force relaxation during the hold, rise time "
-                                     f"{rise:g} s (T*):\nmeasured and extended model",
-                                     "time since the hold started (s)",
-                                     "force / force at the hold start (F(t) / F(0))")
-        for (a, t, y), (_a, tm, ym) in zip(meas, model):
-            line, = ax.plot(t, y, lw=1, label=f"measured, step {a / MM:g} mm")
-            ax.plot(tm, ym, "--", lw=0.8, color=line.get_color(),
-                    label=f"extended model, step {a / MM:g} mm")
-        ax.legend(fontsize=7)
-        figures.save(fig, out / fname)
-        return fname, "curves that do not collapse, and the shift factor that makes them fit"
-    # fast / slow relaxation and anything else: the held-out tests it helps most
+    """One plot per named cause, showing where design.md says it shows (the member's own
+    figure, model/members/), else the held-out tests it helps most."""
+    ctx = _FigureContext(out, name, step, rec, base, ext, ho_ids)
+    member = family.get(name) if name in family.names() else None
+    if member is not None and member.figure is not None:
+        return member.figure(ctx)
+    fname = ctx.fname
+    # a member without a figure of its own: the held-out tests it helps most
     gains = sorted(ho_ids, key=lambda t: -(
         evidence.relative_error_pct(base[rec.windows[t]], rec.f[rec.windows[t]])
         - evidence.relative_error_pct(ext[rec.windows[t]], rec.f[rec.windows[t]])))

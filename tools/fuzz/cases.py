@@ -454,11 +454,9 @@ def warm():
     """Import every reader's modules in the parent, so that each forked case starts warm."""
     import bushing_ros.logs.csv_io  # noqa: F401
     import bushing_ros.logs.mcap_io  # noqa: F401
-    import bushing_ros.model.params as params
+    import bushing_ros.model.params  # noqa: F401  (and the family's members through it)
     import bushing_ros.rig.config  # noqa: F401
     import bushing_ros.rig.program  # noqa: F401
-
-    params._register_members()
 
 
 READERS = {"mcap": read_mcap, "bag": bag_reader, "csv": read_csv_case,

@@ -1,0 +1,89 @@
+"""The model family's registry: the one place that lists its members (docs/model_family.md).
+
+Members are declared in `members/<name>.py` (a `Member`, see member.py); loading, validation,
+simulation, fitting, diagnosis, reports and the dynamic analysis ask this module and never name
+a member themselves. The order below is the catalogue's (design.md): candidates are offered and
+fitted in it. A member from outside the package is added with `register(member)` and taken out
+with `unregister(name)` (tests do both).
+"""
+
+from dataclasses import replace
+
+from .members import (
+    amplitude_dependent_relaxation,
+    asymmetry,
+    elastic_nonlinearity,
+    fast_relaxation,
+    friction,
+    mullins,
+    sensor_drift,
+    slow_relaxation,
+)
+
+_MEMBERS = {}
+
+
+def register(member):
+    """Add a member (a `member.Member`); its name must be new."""
+    if member.name in _MEMBERS:
+        raise ValueError(f"member {member.name!r} is registered already")
+    _MEMBERS[member.name] = member
+    return member
+
+
+def unregister(name: str):
+    _MEMBERS.pop(name)
+
+
+for _module in (fast_relaxation, slow_relaxation, elastic_nonlinearity, asymmetry,
+                amplitude_dependent_relaxation, friction, mullins, sensor_drift):
+    register(_module.MEMBER)
+
+
+def members() -> tuple:
+    """Every member, in the catalogue's order."""
+    return tuple(_MEMBERS.values())
+
+
+def names() -> tuple:
+    return tuple(_MEMBERS)
+
+
+def get(name: str):
+    try:
+        return _MEMBERS[name]
+    except KeyError:
+        raise KeyError(f"unknown member {name!r} (known: {', '.join(_MEMBERS)})") from None
+
+
+def with_kernel() -> tuple:
+    """The members a `BushingModel.extensions` may hold (a kernel and a parameter block)."""
+    return tuple(m for m in _MEMBERS.values() if m.kernel is not None)
+
+
+def kernel_names(kind: str) -> tuple:
+    return tuple(m.name for m in with_kernel() if m.kind == kind)
+
+
+def with_member(model, name: str, kernel):
+    """A copy of model with member `name` switched on (replaced if it was on)."""
+    if name not in _MEMBERS or _MEMBERS[name].kernel is None:
+        known = ", ".join(m.name for m in with_kernel())
+        raise KeyError(f"unknown member {name!r} (known: {known})")
+    return replace(model, extensions={**model.extensions, name: kernel})
+
+
+def without_member(model, name: str):
+    return replace(model, extensions={k: v for k, v in model.extensions.items() if k != name})
+
+
+def material_model(model):
+    """The model without instrument members: the force the specimen itself carries."""
+    return replace(model, extensions={k: v for k, v in model.extensions.items()
+                                      if get(k).kind != "instrument"})
+
+
+def on(model, stage: str) -> list:
+    """(name, kernel) of the model's members acting at `stage`, in the catalogue's order."""
+    return [(m.name, model.extensions[m.name]) for m in _MEMBERS.values()
+            if m.stage == stage and m.name in model.extensions]

@@ -1,0 +1,165 @@
+"""What a member of the model family declares about itself (one `Member` per file in members/).
+
+A member is the one place that knows its name, its parameters (units, bounds), its kernel, how
+it reads and writes its block of a parameter file, how the diagnosis offers it as a candidate,
+the evidence it reports and the sentence the report prints. Everything else asks the registry
+(`family.py`) and treats members alike.
+
+Kernels (the class stored in `BushingModel.extensions[name]`) act on the force at one `stage`:
+
+    clock     the material clock of every Prony mode: `reduced_step(dt, d0, d1)`, `a(d)`
+    scale     multiplies the viscoelastic force:      `apply(memory, d0, d1, f, elapsed)`
+    parallel  an element in parallel:                 `apply(memory, d0, d1, f, elapsed)`
+    reading   the instrument, after the material:     `apply(memory, d0, d1, f, elapsed)`
+
+`apply` returns (force, memory); `memory` is the member's own state in a `BushingState`
+(0.0 after every reset), readable there as the attribute `memory_name`.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import param_rules
+
+# what a parameter is, for its unit in the file: a length, a force, a force per time, or a pure
+# number (`_to_si`)
+QUANTITIES = ("displacement", "force", "force_rate", "")
+
+
+@dataclass(frozen=True)
+class Bound:
+    """The one form of a parameter's bounds: loading, validation and fitting all use it."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+
+    @property
+    def positive(self) -> bool:
+        return self.lo == 0.0 and self.lo_open and self.hi is None
+
+    def closed(self) -> tuple:
+        """(lo, hi) for a bounded optimiser: an open end one ulp inside."""
+        lo = -np.inf if self.lo is None else (np.nextafter(self.lo, np.inf) if self.lo_open
+                                              else self.lo)
+        hi = np.inf if self.hi is None else (np.nextafter(self.hi, -np.inf) if self.hi_open
+                                             else self.hi)
+        return float(lo), float(hi)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    key: str                  # the parameter-file key under model.<member>.
+    field: str                # the kernel's SI attribute
+    quantity: str = ""        # one of QUANTITIES: the unit it is written in
+    bound: Bound = Bound()
+    fitted: bool = True       # member_fit fits it (False: held, e.g. only c / d_ref^2 shows)
+
+    @property
+    def transform(self) -> str:
+        """member_fit's coordinate: log of a positive scale, a bounded value, or scaled."""
+        if self.bound.positive:
+            return "log"
+        if self.bound.lo is not None or self.bound.hi is not None:
+            return "lin"
+        return "scaled"
+
+
+def _to_si(p: Parameter, v: float, units: dict) -> float:
+    """File value -> SI (units per metre, newtons per force unit, seconds per time unit)."""
+    if p.quantity == "displacement":
+        return v / param_rules.DISPLACEMENT_UNITS[units["displacement"]]
+    n_per = 1.0 / param_rules.FORCE_UNITS[units["force"]]
+    if p.quantity == "force":
+        return v * n_per
+    if p.quantity == "force_rate":
+        return v * n_per / (1.0 / param_rules.TIME_UNITS[units["time"]])
+    return v
+
+
+@dataclass(frozen=True)
+class Member:
+    name: str
+    kind: str                 # "structure" (bases, modes) | "material" | "instrument"
+    where: str                # where the data show it (design.md): the report's sentence
+    adds: str                 # what it adds to the paper's model
+    kernel: type | None = None
+    stage: str = ""           # the kernel's stage (module docstring)
+    parameters: tuple = ()
+    memory_name: str = ""     # its state's name in a BushingState (material members)
+    linearised: bool = False  # dynamic_stiffness covers it (no first harmonic, or a clock)
+    candidate: object = None  # the diagnosis's view (diagnosis/candidates.py: `Candidate`)
+    describe: object = None   # describe(ctx): its evidence figures (diagnosis/evidence.py)
+    figure: object = None     # figure(ctx) -> (file, caption) | None (report/diagnosis_report)
+
+    def __post_init__(self):
+        if self.stage not in ("", "clock", "scale", "parallel", "reading"):
+            raise ValueError(f"member {self.name!r}: unknown stage {self.stage!r}")
+        if self.candidate is not None:   # the candidate speaks for its member
+            self.candidate.name = self.name
+            self.candidate.adds = self.adds
+
+    @property
+    def keys(self) -> tuple:
+        return tuple(p.key for p in self.parameters)
+
+    def from_flat(self, flat: dict, source: str, units: dict):
+        """The kernel from its parameter-file block (file units), or None when it is off."""
+        block = param_rules.member_block(flat, source, self.name, self.keys)
+        if block is None:
+            return None
+        values = {}
+        for p in self.parameters:
+            label = units.get(p.quantity, "") if p.quantity in ("displacement", "force") else ""
+            v = param_rules.bounded(source, f"model.{self.name}.{p.key}", block[p.key],
+                                    p.bound, label)
+            values[p.field] = _to_si(p, v, units)
+        return self.kernel(**values)
+
+    def to_flat(self, kernel, displacement_unit: str) -> dict:
+        """Its block of a parameter file: displacement in `displacement_unit`, N, s."""
+        per_m = param_rules.DISPLACEMENT_UNITS[displacement_unit]
+        out = {}
+        for p in self.parameters:
+            v = getattr(kernel, p.field)
+            out[f"model.{self.name}.{p.key}"] = float(v * per_m if p.quantity == "displacement"
+                                                      else v)
+        return out
+
+
+class Candidate:
+    """How the diagnosis offers a member: the structure it adds to, where its shape parameters
+    start and how far they may go (ranges from the data: `DataScales`), how its fitted values
+    read back (`report`) and which are physically possible (`admissible`).
+
+    A member with a kernel is in `Structure.members`; it also gives the diagnosis its linear
+    form for fixed shapes: `shapes` ((name, searched in log?), ...), and by its stage
+    `inverse_clock(shapes)` (1/a(d) on arrays, None when a == 1), `factor(rec, shapes)` or
+    `columns(rec, shapes)` ([(amplitude name, column)]), and `kernel_from_fit(amplitudes,
+    shapes)`.
+    """
+
+    name = ""
+    adds = ""
+    shapes = ()
+
+    def extend(self, structure):
+        return structure.with_member(self.name)
+
+    def present(self, structure) -> bool:
+        return self.name in structure.members
+
+    def starts(self, structure, scales) -> list:
+        return [{}]
+
+    def bounds(self, structure, scales) -> dict:
+        return {}
+
+    def report(self, fit, structure_before) -> dict:
+        raise NotImplementedError
+
+    def admissible(self, params: dict) -> bool:
+        """Physically possible fitted values (a candidate that needs others is rejected)."""
+        return True

@@ -1,0 +1,85 @@
+"""What the structural members share: an extra Prony mode, or an extra elastic basis term.
+
+Neither has a block of its own in a parameter file: a model holds them as its bases and Prony
+terms (`model.basis`, `model.<basis>.{g_inf, g, tau}`), which `params.py` reads for every basis.
+"""
+
+import numpy as np
+
+from ..member import Candidate
+
+MM = 1e-3
+
+
+class ExtraMode(Candidate):
+    """One more time constant shared by d and d^3."""
+
+    def extend(self, s):
+        return s.extended(modes=s.modes + (("d", "d3"),))
+
+    def present(self, s):
+        return False      # another mode can always be offered
+
+    def _key(self, s):
+        return f"tau[{len(s.modes)}]"
+
+    def report(self, fit, before):
+        k = len(before.modes)
+        a = fit.amplitudes
+        return {"tau_s": fit.shapes[f"tau[{k}]"],
+                "g_d_N_per_m": a[f"d.g@tau[{k}]"], "g_d3_N_per_m3": a[f"d3.g@tau[{k}]"]}
+
+    def admissible(self, p):
+        # the mode must relax (R decreasing in time) over the tested range
+        d = 8 * MM
+        return p["g_d_N_per_m"] * d + p["g_d3_N_per_m3"] * d ** 3 > 0.0
+
+
+def describe_mode(ctx):
+    ctx.add("fitted extra mode tau", ctx.p["tau_s"], "s", "fitted model", "extra mode tau {}")
+
+
+class ExtraElastic(Candidate):
+    """One more basis in the long-time (elastic) force."""
+
+    basis = ""
+
+    def __init__(self, basis):
+        self.basis = basis
+
+    def extend(self, s):
+        return s.extended(elastic=s.elastic + (self.basis,))
+
+    def present(self, s):
+        return self.basis in s.elastic
+
+    def report(self, fit, before):
+        return {f"g_inf_{self.basis}_SI": fit.amplitudes[f"{self.basis}.g_inf"]}
+
+
+def hold_end_figure(ctx):
+    """Force at the end of each hold against d, relative to the paper model."""
+    figures, rec, base, ext = ctx.figures, ctx.rec, ctx.base, ctx.ext
+    rh = ctx.ramp_holds(rec)
+    if not rh:
+        return None
+    pts = []
+    for tid, m in rh:
+        w = rec.windows[tid]
+        held = np.flatnonzero(np.abs(rec.d[w] - m["amplitude_m"]) <= 1e-9)
+        if not len(held):
+            continue
+        i = w.start + int(held[-1])     # the last sample of the hold
+        pts.append((m["amplitude_m"] / MM, rec.f[i], base[i], ext[i]))
+    pts.sort()
+    x = [p[0] for p in pts]
+    fig, ax = figures.new_figure("Force at the end of each hold, relative to the paper "
+                                 "model,\nvs step displacement", "step displacement (mm)",
+                                 "force minus the paper model's (N)")
+    ax.plot(x, [p[1] - p[2] for p in pts], "ko", label="measured − paper model")
+    ax.plot(x, [p[3] - p[2] for p in pts], "s--", label="extended − paper model")
+    ax.axhline(0.0, color="grey", lw=0.5)
+    ax.legend()
+    figures.save(fig, ctx.out / ctx.fname)
+    return ctx.fname, ("long-time force vs d, relative to the paper model: the missing term's "
+                       "shape (odd and growing at the ends: d^5; even: d^2)")
