@@ -7,6 +7,7 @@ import numpy as np
 
 from ..model import family
 from ..model.pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
+from .noise import second_difference_sigma
 
 
 def where(name) -> str:
@@ -68,8 +69,6 @@ def force_at_rest(rec):
 
 def noise_from_rests(rec) -> float:
     """Load-cell noise from the measured force at rest, at the rests' own rate (no model)."""
-    from .selection import second_difference_sigma
-
     return second_difference_sigma(rec.f, rec.t_ns, phases(rec.d, rec.t) == "rest")
 
 

@@ -31,6 +31,7 @@ import numpy as np
 from . import candidates as cands
 from . import verdicts
 from .fit import Record, design, evaluate, fit
+from .noise import equal_triples, second_difference_sigma
 
 Z_MIN = 5.0
 MIN_EXCESS_SHARE = 0.25
@@ -40,7 +41,6 @@ STRUCTURED_RHO = 0.3
 # N, and then any round-off-level misfit would read as "structured"; no load cell resolves
 # better than 1e-4 of its range. Used only when the measurement is below it, and said so.
 SIGMA_FLOOR_REL = 1e-4
-MIN_TRIPLES = 20
 MAX_ROUNDS = 3
 # The baseline's held-out excess over the noise must exceed this many times what its own
 # parameter uncertainty (given the fit tests) lets it miss by, before a candidate is sought.
@@ -88,31 +88,6 @@ def data_scales(rec: Record) -> cands.DataScales:
     d_max = float(np.max(np.abs(rec.d))) if len(rec.d) else 0.0
     return cands.DataScales(rec.dt, shortest, longest, float(rec.t[-1]),
                             d_max if d_max > 0 else 8e-3)
-
-
-def equal_triples(t_ns, mask=None) -> np.ndarray:
-    """Middle indices i of triples (i-1, i, i+1) with equal steps (integer ns), all in mask."""
-    t_ns = np.asarray(t_ns, dtype=np.int64)
-    if t_ns.size < 3:
-        return np.empty(0, dtype=int)
-    ok = (t_ns[1:-1] - t_ns[:-2]) == (t_ns[2:] - t_ns[1:-1])
-    if mask is not None:
-        m = np.asarray(mask, dtype=bool)
-        ok &= m[:-2] & m[1:-1] & m[2:]
-    return np.flatnonzero(ok) + 1
-
-
-def second_difference_sigma(x, t_ns, mask=None, min_triples=MIN_TRIPLES) -> float:
-    """White-noise std from second differences over equally spaced triples (a smooth signal
-    cancels; x[i-1] - 2 x[i] + x[i+1] of white noise has variance 6 sigma^2), robust (MAD).
-    NaN when fewer than min_triples triples are available."""
-    i = equal_triples(t_ns, mask)
-    if i.size < min_triples:
-        return float("nan")
-    x = np.asarray(x, dtype=float)
-    dd = x[i - 1] - 2.0 * x[i] + x[i + 1]
-    mad = np.median(np.abs(dd - np.median(dd)))
-    return float(1.4826 * mad / np.sqrt(6.0))
 
 
 def noise_estimates(rec: Record, baseline_prediction, used) -> dict:

@@ -22,9 +22,9 @@ import numpy as np
 
 from . import param_rules
 
-# what a parameter is, for its unit in the file: a length, a force, a force per time, or a pure
-# number (`_to_si`)
-QUANTITIES = ("displacement", "force", "force_rate", "")
+# what a parameter is, for its unit in the file: a length, a force, a force per time, a force
+# per length, or a pure number (`_to_si`); a file is written in its displacement unit, N and s
+QUANTITIES = ("displacement", "force", "force_rate", "stiffness", "")
 
 
 @dataclass(frozen=True)
@@ -76,6 +76,8 @@ def _to_si(p: Parameter, v: float, units: dict) -> float:
         return v * n_per
     if p.quantity == "force_rate":
         return v * n_per / (1.0 / param_rules.TIME_UNITS[units["time"]])
+    if p.quantity == "stiffness":
+        return v * n_per * param_rules.DISPLACEMENT_UNITS[units["displacement"]]
     return v
 
 
@@ -95,6 +97,10 @@ class Member:
     figure: object = None     # figure(ctx) -> (file, caption) | None (report/diagnosis_report)
 
     def __post_init__(self):
+        for p in self.parameters:
+            if p.quantity not in QUANTITIES:
+                raise ValueError(f"member {self.name!r}: parameter {p.key!r}: unknown quantity "
+                                 f"{p.quantity!r} (known: {QUANTITIES})")
         if self.stage not in ("", "clock", "scale", "parallel", "reading"):
             raise ValueError(f"member {self.name!r}: unknown stage {self.stage!r}")
         if self.candidate is not None:   # the candidate speaks for its member
@@ -112,7 +118,8 @@ class Member:
             return None
         values = {}
         for p in self.parameters:
-            label = units.get(p.quantity, "") if p.quantity in ("displacement", "force") else ""
+            label = {"displacement": units["displacement"], "force": units["force"],
+                     "stiffness": f"{units['force']}/{units['displacement']}"}.get(p.quantity, "")
             v = param_rules.bounded(source, f"model.{self.name}.{p.key}", block[p.key],
                                     p.bound, label)
             values[p.field] = _to_si(p, v, units)
@@ -124,8 +131,11 @@ class Member:
         out = {}
         for p in self.parameters:
             v = getattr(kernel, p.field)
-            out[f"model.{self.name}.{p.key}"] = float(v * per_m if p.quantity == "displacement"
-                                                      else v)
+            if p.quantity == "displacement":
+                v = v * per_m
+            elif p.quantity == "stiffness":
+                v = v / per_m
+            out[f"model.{self.name}.{p.key}"] = float(v)
         return out
 
 

@@ -235,7 +235,7 @@ class BushingState:
         self.t_first = 0.0
         self.d = 0.0
         self.h = [[0.0] * len(term.relaxation.tau) for term in self.model.terms]
-        # each material member's own state (its `memory_name`: e.g. d_max, friction_force)
+        # each material member's own state, by its `memory_name` (member.py)
         self.memory = [0.0] * len(self._material)
         self.material_force = 0.0   # last force without the instrument members (N)
 

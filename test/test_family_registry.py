@@ -1,0 +1,222 @@
+"""The model family is data: a member registered in this test only (a bump stop, a spring that
+engages beyond a clearance) is loaded from a parameter file with its bounds checked, simulated,
+fitted by member_fit, offered and named by the diagnosis and printed in its report, with no
+edit to the package. The fixture takes it out again, so every other test sees the usual family.
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from bushing_ros.calibration.member_fit import fit_members
+from bushing_ros.diagnosis import candidates, diagnose, generator
+from bushing_ros.errors import BadInput
+from bushing_ros.model import family
+from bushing_ros.model.member import Bound, Candidate, Member, Parameter
+from bushing_ros.model.params import (
+    load_model,
+    model_from_flat,
+    read_ros_params_yaml,
+    write_params_file,
+)
+from bushing_ros.model.pipkin_rogers import BushingState
+
+NAME = "bump_stop"
+MM = 1e-3
+K_N_PER_M, GAP_M = 40e3, 5.0 * MM     # 40 N/mm beyond +-5 mm: 120 N at the paper's 8 mm
+SEED = 20261216
+
+
+def engaged(d, gap_m):
+    """sgn(d) max(|d| - gap, 0): how far the stop is pressed (m)."""
+    d = np.asarray(d, dtype=float)
+    return np.sign(d) * np.maximum(np.abs(d) - gap_m, 0.0)
+
+
+@dataclass(frozen=True)
+class BumpStop:
+    stiffness_N_per_m: float
+    gap_m: float
+
+    def act(self, memory, d0, d1, f, elapsed):
+        return f + self.stiffness_N_per_m * math.copysign(max(abs(d1) - self.gap_m, 0.0), d1), \
+            memory
+
+    def act_array(self, memory, d0, d1, f, elapsed):
+        return f + self.stiffness_N_per_m * engaged(d1, self.gap_m), memory
+
+
+class BumpStopCandidate(Candidate):
+    shapes = (("bump_gap_m", True),)
+
+    def starts(self, s, sc):
+        return [{"bump_gap_m": q * sc.d_max_m} for q in (0.4, 0.6, 0.8)]
+
+    def bounds(self, s, sc):
+        return {"bump_gap_m": (0.1 * sc.d_max_m, 0.95 * sc.d_max_m)}
+
+    def columns(self, rec, shapes):
+        return [("bump.stiffness_N_per_m", engaged(rec.d, shapes["bump_gap_m"]))]
+
+    def kernel_from_fit(self, amplitudes, shapes):
+        return BumpStop(amplitudes["bump.stiffness_N_per_m"], shapes["bump_gap_m"])
+
+    def report(self, fit, before):
+        return {"stiffness_N_per_m": fit.amplitudes["bump.stiffness_N_per_m"],
+                "gap_m": fit.shapes["bump_gap_m"]}
+
+    def admissible(self, params):
+        return params["stiffness_N_per_m"] > 0.0
+
+
+def describe(ctx):
+    ctx.add("fitted bump-stop stiffness", ctx.p["stiffness_N_per_m"] * MM, "N/mm",
+            "fitted model", "fitted stop stiffness {}")
+    ctx.add("fitted bump-stop clearance", ctx.p["gap_m"] / MM, "mm", "fitted model",
+            "beyond {}", same_clause=True)
+
+
+BUMP_STOP = Member(
+    name=NAME, kind="material", kernel=BumpStop, stage="parallel",
+    where="the force at the largest displacements, which rises beyond a clearance",
+    adds="a spring in parallel that engages beyond a clearance (a bump stop)",
+    parameters=(Parameter("stiffness", "stiffness_N_per_m", "stiffness",
+                          Bound(lo=0.0, lo_open=True)),
+                Parameter("gap", "gap_m", "displacement", Bound(lo=0.0, lo_open=True))),
+    candidate=BumpStopCandidate(), describe=describe)
+
+
+@pytest.fixture
+def bump_stop():
+    family.register(BUMP_STOP)
+    try:
+        yield BUMP_STOP
+    finally:
+        family.unregister(NAME)
+
+
+def _params_file(tmp_path, block: str):
+    path = tmp_path / "params.yaml"
+    path.write_text("bushing_node:\n  ros__parameters:\n"
+                    "    units: {displacement: mm, force: N, time: s}\n"
+                    "    model:\n      basis: [d, d3]\n"
+                    "      d: {g_inf: 1.6222, g: [0.0586, 0.1860], tau: [33.9885, 2.8163]}\n"
+                    "      d3: {g_inf: 2.0179, g: [0.1994, 0.2814], tau: [38.3531, 1.4039]}\n"
+                    + block)
+    return path
+
+
+def _campaign(model, noise_n, seed=SEED):
+    """The generator's reduced program, its force the model's answer plus white noise."""
+    camp, _truth = generator.generate([], seed=seed, rate_hz=10.0, noise_n=0.0)
+    f = BushingState(model).simulate_ns(camp.t_ns, camp.d, camp.from_rest)
+    f = f + np.random.default_rng(seed).normal(0.0, noise_n, f.size) if noise_n else f
+    tests = [dataclasses.replace(t, f=f[camp.slice_of(t)]) for t in camp.tests]
+    return dataclasses.replace(camp, f=f, tests=tests)
+
+
+def test_registration_is_explicit_and_undone(bump_stop):
+    assert NAME in family.names() and family.names()[-1] == NAME
+    with pytest.raises(ValueError, match="registered already"):
+        family.register(BUMP_STOP)
+    assert NAME in [c.name for c in candidates.CANDIDATES]
+    family.unregister(NAME)
+    assert NAME not in family.names() and NAME not in [c.name for c in candidates.CANDIDATES]
+    family.register(BUMP_STOP)      # for the fixture to take out
+
+
+def test_the_normal_family_has_no_toy():
+    assert NAME not in family.names()
+    assert len(family.names()) == 8
+
+
+def test_loads_from_a_params_file_and_round_trips(bump_stop, tmp_path):
+    path = _params_file(tmp_path, "      bump_stop: {stiffness: 40.0, gap: 5.0}\n")
+    model = load_model(path)
+    assert model.extensions == {NAME: BumpStop(40.0 * 1000.0, 5.0 / 1000.0)}
+    again = load_model(write_params_file(model, tmp_path / "again.yaml"))
+    assert again.extensions[NAME] == model.extensions[NAME]
+    written = read_ros_params_yaml(tmp_path / "again.yaml")
+    assert (written["model.bump_stop.stiffness"], written["model.bump_stop.gap"]) == (40.0, 5.0)
+    off = _params_file(tmp_path, "      bump_stop: {enabled: false, stiffness: 1, gap: 1}\n")
+    assert load_model(off).extensions == {}
+
+
+@pytest.mark.parametrize("block, message", [
+    ("{stiffness: 40.0, gap: -1.0}", "parameter 'model.bump_stop.gap': must be > 0 mm, got -1.0"),
+    ("{stiffness: 0, gap: 5.0}", "parameter 'model.bump_stop.stiffness': must be > 0 N/mm, "
+                                 "got 0.0"),
+    ("{stiffness: 40.0}", "parameter 'model.bump_stop.gap': is required when bump_stop is on"),
+    ("{stiffness: 40.0, gap: 5.0, preload: 1}",
+     "parameter 'model.bump_stop.preload': is not a parameter of bump_stop"),
+])
+def test_bounds_are_checked_in_one_line(bump_stop, tmp_path, block, message):
+    path = _params_file(tmp_path, f"      bump_stop: {block}\n")
+    with pytest.raises(BadInput) as err:
+        load_model(path)
+    assert message in str(err.value) and "\n" not in str(err.value)
+    assert str(err.value).startswith(str(path))
+
+
+def test_without_registration_the_block_is_unknown(tmp_path):
+    path = _params_file(tmp_path, "      bump_stop: {stiffness: 40.0, gap: 5.0}\n")
+    with pytest.raises(BadInput, match="'model.bump_stop.stiffness': is not a known model"):
+        load_model(path)
+
+
+def test_simulates_as_its_closed_form(bump_stop):
+    flat = {"units.displacement": "mm", "units.force": "N", "model.basis": ["d"],
+            "model.d.g_inf": 2.0, "model.d.g": [1.0], "model.d.tau": [1.5]}
+    plain = model_from_flat(flat)
+    model = model_from_flat({**flat, "model.bump_stop.stiffness": 40.0,
+                             "model.bump_stop.gap": 5.0})
+    t_ns = np.arange(400, dtype=np.int64) * 25_000_000
+    d = 8 * MM * np.sin(2 * np.pi * 0.3 * t_ns * 1e-9)
+    f0 = BushingState(plain).simulate_ns(t_ns, d)
+    state = BushingState(model)
+    f = state.simulate_ns(t_ns, d)
+    # independent of the member's own code: the spring's force, added to the paper model's
+    expected = f0 + K_N_PER_M * np.array([x - GAP_M if x > GAP_M else x + GAP_M if x < -GAP_M
+                                          else 0.0 for x in d.tolist()])
+    np.testing.assert_allclose(f, expected, rtol=0, atol=1e-12 * np.max(np.abs(f)))
+    assert np.max(np.abs(f - f0)) > 100.0
+    one = BushingState(model)
+    steps = [one.step_dt((b - a) * 1e-9, x) for a, b, x in zip(np.r_[t_ns[0], t_ns[:-1]], t_ns,
+                                                                 d.tolist())]
+    assert np.array_equal(np.array(steps), f)          # the batch path is the scalar one
+    assert state.material_force == f[-1]
+
+
+def test_member_fit_recovers_it(bump_stop):
+    truth = family.with_member(generator.truth_model(generator.draw_truth(
+        [], np.random.default_rng(SEED))), NAME, BumpStop(K_N_PER_M, GAP_M))
+    camp = _campaign(truth, noise_n=0.0)
+    start = family.with_member(truth, NAME, BumpStop(0.6 * K_N_PER_M, 0.8 * GAP_M))
+    fit = fit_members(camp, start)
+    assert fit.names == ["bump_stop.stiffness_N_per_m", "bump_stop.gap_m"]
+    np.testing.assert_allclose(fit.values, [K_N_PER_M, GAP_M], rtol=1e-6)
+    assert fit.model.extensions[NAME] == BumpStop(*fit.values)
+
+
+def test_diagnosis_names_it_and_the_report_says_so(bump_stop, tmp_path):
+    from bushing_ros.report.diagnosis_report import write_report
+
+    truth = family.with_member(generator.truth_model(generator.draw_truth(
+        [], np.random.default_rng(SEED))), NAME, BumpStop(K_N_PER_M, GAP_M))
+    diag = diagnose.run(_campaign(truth, noise_n=0.5))
+    s = diag.summary
+    print("verdict", s["verdict"])
+    assert s["verdict"][0] == NAME
+    effect = s["effects"][0]
+    assert effect["name"] == NAME
+    assert f"misses {BUMP_STOP.where}: fitted stop stiffness" in effect["evidence"]
+    assert effect["parameters"]["gap_m"] == pytest.approx(GAP_M, rel=0.05)
+    assert effect["parameters"]["stiffness_N_per_m"] == pytest.approx(K_N_PER_M, rel=0.1)
+    fitted = diagnose.evidence.family_model(diag.selection.final)
+    assert fitted.extensions[NAME].gap_m == pytest.approx(GAP_M, rel=0.05)
+    report = write_report(diag, tmp_path / "report").read_text()
+    assert f"- **{NAME}**: " in report and BUMP_STOP.where in report
+    assert (tmp_path / "report" / f"cause_{NAME}.png").is_file()
