@@ -122,7 +122,8 @@ def test_registration_is_explicit_and_undone(bump_stop):
     assert NAME in family.names() and family.names()[-1] == NAME
     with pytest.raises(ValueError, match="registered already"):
         family.register(BUMP_STOP)
-    assert NAME in [c.name for c in candidates.CANDIDATES]
+    assert candidates.CANDIDATES[-1].name == NAME and len(candidates.CANDIDATES) == 9
+    assert candidates.by_name(NAME) is BUMP_STOP.candidate and BUMP_STOP.candidate.adds
     family.unregister(NAME)
     assert NAME not in family.names() and NAME not in [c.name for c in candidates.CANDIDATES]
     family.register(BUMP_STOP)      # for the fixture to take out

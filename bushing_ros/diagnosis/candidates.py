@@ -7,6 +7,7 @@ The shape ranges come from the data (shortest rise time, longest hold), not from
 This module offers them in the registry's order, with the paper's baseline.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,12 +37,18 @@ class DataScales:
         return max(1.0, self.d_max_m / (8 * MM))
 
 
-class _Catalogue:
+class _Catalogue(Sequence):
     """The candidates, read from the registry each time (a member registered later is
-    offered too): the catalogue's order."""
+    offered too), in the catalogue's order; a sequence like the tuple it replaces."""
 
-    def __iter__(self):
-        return iter([m.candidate for m in family.members() if m.candidate is not None])
+    def _now(self):
+        return tuple(m.candidate for m in family.members() if m.candidate is not None)
+
+    def __getitem__(self, i):
+        return self._now()[i]
+
+    def __len__(self):
+        return len(self._now())
 
 
 CANDIDATES = _Catalogue()

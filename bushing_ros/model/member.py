@@ -8,12 +8,14 @@ the evidence it reports and the sentence the report prints. Everything else asks
 Kernels (the class stored in `BushingModel.extensions[name]`) act on the force at one `stage`:
 
     clock     the material clock of every Prony mode: `reduced_step(dt, d0, d1)`, `a(d)`
-    scale     multiplies the viscoelastic force:      `apply(memory, d0, d1, f, elapsed)`
-    parallel  an element in parallel:                 `apply(memory, d0, d1, f, elapsed)`
-    reading   the instrument, after the material:     `apply(memory, d0, d1, f, elapsed)`
+    scale     multiplies the viscoelastic force:      `act(memory, d0, d1, f, elapsed)`
+    parallel  an element in parallel:                 `act(memory, d0, d1, f, elapsed)`
+    reading   the instrument, after the material:     `act(memory, d0, d1, f, elapsed)`
 
-`apply` returns (force, memory); `memory` is the member's own state in a `BushingState`
-(0.0 after every reset), readable there as the attribute `memory_name`.
+`act` takes one sample (floats), `act_array` a record (arrays) with the same float operations
+sample by sample; both return (force, memory). `memory` is a material member's own state in a
+`BushingState` (0.0 after every reset; readable there as the attribute `memory_name`);
+`elapsed` (s since the first sample) is given to `reading` members only (None otherwise).
 """
 
 from dataclasses import dataclass

@@ -217,7 +217,7 @@ class BushingState:
         self._plan = _output_plan(model)
         # members of the family by the stage they act at (member.py); none: the paper's path
         clocks = family.on(model, "clock")
-        self._shift = clocks[0][1] if clocks else None
+        self._clock = clocks[0][1] if clocks else None
         if len(clocks) > 1:
             raise ValueError(f"at most one member may set the material clock, got "
                              f"{[n for n, _ in clocks]}")
@@ -226,8 +226,8 @@ class BushingState:
         self._post = bool(self._material or self._reading)
         self._memory_names = [family.get(n).memory_name for stage in ("scale", "parallel")
                               for n, _ in family.on(model, stage)]
-        self._shift_modes = [(term.basis, tuple(term.relaxation.tau))
-                             for term in model.terms] if self._shift else None
+        self._clock_modes = [(term.basis, tuple(term.relaxation.tau))
+                             for term in model.terms] if self._clock else None
         self.reset()
 
     def reset(self):
@@ -314,7 +314,7 @@ class BushingState:
 
     def _advance(self, dt: float, d1: float) -> float:
         d0 = self.d
-        if self._shift is None:
+        if self._clock is None:
             decays, weights = self._coeffs.get(dt)
             for ti, term in enumerate(self.model.terms):
                 basis = term.basis
@@ -322,26 +322,26 @@ class BushingState:
                 for k in range(len(hs)):
                     hs[k] = decays[ti][k] * hs[k] + basis.increment(d0, d1, weights[ti][k])
         else:
-            self._advance_reduced(self._shift.reduced_step(dt, d0, d1), d0, d1)
+            self._advance_reduced(self._clock.reduced_step(dt, d0, d1), d0, d1)
         self.d = d1
         f = _output(self._plan, d1, self.h)
         return self._members(d0, d1, f) if self._post else f
 
     def _advance_reduced(self, dpsi: float, d0: float, d1: float):
-        """Prony modes over a reduced-time step dpsi (shift factor): weights fresh every step."""
+        """Prony modes over a reduced-time step dpsi (a clock member): weights fresh every step."""
         if d1 == d0:  # a hold: no increment, only the decay
-            for hs, (_, taus) in zip(self.h, self._shift_modes):
+            for hs, (_, taus) in zip(self.h, self._clock_modes):
                 for k, tau in enumerate(taus):
                     hs[k] = exp(-dpsi / tau) * hs[k]
             return
-        for hs, (basis, taus) in zip(self.h, self._shift_modes):
+        for hs, (basis, taus) in zip(self.h, self._clock_modes):
             basis.advance_reduced(hs, taus, d0, d1, dpsi)
 
     def _members(self, d0: float, d1: float, f: float) -> float:
         """The material members (stage order), then the instrument, on one sample (floats)."""
         memory = self.memory
         for i, kernel in enumerate(self._material):
-            f, memory[i] = kernel.act(memory[i], d0, d1, f, 0.0)
+            f, memory[i] = kernel.act(memory[i], d0, d1, f, None)
         self.material_force = f
         if self._reading:
             elapsed = self.t - self.t_first
@@ -384,7 +384,7 @@ class BushingState:
             return np.concatenate(([f0], rest))
         if not np.all(dt > 0.0):
             raise ValueError("time must increase strictly between samples")
-        if self._shift is not None:
+        if self._clock is not None:
             # reduced-time weights change every sample: the scalar step is the batch path
             return np.array([self.step_dt(step, di) for step, di in zip(dt.tolist(), d.tolist())])
         d0 = np.concatenate(([self.d], d[:-1]))
@@ -484,6 +484,7 @@ class BushingState:
         for kernel in self._reading:
             f, _ = kernel.act_array(None, d0, d1, f, elapsed)
         return f
+
 
 def simulate(model: BushingModel, t, d) -> np.ndarray:
     """Force history (N) of a fresh specimen for displacement samples d (m) at times t (s)."""
