@@ -151,6 +151,8 @@ def test_loads_from_a_params_file_and_round_trips(bump_stop, tmp_path):
     ("{stiffness: 0, gap: 5.0}", "parameter 'model.bump_stop.stiffness': must be > 0 N/mm, "
                                  "got 0.0"),
     ("{stiffness: 40.0}", "parameter 'model.bump_stop.gap': is required when bump_stop is on"),
+    ("{stiffness: 1.0e306, gap: 5.0}", "parameter 'model.bump_stop.stiffness': is out of "
+                                        "range once converted to SI"),
     ("{stiffness: 40.0, gap: 5.0, preload: 1}",
      "parameter 'model.bump_stop.preload': is not a parameter of bump_stop"),
 ])

@@ -18,6 +18,7 @@ sample by sample; both return (force, memory). `memory` is a material member's o
 `elapsed` (s since the first sample) is given to `reading` members only (None otherwise).
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,9 +123,11 @@ class Member:
         for p in self.parameters:
             label = {"displacement": units["displacement"], "force": units["force"],
                      "stiffness": f"{units['force']}/{units['displacement']}"}.get(p.quantity, "")
-            v = param_rules.bounded(source, f"model.{self.name}.{p.key}", block[p.key],
-                                    p.bound, label)
-            values[p.field] = _to_si(p, v, units)
+            key = f"model.{self.name}.{p.key}"
+            si = _to_si(p, param_rules.bounded(source, key, block[p.key], p.bound, label), units)
+            if not math.isfinite(si):
+                param_rules.fail(source, key, "is out of range once converted to SI (overflow)")
+            values[p.field] = si
         return self.kernel(**values)
 
     def to_flat(self, kernel, displacement_unit: str) -> dict:
