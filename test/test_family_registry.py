@@ -4,7 +4,6 @@ fitted by member_fit, offered and named by the diagnosis and printed in its repo
 edit to the package. The fixture takes it out again, so every other test sees the usual family.
 """
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -12,7 +11,7 @@ import numpy as np
 import pytest
 
 from bushing_ros.calibration.member_fit import fit_members
-from bushing_ros.diagnosis import candidates, diagnose, generator
+from bushing_ros.diagnosis import candidates, diagnose
 from bushing_ros.errors import BadInput
 from bushing_ros.model import family
 from bushing_ros.model.member import Bound, Candidate, Member, Parameter
@@ -22,7 +21,10 @@ from bushing_ros.model.params import (
     read_ros_params_yaml,
     write_params_file,
 )
-from bushing_ros.model.pipkin_rogers import BushingState
+from bushing_ros.model.pipkin_rogers import BushingState, paper_model
+from bushing_ros.rig.config import RigConfig
+from bushing_ros.rig.program import load_program
+from bushing_ros.rig.runner import CampaignRunner
 
 NAME = "bump_stop"
 MM = 1e-3
@@ -109,13 +111,34 @@ def _params_file(tmp_path, block: str):
     return path
 
 
-def _campaign(model, noise_n, seed=SEED):
-    """The generator's reduced program, its force the model's answer plus white noise."""
-    camp, _truth = generator.generate([], seed=seed, rate_hz=10.0, noise_n=0.0)
-    f = BushingState(model).simulate_ns(camp.t_ns, camp.d, camp.from_rest)
-    f = f + np.random.default_rng(seed).normal(0.0, noise_n, f.size) if noise_n else f
-    tests = [dataclasses.replace(t, f=f[camp.slice_of(t)]) for t in camp.tests]
-    return dataclasses.replace(camp, f=f, tests=tests)
+PROGRAM = """name: bump_stop_check
+sample_rate: 10 Hz
+rest: 30 s
+lead_in: 5 s
+tests:
+""" + "".join(f"  - {{id: T1_d{a}_r{r}, kind: ramp_hold, amplitude: {a} mm, rise_time: {r} s, "
+              "hold: 60 s, return_time: 1 s}\n" for a in (4, 6, 8) for r in (4, 1, 0.5)) + """\
+  - {id: neg_d4, kind: ramp_hold, amplitude: -4 mm, rise_time: 1 s, hold: 30 s, return_time: 1 s}
+  - {id: neg_d8, kind: ramp_hold, amplitude: -8 mm, rise_time: 1 s, hold: 30 s, return_time: 1 s}
+  - {id: tri_d6_fast, kind: triangle, amplitude: 6 mm, rate: 6 mm/s, cycles: 2}
+  - {id: tri_d6_mid, kind: triangle, amplitude: 6 mm, rate: 1.5 mm/s, cycles: 2}
+  - {id: tri_d8_mid, kind: triangle, amplitude: 8 mm, rate: 2 mm/s, cycles: 2}
+  - {id: long_hold_d6, kind: ramp_hold, amplitude: 6 mm, rise_time: 1 s, hold: 300 s,
+     return_time: 1 s, rest: 60 s}
+"""
+
+
+def _campaign(model, noise_n, tmp_path, seed=SEED):
+    """What `bushing simulate` records for the model: a Table-1 subset and the histories the
+    catalogue needs, on an ideal rig with a load cell of white noise `noise_n`."""
+    path = tmp_path / "program.yaml"
+    path.write_text(PROGRAM)
+    rig = RigConfig(noise_sigma_N=noise_n)
+    return CampaignRunner(load_program(path), rig, seed=seed).run_offline(model).to_campaign()
+
+
+def _truth():
+    return family.with_member(paper_model(), NAME, BumpStop(K_N_PER_M, GAP_M))
 
 
 def test_registration_is_explicit_and_undone(bump_stop):
@@ -193,10 +216,9 @@ def test_simulates_as_its_closed_form(bump_stop):
     assert state.material_force == f[-1]
 
 
-def test_member_fit_recovers_it(bump_stop):
-    truth = family.with_member(generator.truth_model(generator.draw_truth(
-        [], np.random.default_rng(SEED))), NAME, BumpStop(K_N_PER_M, GAP_M))
-    camp = _campaign(truth, noise_n=0.0)
+def test_member_fit_recovers_it(bump_stop, tmp_path):
+    truth = _truth()
+    camp = _campaign(truth, 0.0, tmp_path)
     start = family.with_member(truth, NAME, BumpStop(0.6 * K_N_PER_M, 0.8 * GAP_M))
     fit = fit_members(camp, start)
     assert fit.names == ["bump_stop.stiffness_N_per_m", "bump_stop.gap_m"]
@@ -207,9 +229,7 @@ def test_member_fit_recovers_it(bump_stop):
 def test_diagnosis_names_it_and_the_report_says_so(bump_stop, tmp_path):
     from bushing_ros.report.diagnosis_report import write_report
 
-    truth = family.with_member(generator.truth_model(generator.draw_truth(
-        [], np.random.default_rng(SEED))), NAME, BumpStop(K_N_PER_M, GAP_M))
-    diag = diagnose.run(_campaign(truth, noise_n=0.5))
+    diag = diagnose.run(_campaign(_truth(), 0.5, tmp_path))
     s = diag.summary
     print("verdict", s["verdict"])
     assert s["verdict"][0] == NAME
