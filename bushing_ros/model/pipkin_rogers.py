@@ -223,6 +223,7 @@ class BushingState:
                              f"{[n for n, _ in clocks]}")
         self._material = [k for stage in ("scale", "parallel") for _, k in family.on(model, stage)]
         self._reading = [k for _, k in family.on(model, "reading")]
+        self._acts = list(enumerate(k.act for k in self._material))  # the per-sample path
         self._post = bool(self._material or self._reading)
         self._memory_names = [family.get(n).memory_name for stage in ("scale", "parallel")
                               for n, _ in family.on(model, stage)]
@@ -340,8 +341,8 @@ class BushingState:
     def _members(self, d0: float, d1: float, f: float) -> float:
         """The material members (stage order), then the instrument, on one sample (floats)."""
         memory = self.memory
-        for i, kernel in enumerate(self._material):
-            f, memory[i] = kernel.act(memory[i], d0, d1, f, None)
+        for i, act in self._acts:
+            f, memory[i] = act(memory[i], d0, d1, f, None)
         self.material_force = f
         if self._reading:
             elapsed = self.t - self.t_first

@@ -46,7 +46,11 @@ class DahlFriction:
         return MEMBER.to_flat(self, units)
 
     def act(self, ff, d0, d1, f, elapsed):
-        ff = self.advance(ff, d0, d1)
+        delta = d1 - d0     # `advance`, inline: this is the per-sample path
+        if delta > 0.0:
+            ff = self.force_N + (ff - self.force_N) * math.exp(-delta / self.slip_m)
+        elif delta < 0.0:
+            ff = -self.force_N + (ff + self.force_N) * math.exp(delta / self.slip_m)
         return f + ff, ff
 
     def act_array(self, ff, d0, d1, f, elapsed):

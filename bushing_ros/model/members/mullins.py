@@ -43,7 +43,7 @@ class MullinsSoftening:
         a1 = abs(d1)
         if a1 > d_max:
             d_max = a1
-        return f * self.eta_scalar(d1, d_max), d_max
+        return f * (1.0 - self.softening * math.erf((d_max - a1) / self.width_m)), d_max
 
     def act_array(self, d_max0, d0, d1, f, elapsed):
         d_max = np.maximum.accumulate(np.concatenate(([d_max0], np.abs(d1))))[1:]
