@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..diagnosis.columns import D_REF_M
 from ..errors import BadInput
 from ..model.extensions import (
     DahlFriction,
@@ -24,6 +23,7 @@ from ..model.extensions import (
     ShiftFactor,
     with_member,
 )
+from ..model.members.amplitude_dependent_relaxation import D_REF_M
 from ..model.pipkin_rogers import (
     BushingModel,
     BushingState,
