@@ -111,6 +111,7 @@ def run_job(job):
     return dict(job, verdict=s["verdict"], samples=len(camp.t_ns),
                 baseline=s["baseline"], baseline_error_pct=s["baseline_error_pct"],
                 extended_error_pct=s["extended_error_pct"], noise_est_N=s["noise_N"],
+                why=[e["evidence"] for e in s["effects"] if e["name"] in NON_EFFECTS],
                 wall_s=time.perf_counter() - t0)
 
 

@@ -45,6 +45,9 @@ MAX_ROUNDS = 3
 # The baseline's held-out excess over the noise must exceed this many times what its own
 # parameter uncertainty (given the fit tests) lets it miss by, before a candidate is sought.
 UNCERTAINTY_FACTOR = 3.0
+# The fit tests' joint confidence region for the baseline's parameters: SSE within
+# sigma^2 chi2_p(CONFIDENCE) of the fit-only optimum (profile likelihood; p its parameters).
+CONFIDENCE = 0.99
 
 
 @dataclass
@@ -191,6 +194,9 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
     if progress:
         progress(f"baseline ({base_label}): held-out SSE {cur_sse:.4g} N^2, noise "
                  f"{noise_sse:.4g}, from its own parameter uncertainty {unc:.4g}")
+    if open_question is None and np.sqrt(cur_sse / n_ho) > AT_NOISE * sigma:
+        open_question = structure_fits_all(direct, [base], rec, fit_mask, ho_mask, sigma,
+                                           bounds, progress)
     for _round in range(0 if open_question else MAX_ROUNDS):
         excess = cur_sse - noise_sse
         if excess <= 0 or np.sqrt(cur_sse / n_ho) <= AT_NOISE * sigma:
@@ -271,6 +277,39 @@ def undetermined_baseline(excess, unc, noise_sse):
                           f"parameter uncertainty allows ({unc:.3g} N^2): the fit tests do not "
                           "determine it at the held-out tests"}
     return None
+
+
+def structure_fits_all(direct, others, rec, fit_mask, ho_mask, sigma, bounds, progress=None):
+    """The open question when the paper's structure, fitted to the fit and held-out tests
+    together, meets both within the noise: its fit-test SSE stays inside the fit tests' joint
+    confidence region (at most sigma^2 chi2_p(CONFIDENCE) above the fit-only optimum `direct`)
+    and its held-out RMS is at the noise level. The fit tests then do not determine the
+    baseline where the held-out tests go (a local optimum, or an extrapolation the linear
+    uncertainty misses), and a candidate's held-out gain is no evidence of an effect."""
+    from scipy.stats import chi2
+
+    starts = [dict(direct.shapes)] + [dict(o.shapes) for o in others
+                                      if o.structure == direct.structure and o is not direct]
+    both = fit_mask | ho_mask
+    joint = _best_fit(direct.structure, rec, both, starts, bounds, {})
+    r = joint.prediction - rec.f
+    d_chi2 = (float(r[fit_mask] @ r[fit_mask]) - direct.sse_fit) / sigma ** 2
+    limit = float(chi2.ppf(CONFIDENCE, direct.n_params))
+    n_ho = int(ho_mask.sum())
+    rms_ratio = float(np.sqrt(float(r[ho_mask] @ r[ho_mask]) / n_ho)) / sigma
+    if progress:
+        progress(f"paper structure fitted to all tests: fit-test SSE +{d_chi2:.3g} sigma^2 "
+                 f"(limit {limit:.3g}), held-out RMS {rms_ratio:.2f} x noise")
+    if d_chi2 > limit or rms_ratio > AT_NOISE:
+        return None
+    return {"candidates": [], "decide_with": "fit tests that span the held-out tests' "
+            "amplitudes and rates (e.g. ramp-holds at the largest held-out amplitude, several "
+            "rise times) would determine the baseline there",
+            "reason": f"the paper-structure model fitted to all tests meets the held-out tests "
+                      f"at the noise (RMS {rms_ratio:.2f} x noise) and the fit tests within "
+                      f"their {CONFIDENCE:.0%} confidence region (SSE +{d_chi2:.3g} sigma^2, "
+                      f"limit {limit:.3g}): the fit tests alone do not determine it at the "
+                      "held-out tests"}
 
 
 def _better_baseline(direct, baselines, rec, ho_mask):
