@@ -211,6 +211,15 @@ def _jacobian_sigma(problem, modes, tau, g, r):
     return sd[: A.shape[1]], sd[A.shape[1]:] * np.asarray(tau)   # d tau = tau d log tau
 
 
+def _resolved(candidate, problem, lo, hi, margin=0.05):
+    """Every mode of a fit carries force and has a time constant inside (lo, hi) by `margin`
+    in log tau."""
+    mcount, _bic, _rms, tau, g = candidate[:5]
+    lt = np.log(np.asarray(tau, dtype=float))
+    inside = bool(np.all(lt > np.log(lo) + margin) and np.all(lt < np.log(hi) - margin))
+    return inside and bool(np.all(g[~_is_g_inf_mask(problem, mcount)] > 0))
+
+
 def _is_g_inf_mask(problem, modes):
     mask = []
     for name in problem.basis:
@@ -273,7 +282,11 @@ def calibrate_direct(campaigns, basis=PAPER_BASIS, modes=None, max_modes=4, ids=
                            f"{len(basis) + n_tau} parameters")
         tau, g, r, ok = _fit_modes(problem, mcount, starts, lo, hi)
         rss = float(r @ r) * n / n_search       # estimate of the full-record RSS
-        bic = _bic(rss, n, len(basis) + 2 * n_tau, floor)
+        # BIC on the rows that were fitted: a mode more takes ~1 sigma^2 of noise per
+        # parameter out of THOSE rows; scaled up to the full record (x n / n_search) that
+        # fitted noise outweighs the log(n) penalty and the search adds spurious modes
+        # (a 250 k campaign of the paper's 2 + 2 model went to 3 + 3, with twin taus).
+        bic = _bic(float(r @ r), n_search, len(basis) + 2 * n_tau, floor)
         candidates.append((dict(mcount), bic, float(np.sqrt(rss / n)), tau, g, r, ok))
         return candidates[-1]
 
@@ -299,13 +312,17 @@ def calibrate_direct(campaigns, basis=PAPER_BASIS, modes=None, max_modes=4, ids=
                     s.insert(k_ins, new)
                     starts.append(np.asarray(s))
                 trials.append(fit(mc, starts))
-            if not trials:
+            # A mode whose NNLS coefficient is 0 adds nothing; a time constant under one
+            # sample step decays within the step (the samples cannot resolve it: it stands in
+            # for whatever changes from one sample to the next), one at the upper bound is
+            # set by the bound; and a fit that did not converge cannot be compared.
+            useful = [c for c in trials
+                      if c[6] and _resolved(c, problem, float(np.median(dts)), hi)]
+            if not useful:
                 break
-            top = min(trials, key=lambda c: c[1])
-            # A mode whose NNLS coefficient is 0 adds nothing; and a BIC gain under 10 is
-            # not worth a mode (conventional "strong evidence" threshold).
-            useful = np.all(top[4][~_is_g_inf_mask(problem, top[0])] > 0)
-            if useful and top[1] < best[1] - 10.0:
+            top = min(useful, key=lambda c: c[1])
+            # a BIC gain under 10 is not worth a mode (conventional "strong evidence")
+            if top[1] < best[1] - 10.0:
                 best = top
             else:
                 break
