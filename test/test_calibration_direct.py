@@ -67,6 +67,20 @@ def test_noise_parameters_within_reported_uncertainties():
     assert np.all(np.array(fit.sigma["d3"]["tau"]) < 0.05 * want["d3"][2])
 
 
+def test_mode_search_on_a_row_subsample_adds_no_mode_for_noise():
+    """The mode search compares fits on every k-th row; the BIC must count those rows. Scaled
+    to the full record, the ~1 sigma^2 per parameter of noise a spurious mode fits on the
+    subsample outweighs the log n penalty, and the search used to add modes past the truth."""
+    truth = paper_model()
+    specs = table1_specs(amplitudes_m=(4e-3, 6e-3, 8e-3), rise_times_s=(8.0, 2.0, 0.5))
+    camp = build_campaign(truth, specs, sample_rate_hz=10.0, rest_s=300.0, noise_n=0.5, seed=4)
+    fit = calibrate_direct([camp], search_rows=300)
+    assert fit.converged
+    # the truth has two modes per basis (the weak d ones may not show at this noise); with
+    # the BIC scaled to the full record this draw came out 1 + 3
+    assert all(1 <= m <= 2 for m in fit.modes.values()), fit.candidates
+
+
 def test_fast_mode_paper_method_misses_it_direct_method_recovers_it():
     truth = paper_model(c1=(1.6222, 0.0586, 0.1860, 0.4), tau1=(33.9885, 2.8163, 0.1))
     specs = table1_specs(amplitudes_m=(4e-3, 6e-3, 8e-3)) + fast_history_specs()
