@@ -2,9 +2,10 @@
 wall time and time per candidate, measured in one run, for the clean Table-2 bushing and for the
 friction example. The analysis runs at --max-rate (default 20 Hz).
 
-Then a lab-like ~250 k-sample campaign (Table 1 + fast histories, tests at 50 Hz, 300 s rests
-logged at 1 Hz, 0.5 N noise): `diagnose` beside `calibrate --method direct` on the same log, in
-one run (issue 12 goal: diagnose <= 2 min on 2 cores). `--only-250k` runs that part alone."""
+Then a lab-like >= 250 k-sample campaign (Table 1 held 160 s + fast histories, tests at 50 Hz,
+300 s rests logged at 1 Hz, 0.5 N noise): `diagnose` (with its progress) beside `calibrate
+--method direct` (its default BIC mode search) on the same log, in one run (issue 12 goal:
+diagnose <= 2 min on 2 cores). `--only-250k` runs that part alone."""
 
 import os
 import subprocess
@@ -81,24 +82,29 @@ def bench_250k():
     )
     from bushing_ros.model.pipkin_rogers import paper_model
 
-    camp = build_campaign(paper_model(), table1_specs() + fast_history_specs(),
+    # Table 1 held 160 s (instead of 120 s): >= 250 k samples
+    camp = build_campaign(paper_model(), table1_specs(test_end_s=160.0) + fast_history_specs(),
                           sample_rate_hz=50.0, rest_s=300.0, noise_n=0.5, seed=5,
                           rest_rate_hz=1.0)
     n = len(camp.t_ns)
     t0 = time.perf_counter()
-    # the paper's structure (2 modes per basis), as diagnose's baseline; the BIC search of
-    # the default can stop at a fit that does not converge on this campaign
-    cal = calibrate_direct([camp], modes=2)
+    cal = calibrate_direct([camp])      # its default: the mode search by BIC
     t_direct = time.perf_counter() - t0
     lines = []
+
+    def progress(line):
+        lines.append(line)
+        print(f"  [{time.perf_counter() - t0:6.1f} s] {line}", flush=True)
+
     t0 = time.perf_counter()
-    diag = diagnose.run(camp, progress=lines.append)
+    diag = diagnose.run(camp, progress=progress)
     t_diag = time.perf_counter() - t0
     s = diag.summary
     print(f"\nlab-like campaign: {len(camp.tests)} tests, {n} samples (tests 50 Hz, rests 1 Hz, "
           f"0.5 N noise); diagnose analysed {len(diag.record.t)} samples, "
           f"{len(lines)} progress lines")
-    print(f"{'calibrate --method direct':<40}{t_direct:>10.1f} s  (modes {cal.modes})")
+    print(f"{'calibrate --method direct':<40}{t_direct:>10.1f} s  (modes {cal.modes}, "
+          f"converged {cal.converged})")
     print(f"{'diagnose':<40}{t_diag:>10.1f} s  verdict {s['verdict']}, noise "
           f"{s['noise_N']:.3g} N, baseline {s['baseline']}")
     print(f"{'ratio diagnose / direct':<40}{t_diag / t_direct:>10.2f}")

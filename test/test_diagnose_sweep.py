@@ -39,3 +39,25 @@ def test_mixed_rate_keeps_measured_samples_only():
     assert (camp.t_ns[idx] == mixed.t_ns).all() and (camp.f[idx] == mixed.f).all()
     steps = sweep.np.diff(mixed.t_ns)
     assert {int(x) for x in sweep.np.unique(steps)} >= {int(1e8), int(1e9)}
+
+
+FORMER_FALSE_ALARM = {"part": "clean", "effect": None, "size": 0.0, "seed": 101, "noise_N": 2.0,
+                      "rate": "constant", "program": "small", "length": "hold60"}
+
+
+def test_baseline_the_fit_tests_do_not_determine_is_inconclusive_not_an_effect():
+    """The draw that named elastic_nonlinearity on clean data: the direct fit of 4-6 mm tests
+    misses the held-out 8 mm ramp-hold by ~5x the noise, yet the paper's structure fitted to
+    all tests meets both at the noise (its fit-test SSE inside the 99 % confidence region)."""
+    assert FORMER_FALSE_ALARM in sweep.jobs("clean")
+    res = sweep.run_job(FORMER_FALSE_ALARM)
+    assert res["verdict"] == ["inconclusive"], res
+    assert res["baseline_error_pct"] > 1.0                  # the misfit is there
+    assert any("fitted to all tests" in w and "confidence region" in w for w in res["why"])
+
+
+def test_the_same_program_still_names_an_effect_the_structure_cannot_fit():
+    job = dict(FORMER_FALSE_ALARM, part="power", effect="elastic_nonlinearity", size=1.0,
+               noise_N=0.5)
+    res = sweep.run_job(job)
+    assert "elastic_nonlinearity" in res["verdict"], res
