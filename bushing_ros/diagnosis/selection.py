@@ -19,6 +19,10 @@ baseline residual in the tests and of the measured force in the rests, each over
 spaced triples only (a robust scale, MAD); the tests' figure is used, the rests' is reported
 beside it. A resolution floor of SIGMA_FLOOR_REL x the RMS force applies only where the
 measured figure is below it (noise-free simulated logs), and is then reported as the source.
+Before any round the baseline itself is checked: if the fit tests do not determine it at the
+held-out tests (its misfit there within its own linear parameter uncertainty, or the paper's
+structure fitted to all tests meeting the held-out tests at the noise while staying inside the
+fit tests' confidence region), no candidate is sought and the verdict is `inconclusive`.
 After the last round: `none` if nothing was added and the held-out residual is at the noise
 level; `unexplained` if the residual left is still structured (RMS over AT_NOISE x sigma and
 lag-1 autocorrelation over STRUCTURED_RHO); `inconclusive` as in 3.
