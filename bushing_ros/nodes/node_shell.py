@@ -36,6 +36,7 @@ NOTICE_MIN_PERIOD_S = 0.1       # /diagnostics and ~/stats on a change: at most 
 LATENCY_WINDOW = 4096           # latest samples whose in-node latency the percentiles cover
 PER_JOINT_STATUS_MAX = 100      # more joints: a status only for those not OK
 DRAIN_MAX = 64                  # displacement samples answered per executor wake, at most
+MATCH_RECHECK_S = 0.1           # a listened-to output: its subscriber count asked this often
 RELIABILITY = {"best_available": ReliabilityPolicy.BEST_AVAILABLE,
                "reliable": ReliabilityPolicy.RELIABLE,
                "best_effort": ReliabilityPolicy.BEST_EFFORT}
@@ -162,6 +163,7 @@ class BushingNode(Node):
         self.effort_pub = (self.create_publisher(JointState, "effort", out_qos)
                            if settings["publish_effort"] else None)
         self._effort = JointState()
+        self._matched = {}          # publisher -> when it last had a subscriber (monotonic s)
         self._set_frame(settings["frame_id"])
         # The reports and the reset topic go without rclpy's default QoS-event handlers (two
         # wait-set entities each, per wake): a peer with an incompatible QoS is told so on its
@@ -258,11 +260,24 @@ class BushingNode(Node):
             self._publish(idx, forces, names, now.to_msg())
         self._after_sample(t0)
 
+    def _listened(self, pub) -> bool:
+        """Has `pub` a subscriber? A publisher nobody has matched would only serialise the
+        message for nothing (the outputs are volatile). The middleware is asked on every
+        sample while nobody listens, and at most every MATCH_RECHECK_S once somebody does
+        (the question costs as much as the gate's whole step for a few joints)."""
+        now = time.monotonic()
+        seen = self._matched.get(pub)
+        if seen is not None and now - seen < MATCH_RECHECK_S:
+            return True
+        if pub.get_subscription_count():
+            self._matched[pub] = now
+            return True
+        self._matched.pop(pub, None)
+        return False
+
     def _publish(self, idx, forces, names, stamp):
-        # A publisher nobody has matched would only serialise the message for nothing (the
-        # outputs are volatile): skipping it keeps one joint's round trip as short as before.
         pub = self.effort_pub
-        if pub is not None and pub.get_subscription_count():
+        if pub is not None and self._listened(pub):
             out = self._effort
             out.header.stamp = stamp
             out.name = names
@@ -276,7 +291,7 @@ class BushingNode(Node):
             w.header.stamp = stamp
             for j, f in (((0, float(forces[0])),) if len(pubs) == 1
                          else zip(idx.tolist(), forces.tolist())):
-                if pubs[j].get_subscription_count():
+                if self._listened(pubs[j]):
                     w.wrench.force.x = f
                     pubs[j].publish(w)
 
