@@ -99,28 +99,6 @@ def _rate_rows(decimation, n):
     return rows + ([odd] if odd["samples"] else [])
 
 
-def _group_key(kind, meta):
-    amp = meta.get("amplitude_m", 0.0)
-    sign = np.sign(amp) if isinstance(amp, (int, float)) else 0
-    hold = meta.get("hold_s")
-    hold_class = round(float(np.log2(hold))) if isinstance(hold, (int, float)) and hold > 0 \
-        else None
-    return (kind, sign, hold_class)
-
-
-def default_split(rec: Record):
-    """Alternate fit / held-out within each group of like tests; lone tests are fitted."""
-    groups = {}
-    for tid, kind, _sl, meta in rec.segments:
-        groups.setdefault(_group_key(kind, meta), []).append(tid)
-    fit_ids, ho_ids = [], []
-    for ids in groups.values():
-        for i, tid in enumerate(ids):
-            (ho_ids if i % 2 else fit_ids).append(tid)
-    order = [s[0] for s in rec.segments]
-    return sorted(fit_ids, key=order.index), sorted(ho_ids, key=order.index)
-
-
 def resolve(spec, rec: Record, what: str):
     """Test ids from a list of ids or kinds (a kind selects every test of that kind)."""
     ids = []

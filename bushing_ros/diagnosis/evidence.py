@@ -130,12 +130,6 @@ def repeats(rec):
     return pairs
 
 
-def peak_force(rec, tid, force=None):
-    f = rec.f if force is None else force
-    w = rec.windows[tid]
-    return float(np.max(np.abs(f[w])))
-
-
 def rest_trend(rec, force=None):
     """Force at rest: (t of rest samples, force there, fitted offset N, slope N/s)."""
     rest = phases(rec.d, rec.t) == "rest"
@@ -207,10 +201,6 @@ def describe(name, step, rec, baseline_pred, base_label="paper model"):
             f"and beats {rival} by {{}}", same_clause=True)
     text = (f"The {base_label} misses {where(name)}: " + "; ".join(ctx.parts) + ".")
     return text, ctx.figs
-
-
-def sentence(name, step, rec, baseline_pred, ho_ids=None, base_label="paper model") -> str:
-    return describe(name, step, rec, baseline_pred, base_label)[0]
 
 
 def family_model(fit, calibrated_range_m=8e-3) -> BushingModel:

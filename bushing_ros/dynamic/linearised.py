@@ -134,15 +134,6 @@ def by_simulation(model: BushingModel) -> list:
     return sorted(k for k in model.extensions if not family.get(k).linearised)
 
 
-def loss_angle_deg(k_star):
-    return np.degrees(np.angle(k_star))
-
-
-def n_per_mm(k_star):
-    """|K*| in N/mm from a complex stiffness in N/m."""
-    return np.abs(k_star) * 1e-3
-
-
 def _tan_delta_slope(model: BushingModel, d0_m: float, omega: float) -> float:
     """Numerator of d delta/dw = (Re K Im K' - Im K Re K')/|K|^2, from closed-form derivatives."""
     re = im = dre = dim = 0.0

@@ -61,10 +61,6 @@ def with_kernel() -> tuple:
     return tuple(m for m in _MEMBERS.values() if m.kernel is not None)
 
 
-def kernel_names(kind: str) -> tuple:
-    return tuple(m.name for m in with_kernel() if m.kind == kind)
-
-
 def with_member(model, name: str, kernel):
     """A copy of model with member `name` switched on (replaced if it was on)."""
     if name not in _MEMBERS or _MEMBERS[name].kernel is None:

@@ -81,14 +81,6 @@ class BushingModel:
             out = out + term.basis.value(d) * term.relaxation(t)
         return out
 
-    def equilibrium_force(self, d):
-        """Fully relaxed force sum_n g_n_inf f_n(d) (N)."""
-        d = np.asarray(d, dtype=float)
-        out = 0.0 * d
-        for term in self.terms:
-            out = out + term.relaxation.g_inf * term.basis.value(d)
-        return out
-
     @property
     def n_modes(self) -> int:
         return sum(len(t.relaxation.tau) for t in self.terms)

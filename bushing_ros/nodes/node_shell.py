@@ -327,9 +327,6 @@ class BushingNode(Node):
         self.get_logger().info(f"material history reset by ~/reset_joints: {list(msg.name)}")
         self._publish_reports()
 
-    def reset_history(self):
-        self.gate.reset()
-
     # --- health -------------------------------------------------------------------------
     def _on_report_tick(self):
         since = time.monotonic() - self._last_report
