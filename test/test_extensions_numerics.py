@@ -151,9 +151,10 @@ def test_dahl_closed_form_matches_ode_and_is_cut_independent():
     coarse.simulate_dt(np.full(4, 1.0), d_coarse)
     fine = BushingState(m)
     fine.simulate_dt(np.full(d_fine.size, 0.01), d_fine)
-    assert coarse.friction_force == pytest.approx(f, abs=1e-9)
-    assert fine.friction_force == pytest.approx(coarse.friction_force, rel=1e-12)
-    assert abs(coarse.friction_force) <= fr.force_N
+    assert coarse.memory_of("friction_force") == pytest.approx(f, abs=1e-9)
+    assert fine.memory_of("friction_force") == pytest.approx(
+        coarse.memory_of("friction_force"), rel=1e-12)
+    assert abs(coarse.memory_of("friction_force")) <= fr.force_N
 
 
 def test_sinh_law_is_a_hardening_odd_law():

@@ -107,11 +107,11 @@ def test_mullins_reads_lower_on_a_repeat_after_a_larger_test_not_on_first_loadin
 def test_mullins_memory_survives_tests_and_reset_clears_it():
     s = BushingState(load_model(EXAMPLES / "mullins.yaml"))
     s.simulate_dt(np.full(3, 0.1), np.array([0.0, 8e-3, 0.0]))
-    assert s.d_max == 8e-3
+    assert s.memory_of("d_max") == 8e-3
     s.simulate_dt(np.full(3, 0.1), np.array([0.0, 2e-3, 0.0]))
-    assert s.d_max == 8e-3
+    assert s.memory_of("d_max") == 8e-3
     s.reset()
-    assert s.d_max == 0.0
+    assert s.memory_of("d_max") == 0.0
 
 
 def test_asymmetric_member_gives_different_force_for_plus_and_minus_d():

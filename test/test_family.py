@@ -77,8 +77,8 @@ def test_batch_is_step_by_step_bit_for_bit(name):
     fb = np.concatenate((a.simulate_dt(dt[:half], d[:half]), a.simulate_dt(dt[half:], d[half:])))
     fs = np.array([b.step_dt(x, y) for x, y in zip(dt.tolist(), d.tolist())])
     assert np.array_equal(fb, fs)
-    assert (a.d_max, a.friction_force, a.material_force, a.t) == \
-        (b.d_max, b.friction_force, b.material_force, b.t)
+    assert (a.memory_of("d_max"), a.memory_of("friction_force"), a.material_force, a.t) == \
+        (b.memory_of("d_max"), b.memory_of("friction_force"), b.material_force, b.t)
     assert a.h == b.h
 
 
@@ -97,9 +97,9 @@ def test_reset_clears_every_member_state():
     s = BushingState(model)
     d = history(200)
     f1 = s.simulate_dt(np.full(d.size, 0.01), d)
-    assert s.d_max > 0 and s.friction_force != 0
+    assert s.memory_of("d_max") > 0 and s.memory_of("friction_force") != 0
     s.reset()
-    assert (s.d_max, s.friction_force, s.t) == (0.0, 0.0, None)
+    assert (s.memory_of("d_max"), s.memory_of("friction_force"), s.t) == (0.0, 0.0, None)
     assert np.array_equal(s.simulate_dt(np.full(d.size, 0.01), d), f1)
 
 

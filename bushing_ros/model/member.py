@@ -14,7 +14,7 @@ Kernels (the class stored in `BushingModel.extensions[name]`) act on the force a
 
 `act` takes one sample (floats), `act_array` a record (arrays) with the same float operations
 sample by sample; both return (force, memory). `memory` is a material member's own state in a
-`BushingState` (0.0 after every reset; readable there as the attribute `memory_name`);
+`BushingState` (0.0 after every reset; read there with `memory_of(memory_name)`);
 `elapsed` (s since the first sample) is given to `reading` members only (None otherwise).
 """
 

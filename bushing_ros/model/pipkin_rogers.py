@@ -232,15 +232,16 @@ class BushingState:
         self.memory = [0.0] * len(self._material)
         self.material_force = 0.0   # last force without the instrument members (N)
 
-    def __getattr__(self, name):
-        """A member's state by its `memory_name` (its initial value while the member is off)."""
-        names = self.__dict__.get("_memory_names")
-        if names is not None and name in names:
-            return self.memory[names.index(name)]
+    def memory_of(self, name: str) -> float:
+        """A material member's state by its `memory_name` (e.g. "d_max", "friction_force"):
+        0.0 while the member is off. (A method, not `__getattr__`: a class with that hook
+        pays for it on every attribute access, ~10 % of the paper model's step.)"""
+        if name in self._memory_names:
+            return self.memory[self._memory_names.index(name)]
         for member in family.with_kernel():
             if member.memory_name == name:
                 return 0.0
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        raise AttributeError(f"no member keeps a state named {name!r}")
 
     @property
     def started(self) -> bool:
