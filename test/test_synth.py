@@ -270,3 +270,19 @@ def test_effects_are_the_catalogue_and_backlash():
         assert set(drawn) == keys
         for key, value in drawn.items():       # a drawn value is a value one may give
             assert check_value(name, key, value, "drawn") == value
+
+
+@pytest.mark.parametrize("effect, verdict", [(None, ["none"]),
+                                             ("elastic_nonlinearity", ["elastic_nonlinearity"])])
+def test_diagnose_on_a_bare_mixed_rate_log(effect, verdict, tmp_path, capsys):
+    """Issue 12 on records as labs keep them: no test records (tests recognised from the
+    signal), rests logged at 1 Hz between 10 Hz tests; clean is `none`, an effect is named."""
+    log = tmp_path / "bare.mcap"
+    args = ["--program", "table1+validation", "--no-test-records", "--rest-rate", "1",
+            "--seed", "11"] + (["--effect", effect] if effect else [])
+    _synth(capsys, log, *args)
+    assert "0 test records" in _contract(log)
+    capsys.readouterr()
+    rc = main(["diagnose", str(log), "--json", "--quiet"])
+    d = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert rc == 0 and d["verdict"] == verdict, d["verdict"]
