@@ -212,13 +212,7 @@ class JointBank:
             raise err from None
         self._commit(idx, ix, t_ns, d_new, full)
         if not np.isfinite(f).all():
-            bad = ~np.isfinite(f)
-            self.reset(idx[bad])
-            f[bad] = np.nan
-            err = NonFiniteForce(f"non-finite force for joint(s) {idx[bad].tolist()}: "
-                                 "their history was reset")
-            err.rejected, err.forces = bad, f
-            raise err
+            self._non_finite(idx, f)
         return f
 
     def step_all(self, t_ns: int, d: np.ndarray) -> np.ndarray:
@@ -248,14 +242,19 @@ class JointBank:
         self._t_ns[:] = t_ns
         self.synced_ns = t_ns
         if not np.isfinite(f).all():
-            bad = ~np.isfinite(f)
-            self.reset(self._arange[bad])
-            f[bad] = np.nan
-            err = NonFiniteForce(f"non-finite force for joint(s) {self._arange[bad].tolist()}: "
-                                 "their history was reset")
-            err.rejected, err.forces = bad, f
-            raise err
+            self._non_finite(self._arange, f)
         return f
+
+    def _non_finite(self, idx, f):
+        """Reset the joints whose force is not finite and raise NonFiniteForce (the message's
+        forces, NaN for those; the other joints did advance)."""
+        bad = ~np.isfinite(f)
+        self.reset(idx[bad])
+        f[bad] = np.nan
+        err = NonFiniteForce(f"non-finite force for joint(s) {idx[bad].tolist()}: "
+                             "their history was reset")
+        err.rejected, err.forces = bad, f
+        raise err
 
     def largest_move(self, d) -> float:
         """max |d - last d| over all joints (d: every joint, in joint order)."""
