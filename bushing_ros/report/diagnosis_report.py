@@ -127,16 +127,9 @@ def _separability(out, rec, base):
     if len(meas) < 2:
         return None
     _, model = _relaxation_curves(rec, base)
-    fig, ax = figures.new_figure(f"Separability check: force relaxation during the hold, "
-                                 f"normalised,\nramp-holds with rise time {rise:g} s (T*)",
-                                 "time since the hold started (s)",
-                                 "force / force at the hold start (F(t) / F(0))")
-    for (a, t, y), (_a, tm, ym) in zip(meas, model):
-        line, = ax.plot(t, y, lw=1.0, label=f"measured, step {a / MM:g} mm")
-        ax.plot(tm, ym, "--", lw=0.8, color=line.get_color(),
-                label=f"paper model, step {a / MM:g} mm")
-    ax.legend(fontsize=7)
-    figures.save(fig, out / "separability.png")
+    title = (f"Separability check: force relaxation during the hold, normalised,\n"
+             f"ramp-holds with rise time {rise:g} s (T*)")
+    figures.relaxation_overlay(out / "separability.png", title, meas, model, "paper model")
     ends = [y[-1] for _a, _t, y in meas]
     return "separability.png", (
         f"normalised relaxation curves at T* = {rise:g} s: the paper's separable form makes "

@@ -37,6 +37,19 @@ def save(fig, path):
     return path
 
 
+def relaxation_overlay(path, title, measured, model, model_label):
+    """Normalised hold relaxations, measured (solid) and a model's (dashed, same colour):
+    `measured` and `model` are lists of (step m, t since the hold start s, F(t) / F(0))."""
+    fig, ax = new_figure(title, "time since the hold started (s)",
+                         "force / force at the hold start (F(t) / F(0))")
+    for (a, t, y), (_a, tm, ym) in zip(measured, model):
+        line, = ax.plot(t, y, lw=1.0, label=f"measured, step {a / 1e-3:g} mm")
+        ax.plot(tm, ym, "--", lw=0.8, color=line.get_color(),
+                label=f"{model_label}, step {a / 1e-3:g} mm")
+    ax.legend(fontsize=7)
+    return save(fig, path)
+
+
 def heat_map(path, title, matrix, row_labels, col_labels, xlabel, ylabel, unit="%"):
     fig, ax = new_figure(title, xlabel, ylabel, size=(8, 4.5))
     ax.grid(False)

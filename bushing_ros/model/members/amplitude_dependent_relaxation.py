@@ -89,16 +89,9 @@ def figure(ctx):
     _, model = ctx.relaxation_curves(ctx.rec, ctx.ext)
     if len(meas) < 2:
         return None
-    fig, ax = figures.new_figure(f"Normalised force relaxation during the hold, rise time "
-                                 f"{rise:g} s (T*):\nmeasured and extended model",
-                                 "time since the hold started (s)",
-                                 "force / force at the hold start (F(t) / F(0))")
-    for (a, t, y), (_a, tm, ym) in zip(meas, model):
-        line, = ax.plot(t, y, lw=1, label=f"measured, step {a / 1e-3:g} mm")
-        ax.plot(tm, ym, "--", lw=0.8, color=line.get_color(),
-                label=f"extended model, step {a / 1e-3:g} mm")
-    ax.legend(fontsize=7)
-    figures.save(fig, ctx.out / ctx.fname)
+    title = (f"Normalised force relaxation during the hold, rise time {rise:g} s (T*):\n"
+             "measured and extended model")
+    figures.relaxation_overlay(ctx.out / ctx.fname, title, meas, model, "extended model")
     return ctx.fname, "curves that do not collapse, and the shift factor that makes them fit"
 
 
