@@ -30,9 +30,13 @@ def _endian(data) -> str | None:
     return "<" if data[1] == 1 else ">"
 
 
-def _joint_names(data, e):
-    """(joint names as bytes, offset after them) of a JointState's CDR bytes: the header's
-    frame_id skipped, each name's length checked against the buffer; None when malformed."""
+def _joint_names(data):
+    """(endianness, joint names as bytes, offset after them) of a JointState's CDR bytes: the
+    header's frame_id skipped, each name's length checked against the buffer; None when the
+    bytes are not plain CDR or are malformed."""
+    e = _endian(data)
+    if e is None:
+        return None
     o = 12
     n = struct.unpack_from(e + "I", data, o)[0]
     o += 4 + n
@@ -49,19 +53,16 @@ def _joint_names(data, e):
             return None
         names.append(bytes(data[o + 4:o + 3 + n]))
         o += 4 + n
-    return names, o
+    return e, names, o
 
 
 def joint_layout(data, joint: str):
     """(structural byte ranges, offset of the value or None for NaN, endianness) of one
     JointState's CDR bytes; the value is position[names.index(joint)], else position[0]."""
-    e = _endian(data)
-    if e is None:
-        return None
-    head = _joint_names(data, e)
+    head = _joint_names(data)
     if head is None:
         return None
-    names, o = head
+    e, names, o = head
     o = _align(o, 4)
     npos = struct.unpack_from(e + "I", data, o)[0]
     o += 4
@@ -88,13 +89,10 @@ def joint_effort_layout(data, joint: str):
     """`joint_layout` for effort[names.index(joint)] (a node's `effort` topic, many joints):
     the joint must be named (else no sample: None offset, NaN); the structural ranges cover
     every array length, so messages with the same names and lengths share the layout."""
-    e = _endian(data)
-    if e is None:
-        return None
-    head = _joint_names(data, e)
+    head = _joint_names(data)
     if head is None:
         return None
-    names, o = head
+    e, names, o = head
     fixed = [(0, 4), (12, o)]
     lengths = []
     for _ in range(3):   # position, velocity, effort
