@@ -25,6 +25,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-mpmath</exec_depend>
   <exec_depend>python3-markdown</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -2,19 +2,27 @@
 
 The echo servers are separate processes with the same message types, QoS, executor and spin
 loop as bushing_node, and no model: the wrench echo copies the stamp and returns position[0] as
-force.x (one joint, `force`), the joint echo returns every position as effort (`effort`). Lockstep
-round trips alternate sample by sample between node and echo, so both see the same machine load.
+force.x (one joint, `force`), the joint echo returns every position as effort (`effort`), as
+rclpy messages. The wire echo does the same from and to serialized bytes with the node's own
+`joint_state_wire` (how bushing_node takes and answers JointState): node / wire echo is what the
+gate and the model cost. Lockstep round trips alternate sample by sample between the servers,
+so all see the same machine load.
 
 1. one joint: node (default settings) vs the wrench echo; then each holding 1 kHz input;
-2. N = 40 joints, JointState -> JointState: node vs the joint echo, lockstep and at 1 kHz;
+2. N = 40 joints, JointState -> JointState: node vs the joint echo and the wire echo, lockstep
+   and at 1 kHz;
 3. N = 1000 joints at 100 Hz for --long-seconds (60): the node alone, every sample answered?
-The client side is bushing_ros.nodes.windowed_client (the rig's and live replay's).
+The client side is bushing_ros.nodes.windowed_client (the rig's and live replay's), spun by
+an EventsExecutor unless --client-executor says otherwise: a SingleThreadedExecutor rebuilds
+its wait set of five servers' topics on every wake, and at 1 kHz its own delay is most of what
+a p99 then measures (both kinds are printed by `--client-executor both`).
 
     .venv/bin/python bench/bench_node.py [--samples 2000] [--executors single_threaded,events]
-                                         [--long-seconds 60]
+                                         [--long-seconds 60] [--client-executor events]
 """
 
 import argparse
+import gc
 import math
 import os
 import random
@@ -62,7 +70,7 @@ def echo_main(kind, executor_kind):
                 out.header.stamp = msg.header.stamp
                 out.wrench.force.x = msg.position[0]
                 pub.publish(out)
-        else:
+        elif kind == "joint":
             pub = node.create_publisher(JointState, "effort", out_qos)
             out = JointState()
 
@@ -71,8 +79,18 @@ def echo_main(kind, executor_kind):
                 out.name = msg.name
                 out.effort = array.array("d", msg.position)
                 pub.publish(out)
+        else:                                   # "wire": serialized in and out
+            from bushing_ros.nodes import joint_state_wire as wire
 
-        node.create_subscription(JointState, "displacement", on_displacement, in_qos)
+            pub = node.create_publisher(JointState, "effort", out_qos)
+            writer = wire.EffortWriter("")
+
+            def on_displacement(data):
+                _, stamp, names, positions = wire.read(data)
+                pub.publish(writer.write(stamp, names, positions))
+
+        node.create_subscription(JointState, "displacement", on_displacement, in_qos,
+                                 raw=kind == "wire")
         executor = make_executor(executor_kind)
         executor.add_node(node)
         while not stop.raised and rclpy.ok():
@@ -121,15 +139,23 @@ def lockstep(executor, timed, n, start=0):
 def paced(executor, timed, rate_hz, seconds):
     """Send at rate_hz on the wall clock (answers may overlap sends); latency per sample."""
     period, n = 1.0 / rate_hz, int(rate_hz * seconds)
-    sent_at, t0 = {}, time.perf_counter()
+    sent_at = {}
     timed.arrived.clear()
-    for i in range(n):
-        due = t0 + i * period
-        while time.perf_counter() < due:
-            executor.spin_once(timeout_sec=max(0.0, min(due - time.perf_counter(), 0.001)))
-        stamp, sent = timed.send(i)
-        sent_at[stamp] = sent
-    timed.client.spin_until(lambda: len(timed.arrived) >= n, 10.0, slice_s=0.01)
+    # The client's own garbage collections (a process holding rclpy, numpy and five servers'
+    # clients) would stall it for milliseconds: not the server's latency.
+    gc.collect()
+    gc.disable()
+    try:
+        t0 = time.perf_counter()
+        for i in range(n):
+            due = t0 + i * period
+            while time.perf_counter() < due:
+                executor.spin_once(timeout_sec=max(0.0, min(due - time.perf_counter(), 0.001)))
+            stamp, sent = timed.send(i)
+            sent_at[stamp] = sent
+        timed.client.spin_until(lambda: len(timed.arrived) >= n, 10.0, slice_s=0.01)
+    finally:
+        gc.enable()
     lat = [timed.arrived[s] - sent_at[s] for s in sent_at if s in timed.arrived]
     timed.client.in_flight.clear()
     return lat, n - len(lat)
@@ -140,7 +166,7 @@ def _spawn(procs, args):
                                   stderr=subprocess.DEVNULL))
 
 
-def run(executor_kind, samples, long_s, procs):
+def run(executor_kind, client_kind, samples, long_s, procs):
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -156,6 +182,8 @@ def run(executor_kind, samples, long_s, procs):
                     ["-m", "bushing_ros.nodes.bushing_node"]),
         "echo_40": (f"/be40_{tag}", joints40, "effort",
                     [me, "--echo", "joint", executor_kind]),
+        "wire_40": (f"/bw40_{tag}", joints40, "effort",
+                    [me, "--echo", "wire", executor_kind]),
     }
     if long_s > 0:
         servers["node_1000"] = (f"/bn1000_{tag}", joints1000, "effort",
@@ -170,7 +198,7 @@ def run(executor_kind, samples, long_s, procs):
     out = {}
     try:
         peer = rclpy.create_node(f"bench_client_{tag}", context=context)
-        if executor_kind == "events":
+        if client_kind == "events":
             from rclpy.experimental import EventsExecutor
             executor = EventsExecutor(context=context)
         else:
@@ -183,7 +211,7 @@ def run(executor_kind, samples, long_s, procs):
             t.client.wait_connected(60.0)
             t.client.handshake(60.0, slice_s=0.05)
             lockstep(executor, t, 100)          # warm-up
-        for pair in (("node_1", "echo_1"), ("node_40", "echo_40")):
+        for pair in (("node_1", "echo_1"), ("node_40", "echo_40", "wire_40")):
             rtts = {k: [] for k in pair}
             for i in range(samples):   # alternate sample by sample: the same load for both
                 for name in pair:
@@ -208,43 +236,51 @@ def main():
     ap.add_argument("--samples", type=int, default=2000)
     ap.add_argument("--executors", default="single_threaded,events")
     ap.add_argument("--long-seconds", type=float, default=60.0,
-                    help="N = 1000 at 100 Hz for this long (first executor only; 0: skip)")
+                    help="N = 1000 at 100 Hz for this long (first run only; 0: skip)")
+    ap.add_argument("--client-executor", choices=("events", "single_threaded", "both"),
+                    default="events", help="the measuring client's executor [events]")
     args = ap.parse_args()
     print(f"round trip displacement->force, {args.samples} lockstep samples per server, "
           f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, load average "
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    clients = (("events", "single_threaded") if args.client_executor == "both"
+               else (args.client_executor,))
     rows, held_rows, long_rows = [], [], []
-    for k, kind in enumerate(args.executors.split(",")):
+    runs = [(kind, client) for kind in args.executors.split(",") for client in clients]
+    for k, (kind, client) in enumerate(runs):
         procs = []
         try:
-            res = run(kind, args.samples, args.long_seconds if k == 0 else 0.0, procs)
+            res = run(kind, client, args.samples, args.long_seconds if k == 0 else 0.0, procs)
         finally:
             stop_processes(procs)
-        for pair, (rtts, held) in ((p, v) for p, v in res.items() if p != "long"):
-            node, echo = pair
+        for group, (rtts, held) in ((p, v) for p, v in res.items() if p != "long"):
             med = {n: np.median(v) * 1e6 for n, v in rtts.items()}
-            for n in pair:
-                rows.append((kind, n, med[n], np.percentile(rtts[n], 99) * 1e6,
-                             med[n] / med[echo]))
+            echo = group[1]
+            wire = med.get("wire_40")
+            for n in group:
+                rows.append((kind, client, n, med[n], np.percentile(rtts[n], 99) * 1e6,
+                             med[n] / med[echo], med[n] / wire if wire else None))
                 lat, lost = held[n]
-                held_rows.append((kind, n, lat, lost))
+                held_rows.append((kind, client, n, lat, lost))
         if "long" in res:
-            long_rows.append((kind, *res["long"]))
-    print(f"{'executor':<16}{'server':<11}{'median us':>10}{'p99 us':>10}{'ratio med':>10}")
-    for kind, n, med, p99, ratio in rows:
-        print(f"{kind:<16}{n:<11}{med:>10.0f}{p99:>10.0f}{ratio:>10.3f}")
+            long_rows.append((kind, client, *res["long"]))
+    head = f"{'server executor':<17}{'client':<17}{'server':<10}"
+    print(f"{head}{'median us':>10}{'p99 us':>10}{'/ echo':>8}{'/ wire':>8}")
+    for kind, client, n, med, p99, ratio, to_wire in rows:
+        wire = f"{to_wire:>8.3f}" if to_wire else f"{'':>8}"
+        print(f"{kind:<17}{client:<17}{n:<10}{med:>10.0f}{p99:>10.0f}{ratio:>8.3f}{wire}")
     print("\nholding 1 kHz input for 3 s (latency send -> answer; lost = never answered)")
-    print(f"{'executor':<16}{'server':<11}{'median us':>10}{'p99 us':>10}{'max us':>10}"
-          f"{'lost':>6}")
-    for kind, n, lat, lost in held_rows:
+    print(f"{head}{'median us':>10}{'p99 us':>10}{'max us':>10}{'lost':>6}")
+    for kind, client, n, lat, lost in held_rows:
         lat = np.asarray(lat) * 1e6
-        print(f"{kind:<16}{n:<11}{np.median(lat):>10.0f}{np.percentile(lat, 99):>10.0f}"
-              f"{lat.max():>10.0f}{lost:>6}")
-    for kind, lat, lost in long_rows:
+        print(f"{kind:<17}{client:<17}{n:<10}{np.median(lat):>10.0f}"
+              f"{np.percentile(lat, 99):>10.0f}{lat.max():>10.0f}{lost:>6}")
+    for kind, client, lat, lost in long_rows:
         lat = np.asarray(lat) * 1e6
-        print(f"\nN = 1000 joints at 100 Hz for {args.long_seconds:g} s ({kind}): "
-              f"{len(lat) + lost} sent, {lost} lost; latency median {np.median(lat):.0f} us, "
-              f"p99 {np.percentile(lat, 99):.0f} us, max {lat.max():.0f} us")
+        print(f"\nN = 1000 joints at 100 Hz for {args.long_seconds:g} s ({kind}, client "
+              f"{client}): {len(lat) + lost} sent, {lost} lost; latency median "
+              f"{np.median(lat):.0f} us, p99 {np.percentile(lat, 99):.0f} us, max "
+              f"{lat.max():.0f} us")
     print("targets: node median <= 1.10 x echo (N = 1 and N = 40); 1 kHz p99 < 2000 us; "
           "N = 1000 at 100 Hz: 0 lost")
 

@@ -18,3 +18,8 @@ class BadInput(ValueError):
                 text = text[:MAX_MESSAGE_CHARS - 3] + "..."
             args = (text,)
         super().__init__(*args)
+
+
+def one_line(exc, limit: int = MAX_MESSAGE_CHARS) -> str:
+    """An exception's text on one line (whitespace runs, line breaks too, become one space)."""
+    return " ".join(str(exc).split())[:limit]

@@ -212,3 +212,45 @@ def test_forty_joints_burst_answered_in_order_bit_identical(ros_context, executo
         alive = proc.poll() is None
         group.close()
         assert alive, proc.communicate()[1]
+
+
+def test_input_in_another_encoding_is_answered_and_unreadable_bytes_counted(ros_context):
+    """The node reads JointState serialized: plain little-endian CDR directly, any other
+    encoding through rclpy's deserialiser (a big-endian sender is answered bit for bit), and
+    bytes that are no JointState are dropped and counted while the states stay exact."""
+    from conftest import ProcessGroup
+    from test_joint_state_wire import big_endian
+
+    joints = ["left", "right"]
+    ns = "/wire_in"
+    group = ProcessGroup()
+    proc = group.start(NODE + ["--ros-args", "-r", f"__ns:={ns}", "-p",
+                               "joints:=['left','right']"])
+    p = Peer(ros_context, ns, joints=joints, answer="effort", depth=100)
+    try:
+        p.connect()
+        offline = Offline([load_model(TABLE2)] * 2)
+        t = T0_NS
+        for k in range(6):
+            t += MS
+            d = [1e-3 * (k + 1), -2e-3 * k]
+            n = len(p.forces)
+            if k % 2:
+                sec, nanosec = divmod(t, 1_000_000_000)
+                p.pub.publish(big_endian(sec, nanosec, "", joints, d))
+                if k == 3:          # no JointState at all, then cut short: dropped
+                    p.pub.publish(b"\x00\x01\x00\x00" + b"\xff" * 20)
+                    p.pub.publish(b"\x07")
+            else:
+                p.send(t, d)
+            assert p.spin_until(lambda n=n: len(p.forces) > n), k
+            t_got, names, efforts = p.forces[-1]
+            assert t_got == t and names == joints
+            assert efforts == [offline.step(j, t, d[j]) for j in range(2)], k
+        assert p.spin_until(lambda: p.stats.get("dropped_malformed") == 2, timeout=10.0)
+        assert p.stats["answered"] == p.stats["received"] - 2     # nothing else was dropped
+    finally:
+        p.close()
+        alive = proc.poll() is None
+        group.close()
+        assert alive, proc.communicate()[1]

@@ -299,7 +299,7 @@ def test_readme_parameter_table_is_the_one_the_descriptors_give():
 
 
 def test_whole_messages_in_order_take_the_synced_path_with_every_rule(table2, monkeypatch):
-    """A vehicle's usual message (every joint, in order, one stamp): the bank's `step_all`
+    """A vehicle's usual message (every joint, in order, one stamp): the bank's `step_synced`
     answers it, and a stale stamp, an impossible speed or a bad value in it still drops
     exactly what the general rules drop."""
     joints = [f"j{k}" for k in range(6)]
@@ -307,8 +307,9 @@ def test_whole_messages_in_order_take_the_synced_path_with_every_rule(table2, mo
     gate = SampleGate(joints, models, GateLimits(speed_limit=2.0))
     refs = [Reference(m) for m in models]
     calls = []
-    real = gate.bank.step_all
-    monkeypatch.setattr(gate.bank, "step_all", lambda t, d: calls.append(t) or real(t, d))
+    real = gate.bank.step_synced
+    monkeypatch.setattr(gate.bank, "step_synced",
+                        lambda t, *rest: calls.append(t) or real(t, *rest))
     t = T0
     for k in range(400):
         t += MS

@@ -15,6 +15,11 @@ joint's force terms (g_inf f_n(d), then g_nk h_nk, in the model's order) are wri
 slot table of shape (slots, joints) padded with -0.0 (x + -0.0 == x for every x, the sign of
 zero included), whose rows are then added one by one: a loop over slots, never over joints.
 
+The usual message of a vehicle (every joint, in joint order, at one stamp after their common
+last one) goes through `step_all` / `step_synced`: the same float expressions as compiled loops
+(`bank_kernels`), one call per message, which is what a node answering at 1 kHz needs (a numpy
+expression costs a microsecond or more there); all groups' states are slices of one array.
+
 Slower paths, stated: joints whose model has a member of the family (shift factor, friction,
 Mullins, sensor drift; `model.extensions` not empty) are stepped by their own `BushingState`, in
 a Python loop over those joints only; the `sinh` basis and zero-crossing steps of `d_abs_d` go
@@ -28,8 +33,11 @@ and step the rest. A non-finite force resets those joints and raises `NonFiniteF
 joints did advance.
 """
 
+import math
+
 import numpy as np
 
+from . import bank_kernels
 from .basis import Monomial, SignedSquare
 from .exact_kernels import decay
 from .pipkin_rogers import BushingModel, BushingState
@@ -51,7 +59,6 @@ class _Group:
         self.mode_joint = np.array(self.mode_joint, dtype=np.intp)
         self.tau = np.array(self.tau, dtype=float)
         self.g = np.array(self.g, dtype=float)
-        self.h = np.zeros(self.tau.size)
         self.term_joint = np.array(self.term_joint, dtype=np.intp)
         self.g_inf = np.array(self.g_inf, dtype=float)
         # flat positions in the (slots, joints) table
@@ -61,6 +68,61 @@ class _Group:
     def coefficients(self, x):
         """exp(-x) and the increment weights of every mode, x = dt / tau (array)."""
         return decay(x), self.basis.increment_coefficients(x)
+
+
+class _Fused:
+    """The bank's modes and force terms laid out for `bank_kernels` (polynomial bases only):
+    per mode its joint, basis kind and power, g; per joint its force slots in model order."""
+
+    def __init__(self, bank, models):
+        groups, start = bank._groups, bank._mode_start.tolist()
+        kind = [bank_kernels.SIGNED_SQUARE if isinstance(grp.basis, SignedSquare)
+                else bank_kernels.MONOMIAL for grp in groups]
+        power = [getattr(grp.basis, "power", 2) for grp in groups]
+        self.mode_joint = np.concatenate([grp.mode_joint for grp in groups]).astype(np.intp)
+        self.mode_kind = np.repeat(np.array(kind, dtype=np.int8), [grp.tau.size for grp in groups])
+        self.mode_power = np.repeat(np.array(power, dtype=np.intp),
+                                    [grp.tau.size for grp in groups])
+        self.g = np.concatenate([grp.g for grp in groups])
+        self.crossing = np.zeros(self.g.size, dtype=np.intp)
+        # terms: one per (joint, model term); slots: per joint, its terms and modes in order
+        gi_of = {grp.basis: gi for gi, grp in enumerate(groups)}
+        used = [0] * len(groups)      # modes of each group taken so far (joint order)
+        term_kind, term_power, g_inf, slot_ref, slot_start = [], [], [], [], [0]
+        for m in models:
+            for term in m.terms:
+                gi = gi_of[term.basis]
+                slot_ref.append(-1 - len(g_inf))
+                term_kind.append(kind[gi])
+                term_power.append(power[gi])
+                g_inf.append(term.relaxation.g_inf)
+                for _ in term.relaxation.tau:
+                    slot_ref.append(start[gi] + used[gi])
+                    used[gi] += 1
+            slot_start.append(len(slot_ref))
+        self.term_kind = np.array(term_kind, dtype=np.int8)
+        self.term_power = np.array(term_power, dtype=np.intp)
+        self.g_inf = np.array(g_inf, dtype=float)
+        self.slot_ref = np.array(slot_ref, dtype=np.intp)
+        self.slot_start = np.array(slot_start, dtype=np.intp)
+        self.width = max(len(grp.coefficients(np.ones(1))[1]) for grp in groups) if groups else 1
+        self.cache = {}
+        self.step_synced, self.finish = bank_kernels.step_synced, bank_kernels.finish
+        bank_kernels.warm()
+
+    def coefficients(self, dt, per_group):
+        """(a, c) for all modes at step dt from the groups' own (a, w): the same values."""
+        if len(self.cache) >= _CACHE_ENTRIES:
+            self.cache.clear()
+        a = np.concatenate([ag for ag, _ in per_group]) if per_group else np.zeros(0)
+        c = np.zeros((a.size, self.width))
+        row = 0
+        for ag, w in per_group:
+            for k, wk in enumerate(w):
+                c[row:row + ag.size, k] = wk
+            row += ag.size
+        self.cache[dt] = a, c
+        return a, c
 
 
 class JointBank:
@@ -107,6 +169,12 @@ class JointBank:
         self._groups = list(groups.values())
         for grp in self._groups:
             grp.freeze(n)
+        # every group's states are a slice of one array: the compiled step sees them all
+        sizes = [grp.tau.size for grp in self._groups]
+        self._h = np.zeros(sum(sizes))
+        self._mode_start = np.concatenate(([0], np.cumsum(sizes))).astype(np.intp)
+        for grp, start, size in zip(self._groups, self._mode_start.tolist(), sizes):
+            grp.h = self._h[start:start + size]
         self._n_slots = n_slots
         # -0.0 padding: adding it leaves every value, -0.0 included, as it is
         self._table = np.full((n_slots, n), -0.0)
@@ -121,6 +189,9 @@ class JointBank:
         # cannot overflow part-way (polynomials, d|d|; sinh is evaluated in math)
         self._vector_only = not self._any_slow and all(
             isinstance(grp.basis, (Monomial, SignedSquare)) for grp in self._groups)
+        self._fused = _Fused(self, models) if self._vector_only else None
+        self._no_range = np.full(n, np.inf)           # step_all: no gate around it
+        self._uncounted = np.zeros(n, dtype=np.int64)
         self.all_in_step = False    # `step_all` applies: every joint at one last stamp
         self.synced_ns = 0          # that stamp, where `all_in_step`
 
@@ -217,33 +288,54 @@ class JointBank:
 
     def step_all(self, t_ns: int, d: np.ndarray) -> np.ndarray:
         """`step` for the common message: every joint, in joint order, at one stamp `t_ns`
-        after the joints' common last one (`all_in_step`), each |d| within `d_limit_m`
-        (the caller has checked). The same expressions as `step`, so bit-identical to it,
-        without its per-message checks and gathers; None where it does not apply
-        (`all_in_step` false, a per-joint path, the sinh basis): then use `step`.
+        after the joints' common last one (`all_in_step`). Compiled loops (`bank_kernels`)
+        with `step`'s float expressions, so bit-identical to it, without its per-message
+        checks and gathers. None, nothing changed, where it does not apply (`all_in_step`
+        false, a per-joint path, the sinh basis, some |d| beyond `d_limit_m`): then `step`
+        answers (or refuses).
         """
+        answer = self.step_synced(t_ns, d, self.d_limit_m, math.inf, self._no_range,
+                                  self._uncounted)
+        return None if answer is None else answer[0]
+
+    def step_synced(self, t_ns: int, d, limit, speed_limit: float, calibrated, answered):
+        """`step_all` and a node gate's rules for its message in one call: None, nothing
+        changed, unless every |d| <= limit and every |d - last d| <= speed_limit * dt (limit,
+        calibrated: per joint). Every finite force counts one in `answered` (per joint,
+        int64). Returns (forces, whether some force is for |d| > calibrated)."""
         if not self.all_in_step or t_ns <= self.synced_ns:
             return None
+        fz = self._fused
+        d = np.ascontiguousarray(d, dtype=float)    # one compiled layout
         dt = (t_ns - self.synced_ns) * 1e-9
-        coeffs = self._cache.get(dt)
+        coeffs = fz.cache.get(dt)
         if coeffs is None:
-            coeffs = self._cached(dt)
-        d_old = self._d
-        flat = self._flat
-        for grp, (a, w) in zip(self._groups, coeffs):
-            basis, mj = grp.basis, grp.mode_joint
-            grp.h = a * grp.h + basis.increment_array(d_old[mj], d[mj], w)
-            flat[grp.mode_pos] = grp.g * grp.h
-            flat[grp.term_pos] = grp.g_inf * basis.value(d[grp.term_joint])
-        f = 0.0 * d
-        for row in self._table:
-            f = f + row
-        self._d = d.copy()
-        self._t_ns[:] = t_ns
+            coeffs = fz.coefficients(dt, self._cached(dt))
+        a, c = coeffs
+        f = np.empty(self.n_joints)
+        r = fz.step_synced(d, self._d, self._t_ns, t_ns, limit, speed_limit * dt, calibrated,
+                           answered, fz.mode_joint, fz.mode_kind, fz.mode_power, a, c, self._h,
+                           fz.crossing, fz.g, fz.slot_start, fz.slot_ref, fz.term_kind,
+                           fz.term_power, fz.g_inf, f)
+        if r == bank_kernels.REFUSED:
+            return None
+        if r < bank_kernels.REFUSED:
+            r = self._finish_crossing(fz, t_ns, d, a, c, -2 - r, calibrated, answered, f)
         self.synced_ns = t_ns
-        if not np.isfinite(f).all():
+        if r & bank_kernels.NON_FINITE:
             self._non_finite(self._arange, f)
-        return f
+        return f, bool(r & bank_kernels.BEYOND)
+
+    def _finish_crossing(self, fz, t_ns, d, a, c, n_cross, calibrated, answered, f):
+        """d|d| modes whose step crosses zero: the basis's own split step, as its
+        `increment_array` patches them; then the forces."""
+        d_old, h = self._d, self._h
+        for m in fz.crossing[:n_cross].tolist():
+            j = int(fz.mode_joint[m])
+            h[m] = a[m] * h[m] + SignedSquare._crossing(float(d_old[j]), float(d[j]),
+                                                        float(c[m, 2]))
+        return fz.finish(d, d_old, self._t_ns, t_ns, h, fz.g, fz.slot_start, fz.slot_ref,
+                         fz.term_kind, fz.term_power, fz.g_inf, calibrated, answered, f)
 
     def _non_finite(self, idx, f):
         """Reset the joints whose force is not finite and raise NonFiniteForce (the message's
@@ -255,10 +347,6 @@ class JointBank:
                              "their history was reset")
         err.rejected, err.forces = bad, f
         raise err
-
-    def largest_move(self, d) -> float:
-        """max |d - last d| over all joints (d: every joint, in joint order)."""
-        return np.abs(d - self._d).max()
 
     def _commit(self, idx, ix, t_ns, d_new, full):
         self._d = d_new
@@ -289,7 +377,7 @@ class JointBank:
                 sel = None if adv_joints is None else np.flatnonzero(adv_joints[mj])
                 if sel is None:
                     a, w = coeffs[gi] if uniform else grp.coefficients(dt_full[mj] / grp.tau)
-                    grp.h = a * grp.h + basis.increment_array(d_old[mj], d_new[mj], w)
+                    grp.h[:] = a * grp.h + basis.increment_array(d_old[mj], d_new[mj], w)
                 elif sel.size:
                     ms = mj[sel]
                     if uniform:

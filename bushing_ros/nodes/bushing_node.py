@@ -11,6 +11,8 @@ accepted is `sample_gate.SampleGate` (no ROS); the parameters are `node_paramete
 import signal
 import sys
 
+from ..errors import one_line
+
 USAGE = """\
 usage: bushing_node [--help] [--ros-args --params-file PARAMS.yaml [-p NAME:=VALUE ...]]
 
@@ -67,7 +69,7 @@ def check_params_file(path):
     try:
         read_ros_params_yaml(path)   # bounded, regular files only (a FIFO or /dev/zero refused)
     except BadInput as exc:
-        return _one_line(exc)
+        return one_line(exc)
     return None
 
 
@@ -117,7 +119,7 @@ def main(args=None) -> int:
             try:
                 node = BushingNode(source)
             except (BadInput, ParameterException, ValueError) as exc:
-                rclpy.logging.get_logger("bushing_node").error(_one_line(exc))
+                rclpy.logging.get_logger("bushing_node").error(one_line(exc))
                 return EXIT_BAD_PARAMS
             executor = make_executor(node.get_parameter("executor").value)
             executor.add_node(node)
@@ -133,7 +135,7 @@ def main(args=None) -> int:
         pass
     except Exception as exc:
         if "rcl" in type(exc).__module__ and "params" in str(exc).lower():
-            print(f"bushing_node: error: {source}: {_one_line(exc)}", file=sys.stderr)
+            print(f"bushing_node: error: {source}: {one_line(exc)}", file=sys.stderr)
             return EXIT_BAD_PARAMS
         raise
     return 0
@@ -155,10 +157,6 @@ class _StopFlag:
 
     def _handler(self, signum, frame):
         self.name = signal.Signals(signum).name
-
-
-def _one_line(exc) -> str:
-    return " ".join(str(exc).split())
 
 
 if __name__ == "__main__":

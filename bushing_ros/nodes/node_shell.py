@@ -11,7 +11,6 @@ publisher is already known); when a best-effort publisher appears later, the mid
 an incompatible QoS and the subscription is re-created, then best effort (said once).
 """
 
-import array
 import json
 import time
 
@@ -22,11 +21,13 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
-from ..errors import BadInput
+from ..errors import BadInput, one_line
+from . import joint_state_wire as wire
 from .joint_models import JOINT_PREFIX, MODEL_PREFIXES, node_models
 from .node_parameters import BY_NAME, SETTINGS, descriptor
 from .sample_gate import DROP_REASONS, GateLimits, SampleGate
@@ -43,7 +44,7 @@ RELIABILITY = {"best_available": ReliabilityPolicy.BEST_AVAILABLE,
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 # counters whose growth since the last report makes the status WARN (ERROR for the last)
 WARN_COUNTERS = tuple(f"dropped_{r}" for r in DROP_REASONS) + (
-    "dropped_no_joint", "lost", "time_jump_resets", "out_of_range")
+    "dropped_no_joint", "dropped_malformed", "lost", "time_jump_resets", "out_of_range")
 ERROR_COUNTERS = ("non_finite_force_resets",)
 
 
@@ -162,7 +163,8 @@ class BushingNode(Node):
             self._wrench = WrenchStamped()
         self.effort_pub = (self.create_publisher(JointState, "effort", out_qos)
                            if settings["publish_effort"] else None)
-        self._effort = JointState()
+        self._names_in = self._names_raw = None     # the last input's names, and as CDR
+        self._field_of = self._field = None         # the last answer's names, and as CDR
         self._matched = {}          # publisher -> when it last had a subscriber (monotonic s)
         self._set_frame(settings["frame_id"])
         # The reports and the reset topic go without rclpy's default QoS-event handlers (two
@@ -185,15 +187,16 @@ class BushingNode(Node):
             self.create_subscription(Float64, "displacement_raw", self._on_raw, self._in_qos)
 
     def _set_frame(self, frame):
-        self._effort.header.frame_id = frame
+        self._writer = wire.EffortWriter(frame)
         if self.wrench_pubs:
             self._wrench.header.frame_id = frame
 
     def _subscribe_displacement(self):
         events = SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible_qos,
                                             message_lost=self._on_message_lost)
+        # serialized (raw): `joint_state_wire` reads what the gate needs
         return self.create_subscription(JointState, "displacement", self._on_joint_state,
-                                        self._in_qos, event_callbacks=events)
+                                        self._in_qos, event_callbacks=events, raw=True)
 
     def _on_incompatible_qos(self, info):
         mode = self.settings["qos_reliability"]
@@ -229,27 +232,49 @@ class BushingNode(Node):
         self._dirty = True
 
     # --- samples ------------------------------------------------------------------------
-    def _on_joint_state(self, msg):
-        self._answer(msg)
+    def _on_joint_state(self, data):
+        self._answer_serialized(data)
         # Samples that arrived meanwhile are taken here, in order, rather than one per executor
         # wake: each wake rebuilds rclpy's wait set from every entity, which is most of the
         # node's time per sample at 1 kHz. Bounded, so timers and services still get their turn.
         sub = self.displacement_sub
         for _ in range(DRAIN_MAX):
             with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, False)
+                taken = sub.handle.take_message(sub.msg_type, True)
             if taken is None:
                 return
             self.gate.message_counts["backlog"] += 1
-            self._answer(taken[0])
+            self._answer_serialized(taken[0])
 
-    def _answer(self, msg):
+    def _answer_serialized(self, data):
         t0 = time.perf_counter()
+        got = wire.read(data)
+        if got is None:     # not plain little-endian CDR: rclpy's own deserialiser decides
+            try:
+                msg = deserialize_message(data, JointState)
+            except Exception as exc:   # whatever rmw raises for bytes it cannot read
+                self.gate.count_malformed(f"{len(data)} bytes: {one_line(exc, 300)}")
+                self._after_sample(t0)
+                return
+            self._answer(msg, t0)
+            return
+        stamp_ns, stamp, names_raw, positions = got
+        if names_raw != self._names_raw:     # other names than the last message's
+            self._names_raw, self._names_in = names_raw, wire.names_of(names_raw)
+        names = self._names_in
+        idx, forces, names_out = self.gate.step(names, positions, stamp_ns)
+        if len(idx):
+            # the answer's names: the input's bytes when every name was answered
+            self._publish(idx, forces, names_out, stamp,
+                          names_raw if len(names_out) == len(names) else None)
+        self._after_sample(t0)
+
+    def _answer(self, msg, t0):
         stamp = msg.header.stamp
         idx, forces, names = self.gate.step(msg.name, msg.position,
                                             stamp.sec * 1_000_000_000 + stamp.nanosec)
         if len(idx):
-            self._publish(idx, forces, names, stamp)
+            self._publish(idx, forces, names, wire.stamp_bytes(stamp.sec, stamp.nanosec))
         self._after_sample(t0)
 
     def _on_raw(self, msg):
@@ -257,7 +282,8 @@ class BushingNode(Node):
         now = self.get_clock().now()
         idx, forces, names = self.gate.step(self.joints[:1], (msg.data,), now.nanoseconds)
         if len(idx):
-            self._publish(idx, forces, names, now.to_msg())
+            stamp = now.to_msg()
+            self._publish(idx, forces, names, wire.stamp_bytes(stamp.sec, stamp.nanosec))
         self._after_sample(t0)
 
     def _listened(self, pub) -> bool:
@@ -275,20 +301,21 @@ class BushingNode(Node):
         self._matched.pop(pub, None)
         return False
 
-    def _publish(self, idx, forces, names, stamp):
+    def _publish(self, idx, forces, names, stamp, field=None):
+        """The answers. `stamp`: header.stamp as its CDR bytes; `field`: the names as CDR
+        when the caller has them (the input's), else made from `names` (and kept for the
+        next answer with the same list)."""
         pub = self.effort_pub
         if pub is not None and self._listened(pub):
-            out = self._effort
-            out.header.stamp = stamp
-            out.name = names
-            effort = array.array("d")
-            effort.frombytes(forces.tobytes())
-            out.effort = effort
-            pub.publish(out)
+            if field is None:
+                if names is not self._field_of:
+                    self._field_of, self._field = names, wire.names_field(names)
+                field = self._field
+            pub.publish(self._writer.write(stamp, field, forces))
         pubs = self.wrench_pubs
         if pubs is not None:
             w = self._wrench
-            w.header.stamp = stamp
+            w.header.stamp.sec, w.header.stamp.nanosec = wire.stamp_of(stamp)
             for j, f in (((0, float(forces[0])),) if len(pubs) == 1
                          else zip(idx.tolist(), forces.tolist())):
                 if self._listened(pubs[j]):

@@ -26,8 +26,8 @@ JOINT_COUNTERS = (("answered",) + tuple(f"dropped_{r}" for r in DROP_REASONS)
                   + ("time_jump_resets", "non_finite_force_resets", "out_of_range", "resets"))
 # per-message counters ("backlog": samples that were already queued when the one before them
 # was answered, i.e. the node ran behind its input; the shell counts them)
-MESSAGE_COUNTERS = ("received", "answered", "dropped_no_joint", "lost", "service_resets",
-                    "backlog")
+MESSAGE_COUNTERS = ("received", "answered", "dropped_no_joint", "dropped_malformed", "lost",
+                    "service_resets", "backlog")
 
 
 @dataclass
@@ -285,26 +285,23 @@ class SampleGate:
 
     def _step_synced(self, d, stamp_ns, idx, names_out, hard, calibrated):
         """`_step_clean` for the usual message of a vehicle: every joint in order, all at one
-        last stamp, so the speed rule needs one step and the bank's `step_all` applies."""
-        bank = self.bank
-        absd = np.abs(d)
-        if not ((absd <= hard).all() and bank.largest_move(d)
-                <= self.limits.speed_limit * ((stamp_ns - bank.synced_ns) * 1e-9)):
-            return None
+        last stamp: the rules and the step are one compiled call (`JointBank.step_synced`)."""
         try:
-            forces = bank.step_all(stamp_ns, d)
+            answer = self.bank.step_synced(stamp_ns, d, hard, self.limits.speed_limit,
+                                           calibrated, self.counts["answered"])
         except NonFiniteForce as exc:        # those joints were reset, the others advanced
             self._non_finite_force(idx[exc.rejected])
             good = ~exc.rejected
-            idx, d, forces, absd, calibrated = (idx[good], d[good], exc.forces[good],
-                                                absd[good], calibrated[good])
+            idx, d, forces = idx[good], d[good], exc.forces[good]
+            beyond = np.abs(d) > calibrated[good]
             names_out = [self.joints[j] for j in idx.tolist()]
-            self.counts["answered"][idx] += 1
         else:
-            if forces is None:              # not for this bank (or a stale stamp): the rules
-                return None
-            self.counts["answered"] += 1
-        beyond = absd > calibrated
+            if answer is None:              # a rule failed, or not for this bank: sample by
+                return None                 # sample, in the general path
+            forces, some_beyond = answer
+            if not some_beyond:
+                return idx, forces, names_out
+            beyond = np.abs(d) > calibrated
         if beyond.any():
             self._out_of_range(idx[beyond], d[beyond])
         return idx, forces, names_out
@@ -382,6 +379,13 @@ class SampleGate:
 
     def count_lost(self, n: int):
         self.message_counts["lost"] += int(n)
+
+    def count_malformed(self, why: str):
+        """A message that is not a readable JointState: dropped, counted, said."""
+        self.message_counts["received"] += 1
+        self.message_counts["dropped_malformed"] += 1
+        self.notices.append(("warn", f"sample dropped: displacement message not readable as "
+                             f"sensor_msgs/JointState ({why})"))
 
     # --- counters -----------------------------------------------------------------------
     def totals(self) -> dict:

@@ -1,0 +1,131 @@
+"""Compiled loops of `JointBank.step_all`, the vehicle's usual message: every joint, one step.
+
+A numpy expression per basis costs a microsecond or more per call in a node whose caches the
+middleware has just cooled, and a message of 40 joints needed some sixty of them; these loops
+are one call each. They are the float expressions of `basis.Monomial.increment`,
+`basis.SignedSquare.increment` and `pipkin_rogers._output`, written per mode and per joint.
+numba compiles + - * without fast-math (no fused multiply-add, no reassociation), so every
+value is bit-identical to the float and numpy paths (test_joint_bank compares the bits).
+A d|d| step across zero is not a polynomial step: it is flagged and left to the basis's own
+Python code (`SignedSquare._crossing`).
+
+The functions are compiled on first use and cached on disk (`cache=True`); `warm()` compiles
+them before a node starts listening.
+"""
+
+import numba
+import numpy as np
+
+MONOMIAL, SIGNED_SQUARE = 0, 1
+
+
+@numba.njit(cache=True)
+def _ipow(x, n):
+    # basis.ipow: repeated multiplication, the same rounding as on floats and arrays
+    if n == 0:
+        return x * 0.0 + 1.0
+    r = x
+    for _ in range(n - 1):
+        r = r * x
+    return r
+
+
+@numba.njit(cache=True)
+def advance(d_old, d, mode_joint, mode_kind, mode_power, a, c, h, crossing):
+    """h[m] <- a[m] h[m] + the exact increment of mode m from d_old to d (its joint's), for
+    every mode; c[m] holds the basis's increment weights. Modes of d|d| whose step crosses
+    zero are listed in `crossing` and left as they were: returns how many."""
+    n_cross = 0
+    for m in range(h.size):
+        j = mode_joint[m]
+        d0 = d_old[j]
+        d1 = d[j]
+        delta = d1 - d0
+        if mode_kind[m] == SIGNED_SQUARE:
+            if d0 * d1 < 0.0:
+                crossing[n_cross] = m
+                n_cross += 1
+                continue
+            s = 1.0 if d0 + d1 > 0.0 else -1.0
+            inc = s * (c[m, 0] * (d1 * delta) + c[m, 1] * (delta * delta))
+        else:
+            n = mode_power[m]
+            if n > 1:
+                inc = c[m, 0] * (_ipow(d1, n - 1) * delta)
+            else:
+                inc = c[m, 0] * delta
+            dpow = delta
+            for k in range(1, n):
+                dpow = dpow * delta
+                if n - 1 - k > 0:
+                    inc = inc + c[m, k] * (_ipow(d1, n - 1 - k) * dpow)
+                else:
+                    inc = inc + c[m, k] * dpow
+        h[m] = a[m] * h[m] + inc
+    return n_cross
+
+
+# `step_synced` answers: REFUSED (nothing changed), or -2 - (number of d|d| zero crossings
+# listed, the other modes advanced; the caller patches them and calls `finish`), or `finish`'s
+# flags: BEYOND (a force was answered for some |d| > calibrated), NON_FINITE (some force).
+REFUSED, BEYOND, NON_FINITE = -1, 1, 2
+
+
+@numba.njit(cache=True)
+def finish(d, d_old, t_store, t_ns, h, g, slot_start, slot_ref, term_kind, term_power, g_inf,
+           calibrated, answered, out):
+    """out[j] = joint j's force: 0 d, then its terms' g_inf f(d) and modes' g h added in the
+    model's order (slot_ref: a mode index, or -1 - a term index); then d and t_ns become the
+    joints' last sample, and each finite force counts in `answered`. Returns the flags."""
+    flags = 0
+    for j in range(d.size):
+        dj = d[j]
+        f = 0.0 * dj
+        for s in range(slot_start[j], slot_start[j + 1]):
+            r = slot_ref[s]
+            if r >= 0:
+                f = f + g[r] * h[r]
+            else:
+                t = -1 - r
+                if term_kind[t] == SIGNED_SQUARE:
+                    v = dj * abs(dj)
+                else:
+                    v = _ipow(dj, term_power[t])
+                f = f + g_inf[t] * v
+        out[j] = f
+        if np.isfinite(f):
+            answered[j] += 1
+            if abs(dj) > calibrated[j]:
+                flags |= BEYOND
+        else:
+            flags |= NON_FINITE
+        d_old[j] = dj
+        t_store[j] = t_ns
+    return flags
+
+
+@numba.njit(cache=True)
+def step_synced(d, d_old, t_store, t_ns, limit, max_move, calibrated, answered, mode_joint,
+                mode_kind, mode_power, a, c, h, crossing, g, slot_start, slot_ref, term_kind,
+                term_power, g_inf, out):
+    """Every joint one step to (t_ns, d), unless some |d[j]| > limit[j] or |d[j] - d_old[j]|
+    > max_move (NaN included): then REFUSED and nothing changed. See REFUSED above."""
+    for j in range(d.size):
+        if not (abs(d[j]) <= limit[j] and abs(d[j] - d_old[j]) <= max_move):
+            return REFUSED
+    n_cross = advance(d_old, d, mode_joint, mode_kind, mode_power, a, c, h, crossing)
+    if n_cross:
+        return -2 - n_cross
+    return finish(d, d_old, t_store, t_ns, h, g, slot_start, slot_ref, term_kind, term_power,
+                  g_inf, calibrated, answered, out)
+
+
+def warm():
+    """Compile (or load from the cache) every function for the types JointBank passes."""
+    f, i = np.zeros(1), np.zeros(1, dtype=np.intp)
+    k, t = np.array([MONOMIAL], dtype=np.int8), np.zeros(1, dtype=np.int64)
+    slots = np.array([0, 1], dtype=np.intp), np.array([-1], dtype=np.intp)
+    layout = (i, k, i, f, np.zeros((1, 1)), f.copy(), i.copy())
+    step_synced(f, f.copy(), t, 1, f, 1.0, f, t.copy(), *layout, f, *slots, k, i + 1, f, f.copy())
+    advance(f, f, *layout)      # and the two halves, for steps across zero
+    finish(f, f.copy(), t, 1, f, f, *slots, k, i + 1, f, f, t.copy(), f.copy())

@@ -1,0 +1,134 @@
+"""JointState on the wire: the fields the node reads from serialized input, and its answer.
+
+The node takes `displacement` serialized (rclpy's raw subscription) and answers with serialized
+bytes: turning 40 names into Python strings and back, for every message, costs more than the
+bushing's whole step. Only what the node needs is read: the stamp, the names (kept as their CDR
+bytes; the same bytes as the last message mean the same names, so nothing is decoded), the
+positions. The answer is a JointState with the same stamp, the given names and `effort`,
+written in plain little-endian CDR (what rmw_fastrtps writes); a subscriber's deserialiser reads
+it as any other. Bytes that are not plain little-endian CDR, or are malformed, give None: the
+node then deserialises them with rclpy and nothing is lost.
+
+CDR (XCDR1) as ROS 2 uses it: a 4-byte encapsulation header, then the fields aligned to their
+size relative to the body; a string is a uint32 length (NUL included), the bytes and the NUL; a
+sequence a uint32 count and its items.
+"""
+
+import struct
+
+import numpy as np
+
+_LE = b"\x00\x01\x00\x00"             # encapsulation: plain CDR, little endian
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+_COUNTS = struct.Struct("<III")
+_PAD = (b"", b"\x00", b"\x00\x00", b"\x00\x00\x00", b"\x00" * 4, b"\x00" * 5, b"\x00" * 6,
+        b"\x00" * 7)
+
+
+def _pad(body_len: int, n: int) -> int:
+    """Bytes of padding that align a body offset to n."""
+    return -body_len % n
+
+
+def read(data: bytes):
+    """(stamp ns, stamp bytes, names bytes, positions) of a JointState's CDR bytes, or None.
+
+    The stamp bytes are header.stamp as sent (sec int32, nanosec uint32); the names bytes are
+    the whole `name` sequence (its count, then each string), for `names_of` and `write`;
+    positions is a float64 array of its own (aligned, writable).
+    """
+    size = len(data)
+    if size < 24 or data[:2] != b"\x00\x01":
+        return None
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    n = _U32.unpack_from(data, 12)[0]
+    if n == 0:                        # a string holds at least its NUL
+        return None
+    o = 16 + n
+    o += -(o - 4) % 4
+    start = o
+    if o + 4 > size:
+        return None
+    count = _U32.unpack_from(data, o)[0]
+    o += 4
+    if count > (size - o) // 5:       # each name: a length and at least its NUL
+        return None
+    for _ in range(count):
+        o += -(o - 4) % 4
+        if o + 4 > size:
+            return None
+        n = _U32.unpack_from(data, o)[0]
+        o += 4 + n
+        if n == 0 or o > size:
+            return None
+    names = data[start:o]
+    o += -(o - 4) % 4
+    if o + 4 > size:
+        return None
+    npos = _U32.unpack_from(data, o)[0]
+    o += 4
+    if npos:
+        o += -(o - 4) % 8
+        if npos > (size - o) // 8:
+            return None
+        positions = np.frombuffer(data, "<f8", npos, o).copy()
+    else:
+        positions = np.empty(0)
+    return sec * 1_000_000_000 + nanosec, data[4:12], names, positions
+
+
+def stamp_of(stamp: bytes):
+    """(sec, nanosec) of `read`'s stamp bytes."""
+    return _STAMP.unpack(stamp)
+
+
+def stamp_bytes(sec: int, nanosec: int) -> bytes:
+    """header.stamp as CDR bytes (what `read` gives and `EffortWriter.write` takes)."""
+    return _STAMP.pack(sec, nanosec)
+
+
+def names_of(names: bytes) -> list:
+    """The joint names of a `read` names field (UTF-8; a name that is not is kept with its
+    bad bytes replaced, as it matches no joint anyway)."""
+    count = _U32.unpack_from(names, 0)[0]
+    out, o = [], 4
+    for _ in range(count):
+        o += -o % 4
+        n = _U32.unpack_from(names, o)[0]
+        out.append(names[o + 4:o + 3 + n].decode("utf-8", "replace"))
+        o += 4 + n
+    return out
+
+
+def names_field(names) -> bytes:
+    """The CDR `name` sequence of a list of names (starting 4-aligned, as in any JointState)."""
+    parts = [_U32.pack(len(names))]
+    o = 4
+    for name in names:
+        raw = name.encode("utf-8") + b"\x00"
+        parts.append(_PAD[-o % 4])
+        o += -o % 4
+        parts.append(_U32.pack(len(raw)))
+        parts.append(raw)
+        o += 4 + len(raw)
+    return b"".join(parts)
+
+
+class EffortWriter:
+    """JointState answers (header.frame_id fixed, stamp and names given, effort) as CDR bytes."""
+
+    def __init__(self, frame_id: str):
+        raw = frame_id.encode("utf-8") + b"\x00"
+        # body: stamp (8), frame_id (4 + len), padding to 4: then the names field
+        self._frame = _U32.pack(len(raw)) + raw + _PAD[_pad(12 + len(raw), 4)]
+        self._names_at = 12 + len(raw) + _pad(12 + len(raw), 4)
+
+    def write(self, stamp: bytes, names: bytes, effort: np.ndarray) -> bytes:
+        """The answer: `stamp` as `read` gave it, `names` a names field, effort float64."""
+        o = self._names_at + len(names)
+        pad4 = _pad(o, 4)
+        o += pad4 + 12                # position and velocity empty, effort's count
+        return b"".join((_LE, stamp, self._frame, names, _PAD[pad4],
+                         _COUNTS.pack(0, 0, effort.size), _PAD[_pad(o, 8) if effort.size else 0],
+                         effort.astype("<f8", copy=False).tobytes()))

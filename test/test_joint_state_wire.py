@@ -1,0 +1,114 @@
+"""joint_state_wire: the node's serialized JointState in and out, against rclpy's own
+serializer (rmw_fastrtps' type support) as the reference, and against bytes it must refuse."""
+
+import array
+import random
+import struct
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from bushing_ros.nodes import joint_state_wire as wire  # noqa: E402
+
+
+def random_joint_state(rng):
+    m = JointState()
+    m.header.stamp.sec = rng.randint(-2**31, 2**31 - 1)
+    m.header.stamp.nanosec = rng.randint(0, 999_999_999)
+    m.header.frame_id = "f" * rng.randint(0, 9)       # every alignment of what follows
+    k = rng.randint(0, 7)
+    m.name = ["".join(rng.choice("ab_1é→") for _ in range(rng.randint(0, 9))) for _ in range(k)]
+    m.position = array.array("d", [rng.uniform(-1, 1) for _ in range(rng.choice([0, k, k + 2]))])
+    m.velocity = array.array("d", [rng.uniform(-1, 1) for _ in range(rng.randint(0, 3))])
+    m.effort = array.array("d", [rng.uniform(-1, 1) for _ in range(rng.randint(0, 3))])
+    return m
+
+
+def big_endian(sec, nanosec, frame, names, positions):
+    """An independent CDR writer, big endian (another middleware may send it)."""
+    out = bytearray(b"\x00\x00\x00\x00")
+
+    def align(n):
+        out.extend(b"\x00" * (-(len(out) - 4) % n))
+
+    out += struct.pack(">iI", sec, nanosec)
+    raw = frame.encode() + b"\x00"
+    out += struct.pack(">I", len(raw)) + raw
+    align(4)
+    out += struct.pack(">I", len(names))
+    for name in names:
+        align(4)
+        raw = name.encode() + b"\x00"
+        out += struct.pack(">I", len(raw)) + raw
+    align(4)
+    out += struct.pack(">I", len(positions))
+    if positions:
+        align(8)
+        out += struct.pack(f">{len(positions)}d", *positions)
+    for _ in range(2):
+        align(4)
+        out += struct.pack(">I", 0)
+    return bytes(out)
+
+
+def test_read_gives_what_rclpy_serialized():
+    rng = random.Random(7)
+    for _ in range(2000):
+        m = random_joint_state(rng)
+        stamp_ns, stamp, names, positions = wire.read(serialize_message(m))
+        assert stamp_ns == m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        assert wire.stamp_of(stamp) == (m.header.stamp.sec, m.header.stamp.nanosec)
+        assert wire.names_of(names) == list(m.name)
+        assert positions.tolist() == list(m.position)
+        assert positions.dtype == np.float64 and positions.flags.aligned
+        assert positions.flags.writeable
+
+
+def test_answers_read_back_by_rclpy_with_the_input_names_or_made_ones():
+    rng = random.Random(8)
+    for _ in range(2000):
+        m = random_joint_state(rng)
+        _, stamp, names, _ = wire.read(serialize_message(m))
+        frame = "b" * rng.randint(0, 9)
+        effort = np.array([rng.uniform(-9, 9) for _ in m.name])
+        made = wire.names_field(list(m.name))
+        assert wire.names_of(made) == list(m.name) and len(made) == len(names)
+        for field in (names, made):
+            back = deserialize_message(wire.EffortWriter(frame).write(stamp, field, effort),
+                                       JointState)
+            assert back.header.stamp == m.header.stamp and back.header.frame_id == frame
+            assert back.name == list(m.name) and back.effort.tolist() == effort.tolist()
+            assert len(back.position) == 0 and len(back.velocity) == 0
+
+
+def test_stamp_bytes_round_trip():
+    for sec, nanosec in ((0, 0), (-1, 999_999_999), (2**31 - 1, 5)):
+        assert wire.stamp_of(wire.stamp_bytes(sec, nanosec)) == (sec, nanosec)
+
+
+def test_other_encodings_and_cut_or_forged_bytes_are_refused_never_raised():
+    rng = random.Random(9)
+    be = big_endian(3, 4, "fr", ["a", "b"], [1.0, 2.0])
+    assert deserialize_message(be, JointState).name == ["a", "b"]   # valid, for rclpy
+    assert wire.read(be) is None                                    # so the node asks it
+    for _ in range(300):
+        data = serialize_message(random_joint_state(rng))
+        full = wire.read(data)
+        for cut in range(len(data)):
+            got = wire.read(data[:cut])      # None, or the same fields (only a tail was cut)
+            assert got is None or (got[:3] == full[:3]
+                                   and got[3].tolist() == full[3].tolist()), cut
+        for _ in range(20):                  # one byte changed anywhere: never an exception
+            forged = bytearray(data)
+            forged[rng.randrange(len(data))] = rng.randrange(256)
+            wire.read(bytes(forged))
+    # a count the bytes cannot hold is refused before anything is allocated for it
+    head = b"\x00\x01\x00\x00" + struct.pack("<iII", 1, 2, 1) + b"\x00\x00\x00\x00"
+    for count in (10**6, 2**32 - 1):
+        assert wire.read(head + struct.pack("<I", count) + b"\x00" * 16) is None
+    names = struct.pack("<IIcxxx", 1, 2, b"a")
+    assert wire.read(head + names + struct.pack("<I", 2**31) + b"\x00" * 16) is None
