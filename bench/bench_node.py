@@ -14,11 +14,13 @@ so all see the same machine load.
 3. N = 1000 joints at 100 Hz for --long-seconds (60): the node alone, every sample answered?
 The client side is bushing_ros.nodes.windowed_client (the rig's and live replay's), spun by
 an EventsExecutor unless --client-executor says otherwise: a SingleThreadedExecutor rebuilds
-its wait set of five servers' topics on every wake, and at 1 kHz its own delay is most of what
-a p99 then measures (both kinds are printed by `--client-executor both`).
+its wait set of five servers' topics on every wake, and at 1 kHz its own delay adds to what a
+p99 measures (2.7-6.8 ms instead of 2.2-2.5 ms in one run; `--client-executor both` prints
+both kinds).
 
     .venv/bin/python bench/bench_node.py [--samples 2000] [--executors single_threaded,events]
-                                         [--long-seconds 60] [--client-executor events]
+                                         [--held-seconds 5] [--long-seconds 60]
+                                         [--client-executor events]
 """
 
 import argparse
@@ -166,7 +168,7 @@ def _spawn(procs, args):
                                   stderr=subprocess.DEVNULL))
 
 
-def run(executor_kind, client_kind, samples, long_s, procs):
+def run(executor_kind, client_kind, samples, held_s, long_s, procs):
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -216,7 +218,7 @@ def run(executor_kind, client_kind, samples, long_s, procs):
             for i in range(samples):   # alternate sample by sample: the same load for both
                 for name in pair:
                     rtts[name] += lockstep(executor, timed[name], 1, start=i)
-            held = {name: paced(executor, timed[name], 1000.0, 3.0) for name in pair}
+            held = {name: paced(executor, timed[name], 1000.0, held_s) for name in pair}
             out[pair] = (rtts, held)
         if long_s > 0:
             out["long"] = paced(executor, timed["node_1000"], 100.0, long_s)
@@ -237,6 +239,8 @@ def main():
     ap.add_argument("--executors", default="single_threaded,events")
     ap.add_argument("--long-seconds", type=float, default=60.0,
                     help="N = 1000 at 100 Hz for this long (first run only; 0: skip)")
+    ap.add_argument("--held-seconds", type=float, default=5.0,
+                    help="each server holding 1 kHz input for this long [5]")
     ap.add_argument("--client-executor", choices=("events", "single_threaded", "both"),
                     default="events", help="the measuring client's executor [events]")
     args = ap.parse_args()
@@ -250,7 +254,8 @@ def main():
     for k, (kind, client) in enumerate(runs):
         procs = []
         try:
-            res = run(kind, client, args.samples, args.long_seconds if k == 0 else 0.0, procs)
+            res = run(kind, client, args.samples, args.held_seconds,
+                      args.long_seconds if k == 0 else 0.0, procs)
         finally:
             stop_processes(procs)
         for group, (rtts, held) in ((p, v) for p, v in res.items() if p != "long"):
@@ -269,7 +274,8 @@ def main():
     for kind, client, n, med, p99, ratio, to_wire in rows:
         wire = f"{to_wire:>8.3f}" if to_wire else f"{'':>8}"
         print(f"{kind:<17}{client:<17}{n:<10}{med:>10.0f}{p99:>10.0f}{ratio:>8.3f}{wire}")
-    print("\nholding 1 kHz input for 3 s (latency send -> answer; lost = never answered)")
+    print(f"\nholding 1 kHz input for {args.held_seconds:g} s (latency send -> answer; lost = "
+          "never answered)")
     print(f"{head}{'median us':>10}{'p99 us':>10}{'max us':>10}{'lost':>6}")
     for kind, client, n, lat, lost in held_rows:
         lat = np.asarray(lat) * 1e6

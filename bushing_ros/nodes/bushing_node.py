@@ -8,6 +8,7 @@ compute it, so the node's forces are bit-identical to `bushing simulate`. Which 
 accepted is `sample_gate.SampleGate` (no ROS); the parameters are `node_parameters.SETTINGS`.
 """
 
+import gc
 import signal
 import sys
 
@@ -123,6 +124,11 @@ def main(args=None) -> int:
                 return EXIT_BAD_PARAMS
             executor = make_executor(node.get_parameter("executor").value)
             executor.add_node(node)
+            # What start-up made (rclpy, numpy, scipy, the models: some 10^5 objects) is kept
+            # out of the cyclic collector: its collections then scan only what the samples
+            # made, and no longer stall an answer for a millisecond (p99 at 1 kHz: bench_node).
+            gc.collect()
+            gc.freeze()
             try:
                 while not stop.raised and rclpy.ok():
                     executor.spin_once(timeout_sec=SPIN_SLICE_S)
