@@ -444,6 +444,10 @@ def make_case(reader: str, i: int, seed: int, workdir: Path):
         if rng.random() < 0.5:
             return str(d / "metadata.yaml")
         return str(d)
+    if reader == "wire":
+        p = workdir / f"case_{i % 4}.cdr"
+        p.write_bytes(wire_case(rng))
+        return str(p)
     raise KeyError(reader)
 
 
@@ -451,15 +455,94 @@ def bag_reader(path):
     read_logs_any(path)
 
 
+# ------------------------------------------------------------------ JointState on the wire
+def _wire_seed(rng: random.Random) -> bytes:
+    """A JointState as rmw_fastrtps serializes it (what bushing_node takes)."""
+    import array
+
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    m = JointState()
+    m.header.stamp.sec = rng.choice([0, 1, -1, 2 ** 31 - 1, rng.randint(0, 10 ** 6)])
+    m.header.stamp.nanosec = rng.randint(0, 999_999_999)
+    m.header.frame_id = rng.choice(["", "bushing", "x" * rng.randint(1, 9)])
+    k = rng.randint(0, 12)
+    m.name = [rng.choice(["j", "arm_", "é", ""]) + str(i) for i in range(k)]
+    m.position = array.array("d", [rng.uniform(-0.01, 0.01)
+                                   for _ in range(rng.choice([k, k, 0, k + 1]))])
+    m.effort = array.array("d", [1.0] * rng.randint(0, 2))
+    return serialize_message(m)
+
+
+def _u32_fields(data: bytes):
+    """Offsets of the uint32 length and count fields of plain CDR JointState bytes."""
+    out, o = [12], 16 + struct.unpack_from("<I", data, 12)[0]
+    o += -(o - 4) % 4
+    out.append(o)
+    count = struct.unpack_from("<I", data, o)[0]
+    o += 4
+    for _ in range(count):
+        o += -(o - 4) % 4
+        out.append(o)
+        o += 4 + struct.unpack_from("<I", data, o)[0]
+    o += -(o - 4) % 4
+    out.append(o)
+    return out
+
+
+def wire_case(rng: random.Random) -> bytes:
+    data = _wire_seed(rng)
+    if rng.random() < 0.5:                 # a length or a count that lies
+        b = bytearray(data)
+        at = rng.choice(_u32_fields(data))
+        b[at:at + 4] = struct.pack("<I", rng.choice(INTERESTING_U64) & 0xFFFFFFFF)
+        data = bytes(b)
+    if rng.random() < 0.2:                 # another encapsulation
+        data = bytes([0, rng.choice([0, 1, 2, 3, 7, 9, 11, 255])]) + data[2:]
+    return mutate_bytes(data, rng) if rng.random() < 0.7 else data
+
+
+def read_wire(path):
+    """What bushing_node does with displacement bytes: its own reader, else rclpy's; the
+    answer written back. Bytes neither can read are a one-line refusal (the node counts
+    them as dropped_malformed)."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from bushing_ros.errors import BadInput, one_line
+    from bushing_ros.files import read_regular
+    from bushing_ros.nodes import joint_state_wire as wire
+
+    data = read_regular(path, 1 << 20, "JointState bytes")
+    got = wire.read(data)
+    if got is None:
+        try:
+            msg = deserialize_message(data, JointState)
+        except Exception as exc:
+            raise BadInput(f"{path}: not a JointState: {one_line(exc, 200)}") from None
+        names, positions = list(msg.name), np.asarray(msg.position, dtype=float)
+        stamp = wire.stamp_bytes(msg.header.stamp.sec, msg.header.stamp.nanosec)
+        field = wire.names_field(names)
+    else:
+        _, stamp, field, positions = got
+        names = wire.names_of(field)
+    wire.EffortWriter("bushing").write(stamp, field, positions[:len(names)])
+
+
 def warm():
     """Import every reader's modules in the parent, so that each forked case starts warm."""
+    import rclpy.serialization  # noqa: F401
+    import sensor_msgs.msg  # noqa: F401
+
     import bushing_ros.logs.csv_io  # noqa: F401
     import bushing_ros.logs.mcap_io  # noqa: F401
     import bushing_ros.model.params  # noqa: F401  (and the family's members through it)
+    import bushing_ros.nodes.joint_state_wire  # noqa: F401
     import bushing_ros.rig.config  # noqa: F401
     import bushing_ros.rig.program  # noqa: F401
     import bushing_ros.rig.timeline  # noqa: F401
 
 
 READERS = {"mcap": read_mcap, "bag": bag_reader, "csv": read_csv_case,
-           "params": read_params, "program": read_program, "rig": read_rig}
+           "params": read_params, "program": read_program, "rig": read_rig, "wire": read_wire}
