@@ -55,6 +55,32 @@ def big_endian(sec, nanosec, frame, names, positions):
     return bytes(out)
 
 
+def xcdr2_little(sec, nanosec, frame, names, positions):
+    """The same in XCDR2 (encapsulation 0x0007): 8-byte values aligned to 4, not 8."""
+    body = bytearray()
+
+    def align(n):
+        body.extend(b"\x00" * (-len(body) % min(n, 4)))
+
+    body += struct.pack("<iI", sec, nanosec)
+    raw = frame.encode() + b"\x00"
+    body += struct.pack("<I", len(raw)) + raw
+    align(4)
+    body += struct.pack("<I", len(names))
+    for name in names:
+        align(4)
+        raw = name.encode() + b"\x00"
+        body += struct.pack("<I", len(raw)) + raw
+    align(4)
+    body += struct.pack("<I", len(positions))
+    align(8)
+    body += struct.pack(f"<{len(positions)}d", *positions)
+    for _ in range(2):
+        align(4)
+        body += struct.pack("<I", 0)
+    return b"\x00\x07\x00\x00" + bytes(body)
+
+
 def test_read_gives_what_rclpy_serialized():
     rng = random.Random(7)
     for _ in range(2000):
@@ -90,11 +116,44 @@ def test_stamp_bytes_round_trip():
         assert wire.stamp_of(wire.stamp_bytes(sec, nanosec)) == (sec, nanosec)
 
 
+def test_big_endian_read_as_rclpy_reads_it_and_answered_little_endian():
+    rng = random.Random(10)
+    for _ in range(500):
+        m = random_joint_state(rng)
+        be = big_endian(m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id,
+                        list(m.name), list(m.position))
+        ref = deserialize_message(be, JointState)       # the independent writer is right
+        assert ref.name == list(m.name) and list(ref.position) == list(m.position)
+        stamp_ns, stamp, names, positions = wire.read(be)
+        assert stamp_ns == m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        assert wire.names_of(names) == list(m.name)
+        assert positions.tolist() == list(m.position) and positions.dtype == np.float64
+        effort = np.arange(len(m.name), dtype=float)
+        back = deserialize_message(wire.EffortWriter("").write(stamp, names, effort),
+                                   JointState)
+        assert back.header.stamp == m.header.stamp and back.name == list(m.name)
+        assert back.effort.tolist() == effort.tolist()
+    assert wire.read(b"\x00\x03" + be[2:]) is None       # another encoding: rclpy's
+    # XCDR2: positions 4 bytes earlier than plain CDR would put them; rclpy reads it
+    x2 = xcdr2_little(3, 4, "abcde", ["left", "right"], [1.5, -2.5])
+    assert list(deserialize_message(x2, JointState).position) == [1.5, -2.5]
+    assert not wire.plain(x2) and wire.read(x2) is None and wire.plain(be)
+
+
+def test_names_as_rclpy_reads_strings_without_or_with_early_nuls():
+    for raw, name in ((b"ab\x00", "ab"), (b"ab", "ab"), (b"a\x00b\x00", "a"), (b"", ""),
+                      (b"\xff\x00", "\ufffd")):
+        field = struct.pack("<II", 1, len(raw)) + raw
+        assert wire.names_of(field) == [name]
+        if b"\xff" not in raw:     # rclpy refuses bad UTF-8; the node keeps it unmatched
+            data = (b"\x00\x01\x00\x00" + struct.pack("<iII", 1, 2, 1) + b"\x00\x00\x00\x00"
+                    + field + b"\x00" * (-len(raw) % 4) + b"\x00" * 12)
+            assert deserialize_message(data, JointState).name == [name]
+            assert wire.names_of(wire.read(data)[2]) == [name]
+
+
 def test_other_encodings_and_cut_or_forged_bytes_are_refused_never_raised():
     rng = random.Random(9)
-    be = big_endian(3, 4, "fr", ["a", "b"], [1.0, 2.0])
-    assert deserialize_message(be, JointState).name == ["a", "b"]   # valid, for rclpy
-    assert wire.read(be) is None                                    # so the node asks it
     for _ in range(300):
         data = serialize_message(random_joint_state(rng))
         full = wire.read(data)
@@ -105,6 +164,8 @@ def test_other_encodings_and_cut_or_forged_bytes_are_refused_never_raised():
         for _ in range(20):                  # one byte changed anywhere: never an exception
             forged = bytearray(data)
             forged[rng.randrange(len(data))] = rng.randrange(256)
+            wire.read(bytes(forged))
+            forged[1] = 0                    # and the same bytes read as big endian
             wire.read(bytes(forged))
     # a count the bytes cannot hold is refused before anything is allocated for it
     head = b"\x00\x01\x00\x00" + struct.pack("<iII", 1, 2, 1) + b"\x00\x00\x00\x00"

@@ -215,11 +215,11 @@ def test_forty_joints_burst_answered_in_order_bit_identical(ros_context, executo
 
 
 def test_input_in_another_encoding_is_answered_and_unreadable_bytes_counted(ros_context):
-    """The node reads JointState serialized: plain little-endian CDR directly, any other
-    encoding through rclpy's deserialiser (a big-endian sender is answered bit for bit), and
-    bytes that are no JointState are dropped and counted while the states stay exact."""
+    """The node reads JointState serialized, plain CDR of either endianness (a big-endian
+    sender is answered bit for bit), other encodings through rclpy's deserialiser, and bytes
+    that are no JointState are dropped and counted while the states stay exact."""
     from conftest import ProcessGroup
-    from test_joint_state_wire import big_endian
+    from test_joint_state_wire import big_endian, xcdr2_little
 
     joints = ["left", "right"]
     ns = "/wire_in"
@@ -235,8 +235,10 @@ def test_input_in_another_encoding_is_answered_and_unreadable_bytes_counted(ros_
             t += MS
             d = [1e-3 * (k + 1), -2e-3 * k]
             n = len(p.forces)
-            if k % 2:
-                sec, nanosec = divmod(t, 1_000_000_000)
+            sec, nanosec = divmod(t, 1_000_000_000)
+            if k == 4:              # another encoding: read by rclpy's deserialiser
+                p.pub.publish(xcdr2_little(sec, nanosec, "abcde", joints, d))
+            elif k % 2:
                 p.pub.publish(big_endian(sec, nanosec, "", joints, d))
                 if k == 3:          # no JointState at all, then cut short: dropped
                     p.pub.publish(b"\x00\x01\x00\x00" + b"\xff" * 20)

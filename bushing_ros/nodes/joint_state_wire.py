@@ -6,8 +6,9 @@ bushing's whole step. Only what the node needs is read: the stamp, the names (ke
 bytes; the same bytes as the last message mean the same names, so nothing is decoded), the
 positions. The answer is a JointState with the same stamp, the given names and `effort`,
 written in plain little-endian CDR (what rmw_fastrtps writes); a subscriber's deserialiser reads
-it as any other. Bytes that are not plain little-endian CDR, or are malformed, give None: the
-node then deserialises them with rclpy and nothing is lost.
+it as any other. Plain CDR of either endianness is read here; bytes in another encoding
+(XCDR2, parameter lists) give None and the node deserialises them with rclpy (nothing is lost);
+plain CDR that is malformed gives None too, and is dropped.
 
 CDR (XCDR1) as ROS 2 uses it: a 4-byte encapsulation header, then the fields aligned to their
 size relative to the body; a string is a uint32 length (NUL included), the bytes and the NUL; a
@@ -22,6 +23,8 @@ _LE = b"\x00\x01\x00\x00"             # encapsulation: plain CDR, little endian
 _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
 _COUNTS = struct.Struct("<III")
+_BIG = (struct.Struct(">I"), struct.Struct(">iI"), ">f8")
+_LITTLE = (_U32, _STAMP, "<f8")
 _PAD = (b"", b"\x00", b"\x00\x00", b"\x00\x00\x00", b"\x00" * 4, b"\x00" * 5, b"\x00" * 6,
         b"\x00" * 7)
 
@@ -31,51 +34,62 @@ def _pad(body_len: int, n: int) -> int:
     return -body_len % n
 
 
+def plain(data: bytes) -> bool:
+    """Plain CDR of either endianness, what `read` reads: bytes of it that `read` refuses are
+    no JointState. (rclpy's deserialiser is not asked about them: it says so on stderr,
+    unthrottled, and a run of forged big-endian messages was seen to crash it.)"""
+    return data[:1] == b"\x00" and data[1:2] in (b"\x00", b"\x01")
+
+
 def read(data: bytes):
     """(stamp ns, stamp bytes, names bytes, positions) of a JointState's CDR bytes, or None.
 
-    The stamp bytes are header.stamp as sent (sec int32, nanosec uint32); the names bytes are
-    the whole `name` sequence (its count, then each string), for `names_of` and `write`;
-    positions is a float64 array of its own (aligned, writable).
+    The stamp bytes are header.stamp (sec int32, nanosec uint32) and the names bytes the
+    whole `name` sequence (its count, then each string), both little endian as `write` takes
+    them (as sent, or re-encoded from big endian), for `names_of`; positions is a float64
+    array of its own (aligned, writable).
     """
     size = len(data)
-    if size < 24 or data[:2] != b"\x00\x01":
+    if size < 24 or not plain(data):
         return None
-    sec, nanosec = _STAMP.unpack_from(data, 4)
-    n = _U32.unpack_from(data, 12)[0]
-    if n == 0:                        # a string holds at least its NUL
-        return None
+    big = data[1] == 0
+    u32, stamp_s, f8 = _BIG if big else _LITTLE
+    sec, nanosec = stamp_s.unpack_from(data, 4)
+    n = u32.unpack_from(data, 12)[0]    # a string of length 0 (no NUL): empty, as Fast CDR
     o = 16 + n
     o += -(o - 4) % 4
     start = o
     if o + 4 > size:
         return None
-    count = _U32.unpack_from(data, o)[0]
+    count = u32.unpack_from(data, o)[0]
     o += 4
-    if count > (size - o) // 5:       # each name: a length and at least its NUL
+    if count > (size - o) // 4:       # each name: at least its length
         return None
     for _ in range(count):
         o += -(o - 4) % 4
         if o + 4 > size:
             return None
-        n = _U32.unpack_from(data, o)[0]
+        n = u32.unpack_from(data, o)[0]
         o += 4 + n
-        if n == 0 or o > size:
+        if o > size:
             return None
     names = data[start:o]
     o += -(o - 4) % 4
     if o + 4 > size:
         return None
-    npos = _U32.unpack_from(data, o)[0]
+    npos = u32.unpack_from(data, o)[0]
     o += 4
     if npos:
         o += -(o - 4) % 8
         if npos > (size - o) // 8:
             return None
-        positions = np.frombuffer(data, "<f8", npos, o).copy()
+        positions = np.frombuffer(data, f8, npos, o).astype(float)
     else:
         positions = np.empty(0)
-    return sec * 1_000_000_000 + nanosec, data[4:12], names, positions
+    stamp = data[4:12]
+    if big:
+        stamp, names = _STAMP.pack(sec, nanosec), names_field(_names(names, u32))
+    return sec * 1_000_000_000 + nanosec, stamp, names, positions
 
 
 def stamp_of(stamp: bytes):
@@ -89,14 +103,21 @@ def stamp_bytes(sec: int, nanosec: int) -> bytes:
 
 
 def names_of(names: bytes) -> list:
-    """The joint names of a `read` names field (UTF-8; a name that is not is kept with its
-    bad bytes replaced, as it matches no joint anyway)."""
-    count = _U32.unpack_from(names, 0)[0]
+    """The joint names of a `read` names field, as rclpy reads them: each up to its first NUL
+    (a string without one keeps all its bytes), UTF-8 (bad bytes replaced: such a name
+    matches no joint anyway)."""
+    return _names(names, _U32)
+
+
+def _names(names: bytes, u32) -> list:
+    count = u32.unpack_from(names, 0)[0]
     out, o = [], 4
     for _ in range(count):
         o += -o % 4
-        n = _U32.unpack_from(names, o)[0]
-        out.append(names[o + 4:o + 3 + n].decode("utf-8", "replace"))
+        n = u32.unpack_from(names, o)[0]
+        raw = names[o + 4:o + 4 + n]
+        end = raw.find(b"\x00")
+        out.append((raw if end < 0 else raw[:end]).decode("utf-8", "replace"))
         o += 4 + n
     return out
 

@@ -249,14 +249,18 @@ class BushingNode(Node):
     def _answer_serialized(self, data):
         t0 = time.perf_counter()
         got = wire.read(data)
-        if got is None:     # not plain little-endian CDR: rclpy's own deserialiser decides
-            try:
-                msg = deserialize_message(data, JointState)
-            except Exception as exc:   # whatever rmw raises for bytes it cannot read
-                self.gate.count_malformed(f"{len(data)} bytes: {one_line(exc, 300)}")
+        if got is None:
+            msg, why = None, f"{len(data)} bytes of plain CDR"
+            if not wire.plain(data):     # another encoding: rclpy's deserialiser decides
+                try:
+                    msg = deserialize_message(data, JointState)
+                except Exception as exc:   # whatever rmw raises for bytes it cannot read
+                    why = f"{len(data)} bytes: {one_line(exc, 300)}"
+            if msg is None:
+                self.gate.count_malformed(why)
                 self._after_sample(t0)
-                return
-            self._answer(msg, t0)
+            else:
+                self._answer(msg, t0)
             return
         stamp_ns, stamp, names_raw, positions = got
         if names_raw != self._names_raw:     # other names than the last message's

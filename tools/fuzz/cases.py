@@ -517,6 +517,8 @@ def read_wire(path):
     data = read_regular(path, 1 << 20, "JointState bytes")
     got = wire.read(data)
     if got is None:
+        if wire.plain(data):
+            raise BadInput(f"{path}: plain CDR that is no JointState")
         try:
             msg = deserialize_message(data, JointState)
         except Exception as exc:
