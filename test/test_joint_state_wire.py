@@ -28,57 +28,41 @@ def random_joint_state(rng):
     return m
 
 
-def big_endian(sec, nanosec, frame, names, positions):
-    """An independent CDR writer, big endian (another middleware may send it)."""
-    out = bytearray(b"\x00\x00\x00\x00")
-
-    def align(n):
-        out.extend(b"\x00" * (-(len(out) - 4) % n))
-
-    out += struct.pack(">iI", sec, nanosec)
-    raw = frame.encode() + b"\x00"
-    out += struct.pack(">I", len(raw)) + raw
-    align(4)
-    out += struct.pack(">I", len(names))
-    for name in names:
-        align(4)
-        raw = name.encode() + b"\x00"
-        out += struct.pack(">I", len(raw)) + raw
-    align(4)
-    out += struct.pack(">I", len(positions))
-    if positions:
-        align(8)
-        out += struct.pack(f">{len(positions)}d", *positions)
-    for _ in range(2):
-        align(4)
-        out += struct.pack(">I", 0)
-    return bytes(out)
-
-
-def xcdr2_little(sec, nanosec, frame, names, positions):
-    """The same in XCDR2 (encapsulation 0x0007): 8-byte values aligned to 4, not 8."""
+def cdr(sec, nanosec, frame, names, positions, order=">", encapsulation=b"\x00\x00",
+        widest=8):
+    """An independent CDR writer for JointState: big endian by default (another middleware
+    may send it); XCDR2 is encapsulation 0x0007 with 8-byte values aligned to 4 (widest)."""
     body = bytearray()
 
     def align(n):
-        body.extend(b"\x00" * (-len(body) % min(n, 4)))
+        body.extend(b"\x00" * (-len(body) % min(n, widest)))
 
-    body += struct.pack("<iI", sec, nanosec)
+    body += struct.pack(order + "iI", sec, nanosec)
     raw = frame.encode() + b"\x00"
-    body += struct.pack("<I", len(raw)) + raw
+    body += struct.pack(order + "I", len(raw)) + raw
     align(4)
-    body += struct.pack("<I", len(names))
+    body += struct.pack(order + "I", len(names))
     for name in names:
         align(4)
         raw = name.encode() + b"\x00"
-        body += struct.pack("<I", len(raw)) + raw
+        body += struct.pack(order + "I", len(raw)) + raw
     align(4)
-    body += struct.pack("<I", len(positions))
-    align(8)
-    body += struct.pack(f"<{len(positions)}d", *positions)
+    body += struct.pack(order + "I", len(positions))
+    if positions:
+        align(8)
+        body += struct.pack(f"{order}{len(positions)}d", *positions)
     for _ in range(2):
         align(4)
-        body += struct.pack("<I", 0)
-    return b"\x00\x07\x00\x00" + bytes(body)
+        body += struct.pack(order + "I", 0)
+    return encapsulation + b"\x00\x00" + bytes(body)
+
+
+def big_endian(sec, nanosec, frame, names, positions):
+    return cdr(sec, nanosec, frame, names, positions)
+
+
+def xcdr2_little(sec, nanosec, frame, names, positions):
+    return cdr(sec, nanosec, frame, names, positions, "<", b"\x00\x07", widest=4)
 
 
 def test_read_gives_what_rclpy_serialized():

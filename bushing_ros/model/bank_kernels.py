@@ -16,18 +16,13 @@ them before a node starts listening.
 import numba
 import numpy as np
 
+from .basis import ipow
+
 MONOMIAL, SIGNED_SQUARE = 0, 1
 
 
-@numba.njit(cache=True)
-def _ipow(x, n):
-    # basis.ipow: repeated multiplication, the same rounding as on floats and arrays
-    if n == 0:
-        return x * 0.0 + 1.0
-    r = x
-    for _ in range(n - 1):
-        r = r * x
-    return r
+# basis.ipow itself, compiled: repeated multiplication, the same rounding as on floats and arrays
+_ipow = numba.njit(cache=True)(ipow)
 
 
 @numba.njit(cache=True)
