@@ -1,4 +1,5 @@
-"""Compiled loops of `JointBank.step_all`, the vehicle's usual message: every joint, one step.
+"""Compiled loops of `JointBank.step_synced` (and `step_all`), the vehicle's usual message: every
+joint, one step.
 
 A numpy expression per basis costs a microsecond or more per call in a node whose caches the
 middleware has just cooled, and a message of 40 joints needed some sixty of them; these loops
