@@ -367,3 +367,35 @@ def test_step_all_non_finite_force_resets_that_joint_only():
     assert err.value.rejected.tolist() == [False, True, False]
     assert same_bits(err.value.forces[[0, 2]], ref.step([0, 1], [2, 2], [2e-3, 3e-3]))
     assert bank.started.tolist() == [True, False, True] and not bank.all_in_step
+
+
+def test_compiled_step_without_a_writable_cache_still_bit_identical():
+    """A read-only install without a home directory: numba finds no place for its cache;
+    the kernels are then compiled in memory and the step stays bit-identical."""
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent("""
+        from numba.core import caching
+        caching.CacheImpl._locator_classes = []      # nowhere to write a cache
+        import numpy as np
+        from bushing_ros.model.joint_bank import JointBank
+        from bushing_ros.model.pipkin_rogers import BushingState, paper_model
+        bank = JointBank([paper_model()] * 3)
+        states = [BushingState(paper_model()) for _ in range(3)]
+        idx = np.arange(3)
+        for k in range(50):
+            d = np.array([1e-3 * np.sin(k / 7 + j) for j in range(3)])
+            t = 10**9 + k * 10**6
+            f = bank.step_all(t, d) if k else None
+            if f is None:
+                f = bank.step(idx, np.full(3, t), d)
+            ref = [s.step_dt(1e-3 if k else 0.0, float(x)) for s, x in zip(states, d)]
+            assert f.tobytes() == np.array(ref).tobytes(), k
+        print("ok", bank.all_in_step)
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["ok", "True"]

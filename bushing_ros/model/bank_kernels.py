@@ -10,8 +10,10 @@ value is bit-identical to the float and numpy paths (test_joint_bank compares th
 A d|d| step across zero is not a polynomial step: it is flagged and left to the basis's own
 Python code (`SignedSquare._crossing`).
 
-The functions are compiled on first use and cached on disk (`cache=True`); `warm()` compiles
-them before a node starts listening.
+The functions are compiled on first use and cached on disk beside this file, or in the user's
+cache directory (about 1 s once, 0.2 s to load); with no writable place for a cache (a read-only
+install without a home directory) they are compiled at every start. `warm()` compiles them
+before a node starts listening.
 """
 
 import numba
@@ -22,11 +24,18 @@ from .basis import ipow
 MONOMIAL, SIGNED_SQUARE = 0, 1
 
 
+def _jit(fn):
+    try:
+        return numba.njit(cache=True)(fn)
+    except RuntimeError:            # numba found nowhere to write its cache
+        return numba.njit(fn)
+
+
 # basis.ipow itself, compiled: repeated multiplication, the same rounding as on floats and arrays
-_ipow = numba.njit(cache=True)(ipow)
+_ipow = _jit(ipow)
 
 
-@numba.njit(cache=True)
+@_jit
 def advance(d_old, d, mode_joint, mode_kind, mode_power, a, c, h, crossing):
     """h[m] <- a[m] h[m] + the exact increment of mode m from d_old to d (its joint's), for
     every mode; c[m] holds the basis's increment weights. Modes of d|d| whose step crosses
@@ -67,7 +76,7 @@ def advance(d_old, d, mode_joint, mode_kind, mode_power, a, c, h, crossing):
 REFUSED, BEYOND, NON_FINITE = -1, 1, 2
 
 
-@numba.njit(cache=True)
+@_jit
 def finish(d, d_old, t_store, t_ns, h, g, slot_start, slot_ref, term_kind, term_power, g_inf,
            calibrated, answered, out):
     """out[j] = joint j's force: 0 d, then its terms' g_inf f(d) and modes' g h added in the
@@ -100,7 +109,7 @@ def finish(d, d_old, t_store, t_ns, h, g, slot_start, slot_ref, term_kind, term_
     return flags
 
 
-@numba.njit(cache=True)
+@_jit
 def step_synced(d, d_old, t_store, t_ns, limit, max_move, calibrated, answered, mode_joint,
                 mode_kind, mode_power, a, c, h, crossing, g, slot_start, slot_ref, term_kind,
                 term_power, g_inf, out):
