@@ -337,3 +337,16 @@ def array_d(values):
     import array
 
     return array.array("d", values)
+
+
+def test_unreadable_message_counted_said_and_the_states_untouched(table2):
+    gate = SampleGate(["a", "b"], [table2, table2])
+    gate.step(["a", "b"], array_d([1e-3, 2e-3]), T0)
+    before = gate.bank.displacement.tolist(), gate.last_ns.tolist()
+    gate.count_malformed("24 bytes of plain CDR")
+    totals = gate.totals()
+    assert totals["received"] == 2 and totals["dropped_malformed"] == 1
+    assert totals["answered"] == 1
+    assert (gate.bank.displacement.tolist(), gate.last_ns.tolist()) == before
+    (level, text), = gate.take_notices()
+    assert level == "warn" and "24 bytes of plain CDR" in text and "\n" not in text
