@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
@@ -93,6 +94,24 @@ def test_answers_read_back_by_rclpy_with_the_input_names_or_made_ones():
             assert back.header.stamp == m.header.stamp and back.header.frame_id == frame
             assert back.name == list(m.name) and back.effort.tolist() == effort.tolist()
             assert len(back.position) == 0 and len(back.velocity) == 0
+
+
+def test_wrench_answers_read_back_by_rclpy():
+    rng = random.Random(11)
+    for _ in range(500):
+        sec, nanosec = rng.randint(-2**31, 2**31 - 1), rng.randint(0, 999_999_999)
+        frame = "w" * rng.randint(0, 17)              # every alignment of the doubles
+        fx = rng.choice([rng.uniform(-1e4, 1e4), -0.0, 5e-324, 1e308])
+        data = wire.WrenchWriter(frame).write(wire.stamp_bytes(sec, nanosec), fx)
+        back = deserialize_message(data, WrenchStamped)
+        assert (back.header.stamp.sec, back.header.stamp.nanosec) == (sec, nanosec)
+        assert back.header.frame_id == frame
+        assert struct.pack("<d", back.wrench.force.x) == struct.pack("<d", fx)
+        w = back.wrench
+        assert [w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z] == [0.0] * 5
+        ref = WrenchStamped()
+        ref.header.stamp, ref.header.frame_id, ref.wrench.force.x = back.header.stamp, frame, fx
+        assert len(serialize_message(ref)) >= len(data)   # rclpy adds tail padding only
 
 
 def test_stamp_bytes_round_trip():

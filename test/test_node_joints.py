@@ -256,3 +256,51 @@ def test_input_in_another_encoding_is_answered_and_unreadable_bytes_counted(ros_
         alive = proc.poll() is None
         group.close()
         assert alive, proc.communicate()[1]
+
+
+def test_per_joint_wrench_topics_carry_the_same_forces_when_asked(ros_context):
+    """publish_wrench:=on with many joints (rcl reads `on` as YAML's true: meant is the word):
+    `force/<joint>` (WrenchStamped, wrench.force.x) beside `effort`, the same stamp and bits,
+    and only for the joints the input carried."""
+    from conftest import ProcessGroup
+    from geometry_msgs.msg import WrenchStamped
+    from ros_peer import reliable
+
+    joints = ["left", "right", "rear"]
+    ns = "/wrench_on"
+    group = ProcessGroup()
+    proc = group.start(NODE + ["--ros-args", "-r", f"__ns:={ns}", "-p",
+                               "joints:=['left','right','rear']", "-p", "publish_wrench:=on",
+                               "-p", "frame_id:=axle"])
+    p = Peer(ros_context, ns, joints=joints, answer="effort", depth=100)
+    wrenches = {j: [] for j in joints}
+    for j in joints:
+        p.node.create_subscription(WrenchStamped, f"{ns}/force/{j}", wrenches[j].append,
+                                   reliable(100))
+    try:
+        assert p.spin_until(lambda: all(p.node.count_publishers(f"{ns}/force/{j}")
+                                        for j in joints), timeout=30.0)
+        p.connect()
+        for j in joints:
+            wrenches[j].clear()
+        offline = Offline([load_model(TABLE2)] * 3)
+        t = T0_NS
+        for k in range(5):
+            t += MS
+            names = joints if k != 2 else ["rear", "left"]     # one message without 'right'
+            d = [1e-3 * (k + 1) * (i + 1) for i in range(len(names))]
+            _, efforts = p.exchange(t, None, names=names, position=d)
+            assert efforts == [offline.step(joints.index(n), t, x) for n, x in zip(names, d)]
+            for n, f in zip(names, efforts):
+                assert p.spin_until(lambda n=n, t=t: wrenches[n] and wrenches[n][-1].header
+                                    .stamp.nanosec == t % 1_000_000_000), (k, n)
+                w = wrenches[n][-1]
+                assert w.wrench.force.x == f and w.header.frame_id == "axle"
+                assert w.header.stamp.sec * 1_000_000_000 + w.header.stamp.nanosec == t
+        p.spin_for(0.2)
+        assert [len(wrenches[j]) for j in joints] == [5, 4, 5]
+    finally:
+        p.close()
+        alive = proc.poll() is None
+        group.close()
+        assert alive, proc.communicate()[1]

@@ -1,4 +1,4 @@
-"""JointState on the wire: the fields the node reads from serialized input, and its answer.
+"""JointState on the wire: the fields the node reads from serialized input, and its answers.
 
 The node takes `displacement` serialized (rclpy's raw subscription) and answers with serialized
 bytes: turning 40 names into Python strings and back, for every message, costs more than the
@@ -9,6 +9,8 @@ written in plain little-endian CDR (what rmw_fastrtps writes); a subscriber's de
 it as any other. Plain CDR of either endianness is read here; bytes in another encoding
 (XCDR2, parameter lists) give None and the node deserialises them with rclpy (nothing is lost);
 plain CDR that is malformed gives None too, and is dropped.
+
+The WrenchStamped answer of a joint (`force`, wrench.force.x) is written the same way.
 
 CDR (XCDR1) as ROS 2 uses it: a 4-byte encapsulation header, then the fields aligned to their
 size relative to the body; a string is a uint32 length (NUL included), the bytes and the NUL; a
@@ -23,6 +25,7 @@ _LE = b"\x00\x01\x00\x00"             # encapsulation: plain CDR, little endian
 _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
 _COUNTS = struct.Struct("<III")
+_WRENCH = struct.Struct("<6d")
 _BIG = (struct.Struct(">I"), struct.Struct(">iI"), ">f8")
 _LITTLE = (_U32, _STAMP, "<f8")
 _PAD = (b"", b"\x00", b"\x00\x00", b"\x00\x00\x00", b"\x00" * 4, b"\x00" * 5, b"\x00" * 6,
@@ -153,3 +156,15 @@ class EffortWriter:
         return b"".join((_LE, stamp, self._frame, names, _PAD[pad4],
                          _COUNTS.pack(0, 0, effort.size), _PAD[_pad(o, 8) if effort.size else 0],
                          effort.astype("<f8", copy=False).tobytes()))
+
+
+class WrenchWriter:
+    """WrenchStamped answers (header.frame_id fixed, stamp given, wrench.force.x) as CDR."""
+
+    def __init__(self, frame_id: str):
+        raw = frame_id.encode("utf-8") + b"\x00"
+        # body: stamp (8), frame_id (4 + len), padding to 8: then force xyz, torque xyz
+        self._frame = _U32.pack(len(raw)) + raw + _PAD[_pad(12 + len(raw), 8)]
+
+    def write(self, stamp: bytes, force_x: float) -> bytes:
+        return b"".join((_LE, stamp, self._frame, _WRENCH.pack(force_x, 0.0, 0.0, 0.0, 0.0, 0.0)))

@@ -94,9 +94,17 @@ class BushingNode(Node):
         given = {n for n in self._names_declared() if n in BY_NAME}
         values = {}
         for s in SETTINGS:
+            given_value = None
             if s.name in given:
+                given_value = self.get_parameter(s.name).value
                 self.undeclare_parameter(s.name)
-            value = self.declare_parameter(s.name, s.default, descriptor(s)).value
+            if isinstance(given_value, bool) and s.choices and "on" in s.choices:
+                # `-p publish_wrench:=on` (or `on` in a params file) arrives as YAML's true:
+                # the word the user wrote is meant
+                value = self.declare_parameter(s.name, "on" if given_value else "off",
+                                               descriptor(s), ignore_override=True).value
+            else:
+                value = self.declare_parameter(s.name, s.default, descriptor(s)).value
             if s.choices and value not in s.choices:
                 raise SettingError(f"parameter '{s.name}': must be one of "
                                    f"{', '.join(s.choices)}, got {value!r}")
@@ -160,7 +168,6 @@ class BushingNode(Node):
             self.wrench_pubs = [self.create_publisher(
                 WrenchStamped, "force" if len(self.joints) == 1 else f"force/{j}", out_qos)
                 for j in self.joints]
-            self._wrench = WrenchStamped()
         self.effort_pub = (self.create_publisher(JointState, "effort", out_qos)
                            if settings["publish_effort"] else None)
         self._names_in = self._names_raw = None     # the last input's names, and as CDR
@@ -188,8 +195,7 @@ class BushingNode(Node):
 
     def _set_frame(self, frame):
         self._writer = wire.EffortWriter(frame)
-        if self.wrench_pubs:
-            self._wrench.header.frame_id = frame
+        self._wrench_writer = wire.WrenchWriter(frame)
 
     def _subscribe_displacement(self):
         events = SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible_qos,
@@ -318,13 +324,11 @@ class BushingNode(Node):
             pub.publish(self._writer.write(stamp, field, forces))
         pubs = self.wrench_pubs
         if pubs is not None:
-            w = self._wrench
-            w.header.stamp.sec, w.header.stamp.nanosec = wire.stamp_of(stamp)
+            write = self._wrench_writer.write
             for j, f in (((0, float(forces[0])),) if len(pubs) == 1
                          else zip(idx.tolist(), forces.tolist())):
                 if self._listened(pubs[j]):
-                    w.wrench.force.x = f
-                    pubs[j].publish(w)
+                    pubs[j].publish(write(stamp, f))
 
     def _after_sample(self, t0):
         self._latency[self._n_latency % LATENCY_WINDOW] = time.perf_counter() - t0
