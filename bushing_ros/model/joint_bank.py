@@ -178,7 +178,6 @@ class JointBank:
         self._n_slots = n_slots
         # -0.0 padding: adding it leaves every value, -0.0 included, as it is
         self._table = np.full((n_slots, n), -0.0)
-        self._flat = self._table.reshape(-1)
         self._cache = {}
         self._started = np.zeros(n, dtype=bool)
         self._t_ns = np.zeros(n, dtype=np.int64)
