@@ -6,6 +6,7 @@ bit for bit, also when one joint's values are bad, joints are missing or one is 
 """
 
 import math
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -27,6 +28,24 @@ from bushing_ros.model.pipkin_rogers import BushingState  # noqa: E402
 pytestmark = pytest.mark.ros
 MS = 1_000_000
 JOINTS = [f"arm_{k}" for k in range(8)]
+
+
+@contextmanager
+def node_and_peer(ros_context, ns, joints, ros_args, depth=100):
+    """bushing_node under `ns` (its --ros-args after the namespace) and an effort Peer, not yet
+    connected; on leaving, both are closed and the node must have been alive until then."""
+    from conftest import ProcessGroup
+
+    group = ProcessGroup()
+    proc = group.start(NODE + ["--ros-args", "-r", f"__ns:={ns}", *ros_args])
+    p = Peer(ros_context, ns, joints=joints, answer="effort", depth=depth)
+    try:
+        yield p
+    finally:
+        p.close()
+        alive = proc.poll() is None
+        group.close()
+        assert alive, proc.communicate()[1]
 
 
 def linear(modes, g_inf, tau0, rng_mm=6.0):
@@ -66,20 +85,10 @@ def ros_context():
 
 @pytest.fixture(scope="module")
 def peer(ros_context, vehicle):
-    from conftest import ProcessGroup
-
-    group = ProcessGroup()
-    proc = group.start(NODE + ["--ros-args", "-r", "__ns:=/vehicle", "--params-file",
-                               str(vehicle[0])])
-    p = Peer(ros_context, "/vehicle", joints=JOINTS, answer="effort", depth=1000)
-    try:
+    with node_and_peer(ros_context, "/vehicle", JOINTS, ["--params-file", str(vehicle[0])],
+                       depth=1000) as p:
         p.connect()
         yield p
-    finally:
-        p.close()
-        alive = proc.poll() is None
-        group.close()
-        assert alive, proc.communicate()[1]
 
 
 class Offline:
@@ -182,16 +191,11 @@ def test_reset_named_joints_only(peer, vehicle):
 def test_forty_joints_burst_answered_in_order_bit_identical(ros_context, executor):
     """40 polynomial joints (the node's whole-message path) and a burst sent without waiting:
     the samples that queue up are answered in one executor wake, in order, bit for bit."""
-    from conftest import ProcessGroup
-
     joints = [f"j{k}" for k in range(40)]
-    ns = f"/burst_{executor}"
-    group = ProcessGroup()
-    proc = group.start(NODE + ["--ros-args", "-r", f"__ns:={ns}", "-p",
-                               f"executor:={executor}", "-p",
-                               "joints:=[" + ",".join(f"'{j}'" for j in joints) + "]"])
-    p = Peer(ros_context, ns, joints=joints, answer="effort", depth=1000)
-    try:
+    with node_and_peer(ros_context, f"/burst_{executor}", joints,
+                       ["-p", f"executor:={executor}", "-p",
+                        "joints:=[" + ",".join(f"'{j}'" for j in joints) + "]"],
+                       depth=1000) as p:
         p.connect()
         offline = Offline([load_model(TABLE2)] * 40)
         sent = []
@@ -207,27 +211,16 @@ def test_forty_joints_burst_answered_in_order_bit_identical(ros_context, executo
         p.spin_until(lambda: p.stats.get("received", 0) >= len(sent), timeout=10.0)
         assert p.stats.get("answered") == p.stats.get("received")
         assert p.stats.get("backlog", 0) > 0      # the burst did queue up: taken in one wake
-    finally:
-        p.close()
-        alive = proc.poll() is None
-        group.close()
-        assert alive, proc.communicate()[1]
 
 
 def test_input_in_another_encoding_is_answered_and_unreadable_bytes_counted(ros_context):
     """The node reads JointState serialized, plain CDR of either endianness (a big-endian
     sender is answered bit for bit), other encodings through rclpy's deserialiser, and bytes
     that are no JointState are dropped and counted while the states stay exact."""
-    from conftest import ProcessGroup
     from test_joint_state_wire import big_endian, xcdr2_little
 
     joints = ["left", "right"]
-    ns = "/wire_in"
-    group = ProcessGroup()
-    proc = group.start(NODE + ["--ros-args", "-r", f"__ns:={ns}", "-p",
-                               "joints:=['left','right']"])
-    p = Peer(ros_context, ns, joints=joints, answer="effort", depth=100)
-    try:
+    with node_and_peer(ros_context, "/wire_in", joints, ["-p", "joints:=['left','right']"]) as p:
         p.connect()
         offline = Offline([load_model(TABLE2)] * 2)
         t = T0_NS
@@ -251,33 +244,24 @@ def test_input_in_another_encoding_is_answered_and_unreadable_bytes_counted(ros_
             assert efforts == [offline.step(j, t, d[j]) for j in range(2)], k
         assert p.spin_until(lambda: p.stats.get("dropped_malformed") == 2, timeout=10.0)
         assert p.stats["answered"] == p.stats["received"] - 2     # nothing else was dropped
-    finally:
-        p.close()
-        alive = proc.poll() is None
-        group.close()
-        assert alive, proc.communicate()[1]
 
 
 def test_per_joint_wrench_topics_carry_the_same_forces_when_asked(ros_context):
     """publish_wrench:=on with many joints (rcl reads `on` as YAML's true: meant is the word):
     `force/<joint>` (WrenchStamped, wrench.force.x) beside `effort`, the same stamp and bits,
     and only for the joints the input carried."""
-    from conftest import ProcessGroup
     from geometry_msgs.msg import WrenchStamped
     from ros_peer import reliable
 
     joints = ["left", "right", "rear"]
     ns = "/wrench_on"
-    group = ProcessGroup()
-    proc = group.start(NODE + ["--ros-args", "-r", f"__ns:={ns}", "-p",
-                               "joints:=['left','right','rear']", "-p", "publish_wrench:=on",
-                               "-p", "frame_id:=axle"])
-    p = Peer(ros_context, ns, joints=joints, answer="effort", depth=100)
-    wrenches = {j: [] for j in joints}
-    for j in joints:
-        p.node.create_subscription(WrenchStamped, f"{ns}/force/{j}", wrenches[j].append,
-                                   reliable(100))
-    try:
+    with node_and_peer(ros_context, ns, joints, ["-p", "joints:=['left','right','rear']", "-p",
+                                                 "publish_wrench:=on", "-p", "frame_id:=axle"]
+                       ) as p:
+        wrenches = {j: [] for j in joints}
+        for j in joints:
+            p.node.create_subscription(WrenchStamped, f"{ns}/force/{j}", wrenches[j].append,
+                                       reliable(100))
         assert p.spin_until(lambda: all(p.node.count_publishers(f"{ns}/force/{j}")
                                         for j in joints), timeout=30.0)
         p.connect()
@@ -299,8 +283,3 @@ def test_per_joint_wrench_topics_carry_the_same_forces_when_asked(ros_context):
                 assert w.header.stamp.sec * 1_000_000_000 + w.header.stamp.nanosec == t
         p.spin_for(0.2)
         assert [len(wrenches[j]) for j in joints] == [5, 4, 5]
-    finally:
-        p.close()
-        alive = proc.poll() is None
-        group.close()
-        assert alive, proc.communicate()[1]
