@@ -10,6 +10,7 @@ from pathlib import Path
 from ..errors import BadInput
 from ..paths import config_path, default_params
 from . import argtypes
+from .log_output import add_log_layout_options
 
 HELP = "run a campaign program through the model offline and record it as an MCAP log"
 
@@ -29,15 +30,7 @@ def add_arguments(p):
                    help="rig settings YAML (actuator, load cell, limits; default: ideal)")
     p.add_argument("--seed", type=argtypes.seed, default=0, help="seed of the load-cell noise")
     p.add_argument("--clock", action="store_true", help="also record /clock")
-    p.add_argument("--split-bytes", type=argtypes.split_bytes, default=None, metavar="N",
-                   help="write a rosbag2 bag directory, a new split file when one reaches N "
-                        "bytes")
-    p.add_argument("--split-tests", type=argtypes.split_tests, default=None, metavar="N",
-                   help="write a rosbag2 bag directory, a new split file before every N-th "
-                        "test")
-    p.add_argument("--no-test-records", action="store_true",
-                   help="leave out the bushing_ros.test records (a log as other programs "
-                        "write it: readers find the tests from the signal)")
+    add_log_layout_options(p)
 
 
 def run(args) -> dict:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ..errors import BadInput
 from . import argtypes
+from .log_output import add_log_layout_options
 
 HELP = ("write a synthetic campaign with a known hidden effect (MCAP, CSV) and its truth "
         "(a params file)")
@@ -56,14 +57,7 @@ def add_arguments(p):
                    help="also write a named program as a rig program file (rig_emulator "
                         "--program, bushing simulate --program): the same commanded samples "
                         "at --rate, for the truth file run through bushing_node over DDS")
-    p.add_argument("--no-test-records", action="store_true",
-                   help="leave out the bushing_ros.test records (readers then find the tests "
-                        "from the signal)")
-    p.add_argument("--split-bytes", type=argtypes.split_bytes, default=None, metavar="N",
-                   help="write a rosbag2 bag directory, a new split file at N bytes")
-    p.add_argument("--split-tests", type=argtypes.split_tests, default=None, metavar="N",
-                   help="write a rosbag2 bag directory, a new split file before every N-th "
-                        "test")
+    add_log_layout_options(p)
 
 
 def parse_effect(text: str):
