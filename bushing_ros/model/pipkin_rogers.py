@@ -22,7 +22,7 @@ from scipy.signal import lfilter
 
 from . import family
 from .basis import PAPER_BASIS, get_basis
-from .exact_kernels import decay
+from .recursion import advance_modes, force, force_plan, mode_coefficients, start
 from .sample_guard import NonFiniteForce, SampleRejected, displacement_limit
 from .step_runs import first_order, run_bounds
 
@@ -118,43 +118,8 @@ class _ModeCoefficients:
         if hit is None:
             if len(self._cache) >= self.MAX_ENTRIES:
                 self._cache.clear()
-            hit = self._cache[dt] = _coefficients(self._model, dt)
+            hit = self._cache[dt] = mode_coefficients(self._model, dt)
         return hit
-
-
-def _coefficients(model: BushingModel, dt):
-    """exp(-dt/tau) and increment weights for each mode, as floats (dt scalar) or arrays."""
-    scalar = np.ndim(dt) == 0
-    decays, weights = [], []
-    for term in model.terms:
-        tdec, tw = [], []
-        for tau in term.relaxation.tau:
-            x = np.asarray(dt, dtype=float) / tau
-            a = decay(x)
-            w = term.basis.increment_coefficients(x)
-            if scalar:
-                a = float(a)
-                w = [float(c) for c in w]
-            tdec.append(a)
-            tw.append(w)
-        decays.append(tdec)
-        weights.append(tw)
-    return decays, weights
-
-
-def _output_plan(model: BushingModel):
-    """Per term (g_inf, basis, g): looked up once per state, not on every sample."""
-    return [(t.relaxation.g_inf, t.basis, t.relaxation.g) for t in model.terms]
-
-
-def _output(plan, d, states):
-    """Force from displacement and hereditary states; one expression for floats and arrays."""
-    f_total = 0.0 * d
-    for (g_inf, basis, g), hs in zip(plan, states):
-        f_total = f_total + g_inf * basis.value(d)
-        for gk, h in zip(g, hs):
-            f_total = f_total + gk * h
-    return f_total
 
 
 def _guarded_record(method):
@@ -206,7 +171,8 @@ class BushingState:
         self.model = model
         self._coeffs = _ModeCoefficients(model)
         self.d_limit_m = displacement_limit(model)
-        self._plan = _output_plan(model)
+        self._plan = force_plan(model)
+        self._bases = [t.basis for t in model.terms]
         # members of the family by the stage they act at (member.py); none: the paper's path
         clocks = family.on(model, "clock")
         self._clock = clocks[0][1] if clocks else None
@@ -299,26 +265,18 @@ class BushingState:
 
     def _first(self, d: float) -> float:
         # A jump from rest at 0 to d: the step response R(d, 0) (the dt -> 0 limit of a ramp).
-        for ti, term in enumerate(self.model.terms):
-            f1 = term.basis.value(d)
-            self.h[ti] = [f1 for _ in term.relaxation.tau]
+        self.h, f = start(self.model, d)
         self.d = d
-        f = _output(self._plan, d, self.h)
         return self._members(0.0, d, f) if self._post else f
 
     def _advance(self, dt: float, d1: float) -> float:
         d0 = self.d
         if self._clock is None:
-            decays, weights = self._coeffs.get(dt)
-            for ti, term in enumerate(self.model.terms):
-                basis = term.basis
-                hs = self.h[ti]
-                for k in range(len(hs)):
-                    hs[k] = decays[ti][k] * hs[k] + basis.increment(d0, d1, weights[ti][k])
+            advance_modes(self.h, self._bases, d0, d1, *self._coeffs.get(dt))
         else:
             self._advance_reduced(self._clock.reduced_step(dt, d0, d1), d0, d1)
         self.d = d1
-        f = _output(self._plan, d1, self.h)
+        f = force(self._plan, d1, self.h)
         return self._members(d0, d1, f) if self._post else f
 
     def _advance_reduced(self, dpsi: float, d0: float, d1: float):
@@ -408,7 +366,7 @@ class BushingState:
         t_end = float(times[-1])
         self.t = t_end
         self.d = float(d[-1])
-        f = _output(self._plan, d, states)
+        f = force(self._plan, d, states)
         return self._members_array(d0, d, f, times - self.t_first) if self._post else f
 
     def _run_coefficients(self, dt, bounds):
@@ -436,7 +394,7 @@ class BushingState:
                 decays_r.append(tdec)
                 weights.append(tw)
             return decays_r, weights
-        dec_u, w_u = _coefficients(self.model, uniq)
+        dec_u, w_u = mode_coefficients(self.model, uniq)
         decays_r = [[np.asarray(a)[inv_run] for a in tdec] for tdec in dec_u]
         weights = [[[np.asarray(c)[inv] for c in w] for w in tw] for tw in w_u]
         return decays_r, weights
