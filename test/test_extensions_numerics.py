@@ -171,3 +171,35 @@ def test_every_member_model_steps_through_large_steps_and_holds():
     f = BushingState(m).simulate(np.array([0.0, 0.001, 100.0, 1e4]),
                                  np.array([1e-3, 8e-3, -8e-3, 0.0]))
     assert np.all(np.isfinite(f))
+
+
+def test_dahl_law_is_written_once():
+    """`friction.dahl` is the law: the kernel's `act`, `act_array` and `advance` give its bits;
+    the diagnosis's normalised column is it with z_max = 1 and decays from numpy's vector exp
+    (which may differ from math.exp in the last bit: a few 1e-16 on |z| <= 1)."""
+    from bushing_ros.model.members.friction import dahl, friction_column
+
+    fr = DahlFriction(7.0, 0.3e-3)
+    rng = np.random.default_rng(12)
+    d = 1e-3 * np.tanh(np.cumsum(rng.normal(0.0, 0.3, 600)))
+    d[100:120] = d[99]
+    d0 = np.concatenate(([0.0], d[:-1]))
+    want, z = [], 0.0
+    for a, b in zip(d0.tolist(), d.tolist()):
+        delta = b - a
+        z = dahl(z, float(np.sign(delta)), math.exp(-abs(delta) / fr.slip_m), fr.force_N)
+        want.append(z)
+    ff, by_act = 0.0, []
+    for a, b in zip(d0.tolist(), d.tolist()):
+        f, ff = fr.act(ff, a, b, 0.0, None)
+        by_act.append(f)
+    batch, last = fr.act_array(0.0, d0, d, np.zeros(d.size), None)
+    assert by_act == want and batch.tolist() == want and last == want[-1]
+    unit = DahlFriction(1.0, fr.slip_m)
+    z, ref = 0.0, []
+    for i, (a, b) in enumerate(zip(d0.tolist(), d.tolist())):
+        z = unit.advance(0.0 if i == 300 else z, 0.0 if i == 300 else a, b)
+        ref.append(z)
+    col = friction_column(d, fr.slip_m, from_rest=(0, 300))
+    assert np.max(np.abs(col - ref)) < 1e-15
+    assert not np.allclose(col[300:320], friction_column(d, fr.slip_m)[300:320])

@@ -23,6 +23,17 @@ NAME = "friction"
 MM = 1e-3
 
 
+def dahl(z0: float, direction: float, decay: float, z_max: float) -> float:
+    """The Dahl law over one linear step, the one writing of it: z1 = c + (z0 - c) decay with
+    c = direction z_max the level it saturates at; direction = sgn(d1 - d0) (1.0, -1.0; 0.0,
+    a hold, keeps z0), decay = exp(-|d1 - d0| / slip). z in N with z_max = F_c, or normalised
+    (z_max = 1.0)."""
+    if direction == 0.0:
+        return z0
+    c = direction * z_max
+    return c + (z0 - c) * decay
+
+
 @dataclass(frozen=True)
 class DahlFriction:
     force_N: float
@@ -33,24 +44,14 @@ class DahlFriction:
     def advance(self, f0: float, d0: float, d1: float) -> float:
         """Friction force (N) after a linear step from d0 to d1 with force f0 before it."""
         delta = d1 - d0
-        if delta > 0.0:
-            s = self.force_N
-        elif delta < 0.0:
-            s = -self.force_N
-            delta = -delta
-        else:
-            return f0
-        return s + (f0 - s) * math.exp(-delta / self.slip_m)
+        direction = 1.0 if delta > 0.0 else -1.0 if delta < 0.0 else 0.0
+        return dahl(f0, direction, math.exp(-abs(delta) / self.slip_m), self.force_N)
 
     def to_flat(self, units: str) -> dict:
         return MEMBER.to_flat(self, units)
 
     def act(self, ff, d0, d1, f, elapsed):
-        delta = d1 - d0     # `advance`, inline: this is the per-sample path
-        if delta > 0.0:
-            ff = self.force_N + (ff - self.force_N) * math.exp(-delta / self.slip_m)
-        elif delta < 0.0:
-            ff = -self.force_N + (ff + self.force_N) * math.exp(delta / self.slip_m)
+        ff = self.advance(ff, d0, d1)
         return f + ff, ff
 
     def act_array(self, ff, d0, d1, f, elapsed):
@@ -63,7 +64,7 @@ class DahlFriction:
 
 
 def friction_column(d, slip_m: float, from_rest=(0,)):
-    """Dahl element normalised to +-1: z1 = s + (z0 - s) exp(-|dd| / slip), s = sgn(dd);
+    """Dahl element normalised to +-1 (`dahl` with z_max = 1), decays vectorised;
     z = 0 and d = 0 before the first sample and every from_rest sample."""
     d = np.asarray(d, dtype=float)
     fresh = sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < d.size)})
@@ -78,8 +79,7 @@ def friction_column(d, slip_m: float, from_rest=(0,)):
     for i, (s, e) in enumerate(zip(sgn, dec)):
         if i in starts:
             z = 0.0
-        if s != 0.0:
-            z = s + (z - s) * e
+        z = dahl(z, s, e, 1.0)
         out[i] = z
     return out
 
