@@ -10,6 +10,8 @@ value is bit-identical to the float and numpy paths (test_joint_bank compares th
 A d|d| step across zero is not a polynomial step: it is flagged and left to the basis's own
 Python code (`SignedSquare._crossing`).
 
+The gate's rules in `step_synced` are `gate_rules.verdict` itself, compiled.
+
 The functions are compiled on first use and cached on disk beside this file, or in the user's
 cache directory (about 1 s once, 0.2 s to load); with no writable place for a cache (a read-only
 install without a home directory) they are compiled at every start. `warm()` compiles them
@@ -20,6 +22,7 @@ import numpy as np
 
 from .basis import ipow
 from .compiled import jit as _jit
+from .gate_rules import ACCEPTED, verdict
 
 MONOMIAL, SIGNED_SQUARE = 0, 1
 
@@ -28,6 +31,8 @@ MONOMIAL, SIGNED_SQUARE = 0, 1
 
 # basis.ipow itself, compiled: repeated multiplication, the same rounding as on floats and arrays
 _ipow = _jit(ipow)
+# the gate's rules themselves, compiled (the same comparisons and float operations)
+_verdict = _jit(verdict)
 
 
 @_jit
@@ -105,13 +110,16 @@ def finish(d, d_old, t_store, t_ns, h, g, slot_start, slot_ref, term_kind, term_
 
 
 @_jit
-def step_synced(d, d_old, t_store, t_ns, limit, max_move, calibrated, answered, mode_joint,
+def step_synced(d, d_old, t_store, t_ns, limit, speed_limit, calibrated, answered, mode_joint,
                 mode_kind, mode_power, a, c, h, crossing, g, slot_start, slot_ref, term_kind,
                 term_power, g_inf, out):
-    """Every joint one step to (t_ns, d), unless some |d[j]| > limit[j] or |d[j] - d_old[j]|
-    > max_move (NaN included): then REFUSED and nothing changed. See REFUSED above."""
+    """Every joint one step to (t_ns, d) from its last sample (d_old, t_store: every joint
+    started, t_ns after their stamps), unless a gate rule (`gate_rules.verdict`, hard limit
+    limit[j], speed_limit) refuses some joint's sample: then REFUSED and nothing changed. See
+    REFUSED above."""
     for j in range(d.size):
-        if not (abs(d[j]) <= limit[j] and abs(d[j] - d_old[j]) <= max_move):
+        if _verdict(d[j], limit[j], True, t_store[j], d_old[j], t_ns, speed_limit,
+                    0) != ACCEPTED:
             return REFUSED
     n_cross = advance(d_old, d, mode_joint, mode_kind, mode_power, a, c, h, crossing)
     if n_cross:

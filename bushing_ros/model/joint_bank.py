@@ -312,7 +312,7 @@ class JointBank:
             coeffs = fz.coefficients(dt, self._cached(dt))
         a, c = coeffs
         f = np.empty(self.n_joints)
-        r = fz.step_synced(d, self._d, self._t_ns, t_ns, limit, speed_limit * dt, calibrated,
+        r = fz.step_synced(d, self._d, self._t_ns, t_ns, limit, speed_limit, calibrated,
                            answered, fz.mode_joint, fz.mode_kind, fz.mode_power, a, c, self._h,
                            fz.crossing, fz.g, fz.slot_start, fz.slot_ref, fz.term_kind,
                            fz.term_power, fz.g_inf, f)

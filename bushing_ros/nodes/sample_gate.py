@@ -17,6 +17,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.gate_rules import (
+    ABSURD,
+    ACCEPTED,
+    NON_FINITE,
+    REASON,
+    SPEED,
+    STALE,
+    TIME_JUMP,
+    verdict,
+    verdicts,
+)
 from ..model.joint_bank import JointBank
 from ..model.sample_guard import DISPLACEMENT_LIMIT_FACTOR, NonFiniteForce
 
@@ -196,37 +207,25 @@ class SampleGate:
             pos, idx = pos[have], idx[have]
             names_out = None
         d = p[pos]
-        ok = np.isfinite(d)
-        if not ok.all():
-            self._drop(idx[~ok], "non_finite", "non-finite displacement")
-        with np.errstate(invalid="ignore"):
-            absurd = ok & ~(np.abs(d) <= self.hard_limit[idx])
-        if absurd.any():
-            self._drop(idx[absurd], "absurd", f"|d| beyond the hard limit "
-                       f"(limit_factor {self.limits.limit_factor:g} x the calibrated range)")
-            ok &= ~absurd
-        started = self.started[idx]
-        last = self.last_ns[idx]
-        behind = ok & started & (stamp_ns <= last)
-        if behind.any():
-            jump = behind & (last - stamp_ns > self.limits.time_jump_ns)
-            if jump.any():
-                self._time_jump(idx[jump], int((last[jump] - stamp_ns).max()))
-                started = started & ~jump
-            stale = behind & ~jump
-            if stale.any():
-                self._drop(idx[stale], "stale", f"stamp {stamp_ns} ns not after the joint's "
-                           "last one")
-                ok &= ~stale
-        moving = ok & started
-        if moving.any():
-            dt = (stamp_ns - last) * 1e-9
-            with np.errstate(divide="ignore", invalid="ignore"):
-                fast = moving & (np.abs(d - self.last_d[idx]) > self.limits.speed_limit * dt)
-            if fast.any():
-                self._drop(idx[fast], "speed", f"implied speed over speed_limit "
-                           f"{self.limits.speed_limit:g}/s")
-                ok &= ~fast
+        code = verdicts(d, self.hard_limit[idx], self.started[idx], self.last_ns[idx],
+                        self.last_d[idx], stamp_ns, self.limits.speed_limit,
+                        self.limits.time_jump_ns)
+        if code.any():
+            for rule, why in ((NON_FINITE, "non-finite displacement"),
+                              (ABSURD, f"|d| beyond the hard limit (limit_factor "
+                               f"{self.limits.limit_factor:g} x the calibrated range)"),
+                              (TIME_JUMP, None),
+                              (STALE, f"stamp {stamp_ns} ns not after the joint's last one"),
+                              (SPEED, f"implied speed over speed_limit "
+                               f"{self.limits.speed_limit:g}/s")):
+                hit = code == rule
+                if not hit.any():
+                    continue
+                if rule == TIME_JUMP:
+                    self._time_jump(idx[hit], int((self.last_ns[idx][hit] - stamp_ns).max()))
+                else:
+                    self._drop(idx[hit], REASON[rule], why)
+        ok = (code == ACCEPTED) | (code == TIME_JUMP)
         if not ok.all():
             idx, d, names_out = idx[ok], d[ok], None
         try:
@@ -256,19 +255,13 @@ class SampleGate:
             if answer is not None:
                 return answer
         d = p if every and len(p) == len(idx) else p[pos]
-        absd = np.abs(d)
-        if not (absd <= hard).all():                  # False for NaN and inf as well
-            return None
         sel = slice(None) if every else idx
-        if not self.started[sel].all():
+        started = self.started[sel]
+        if not started.all() or verdicts(d, hard, started, self.last_ns[sel], self.last_d[sel],
+                                          stamp_ns, self.limits.speed_limit,
+                                          self.limits.time_jump_ns).any():
             return None
-        newest = int(self.last_ns[sel].max())
-        if not newest < stamp_ns:
-            return None
-        # the largest move over the shortest step: within the limit, every joint's is
-        move = np.abs(d - self.last_d[sel]).max()
-        if move > self.limits.speed_limit * ((stamp_ns - newest) * 1e-9):
-            return None
+        absd = np.abs(d)
         try:
             forces = self.bank.step(idx, np.full(len(idx), stamp_ns, dtype=np.int64), d)
         except NonFiniteForce as exc:        # those joints were reset, the others advanced
@@ -310,9 +303,9 @@ class SampleGate:
         """`_step_clean` in floats for a single-joint node: the same rules, no arrays."""
         bank = self.bank
         d = float(d)
-        if not (abs(d) <= self._hard_one and bank.running and bank.last_ns < stamp_ns
-                and abs(d - bank.last_d) <= self.limits.speed_limit
-                * ((stamp_ns - bank.last_ns) * 1e-9)):
+        if not bank.running or verdict(d, self._hard_one, True, bank.last_ns, bank.last_d,
+                                       stamp_ns, self.limits.speed_limit,
+                                       self.limits.time_jump_ns) != ACCEPTED:
             return None
         try:
             f = bank.step_one(stamp_ns, d)
