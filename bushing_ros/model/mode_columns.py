@@ -13,6 +13,10 @@ h = y + a^k (h_in - y_before); this agrees with the sample-by-sample recurrence 
 (~1e-16 of the column's scale), which is all a regressor column needs. (`BushingState` keeps
 its bit-identical run-by-run path.) Short runs (the odd step between two rates, fresh
 samples) are stepped one by one.
+
+`stepwise_column` is the same column where every step has a length of its own on the
+material clock (a member's reduced time) or the basis carries parameters (`basis.SinhLaw`,
+`basis.StretchLaw`): increments per sample, the recurrence scanned in blocks (`scan`).
 """
 
 import numpy as np
@@ -22,6 +26,8 @@ from .basis import get_basis
 from .compiled import jit
 from .exact_kernels import decay
 from .step_runs import run_edges
+
+_BLOCK = 48             # block length of the time-varying first-order scan
 
 
 class RecordSteps:
@@ -228,4 +234,45 @@ def _weighted_sum(weights, parts):
     for w, p in zip(weights[1:], parts[1:]):
         np.multiply(p, w, out=tmp)
         out += tmp
+    return out
+
+
+def stepwise_column(basis, tau, dpsi, d, from_rest=(0,)):
+    """h of one unit Prony mode of `basis` (a basis object) with time constant tau (s) over a
+    record whose step ending at sample i lasts dpsi[i] (s, on the material clock); fresh
+    (h = f(d)) at sample 0 and every from_rest sample; d in m. Agrees with the exact step to
+    rounding of `scan`."""
+    d = np.asarray(d, dtype=float)
+    fresh = sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < d.size)})
+    dprev = np.concatenate(([0.0], d[:-1]))
+    dprev[fresh] = 0.0
+    x = np.asarray(dpsi, dtype=float) / tau
+    w = basis.increment_coefficients(x)
+    inc = basis.increment_array(dprev, d, w)
+    inc[fresh] = basis.value(d[fresh])
+    out = np.empty(d.size)
+    for i0, i1 in zip(fresh, fresh[1:] + [d.size]):   # each segment from rest
+        out[i0:i1] = scan(decay(x[i0:i1]), inc[i0:i1])
+    return out
+
+
+def scan(a, u):
+    """h[i] = a[i] h[i-1] + u[i], h[-1] = 0, vectorised in short blocks (a in (0, 1])."""
+    n = len(u)
+    out = np.empty(n)
+    h = 0.0
+    if n and float(np.min(a)) < 0.5:   # steep decays: the plain loop cannot underflow
+        for i, (ai, ui) in enumerate(zip(a.tolist(), u.tolist())):
+            h = ai * h + ui
+            out[i] = h
+        return out
+    for i0 in range(0, n, _BLOCK):
+        ab = a[i0:i0 + _BLOCK]
+        ub = u[i0:i0 + _BLOCK]
+        logp = np.cumsum(np.log(np.maximum(ab, 1e-300)))
+        # h_i = P_i (h + sum_{j<=i} u_j / P_j); P_j >= exp(-BLOCK * max x) stays representable
+        p = np.exp(logp)
+        hb = p * (h + np.cumsum(ub / p))
+        out[i0:i0 + len(ub)] = hb
+        h = hb[-1]
     return out
