@@ -4,7 +4,7 @@ joint, one step.
 A numpy expression per basis costs a microsecond or more per call in a node whose caches the
 middleware has just cooled, and a message of 40 joints needed some sixty of them; these loops
 are one call each. They are the float expressions of `basis.Monomial.increment`,
-`basis.SignedSquare.increment` and `pipkin_rogers._output`, written per mode and per joint.
+`basis.SignedSquare.increment` and `recursion.force`, written per mode and per joint.
 numba compiles + - * without fast-math (no fused multiply-add, no reassociation), so every
 value is bit-identical to the float and numpy paths (test_joint_bank compares the bits).
 A d|d| step across zero is not a polynomial step: it is flagged and left to the basis's own

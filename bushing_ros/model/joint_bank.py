@@ -4,8 +4,8 @@ Every joint has its own `BushingModel` (any basis set, any number of Prony modes
 stamp and displacement; a message carries any subset of the joints, in any order. The result is
 bit-identical to one `BushingState` per joint driven the way the node drives it
 (`step_dt((t_ns - last_ns) * 1e-9, d)`, the first sample after a reset starting the history),
-because every mode is advanced by the same float expression as `BushingState._advance`, only
-evaluated on arrays, and the per-joint force is summed in the same order as `_output`.
+because every mode is advanced by the same float expression as `recursion.advance_modes`, only
+evaluated on arrays, and the per-joint force is summed in the same order as `recursion.force`.
 
 Layout. The modes of all joints are flattened and grouped by basis function (one group per
 distinct basis object: d, d3, sinh with a given d_ref, ...); each group holds, per mode, its

@@ -6,7 +6,9 @@
 which is Eq. 18 with R(d, t) = sum_n f_n(d) (g_n_inf + sum_k g_nk exp(-t/tau_nk)) and R(0, t) = 0.
 Each h_nk is a state variable; over a step with linear displacement
 
-    h(t + dt) = exp(-dt/tau) h(t) + I(d0, d1, dt/tau)      (I exact: see basis.py).
+    h(t + dt) = exp(-dt/tau) h(t) + I(d0, d1, dt/tau)      (I exact: see basis.py),
+
+the reference step of `recursion.py`, which `BushingState` steps by.
 
 So the model is exact for piecewise-linear displacement at any step size, and with a constant
 step each mode is a first-order linear filter of its increments (`scipy.signal.lfilter`).
