@@ -208,8 +208,9 @@ def test_material_clock_is_the_reference_in_reduced_time():
 # --- the joint bank and its compiled kernel: bit for bit -------------------------------------
 
 def bank_models():
-    return [paper_model()] + [one_basis_model(b, taus) for b, taus in BASIS_CASES[::4]
-                              if not isinstance(b, StretchLaw)]
+    """The paper's model and one per polynomial basis (one to three modes), and sinh."""
+    return ([paper_model()] + [one_basis_model(b, taus) for b, taus in BASIS_CASES[::4]]
+            + [one_basis_model(LAWS[0], TAUS[1])])
 
 
 def test_joint_bank_numpy_path_is_the_reference_bit_for_bit():
