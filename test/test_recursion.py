@@ -173,7 +173,8 @@ def test_many_distinct_steps_batch_within_rounding_of_the_reference():
     """Beyond MAX_SCALAR_STEPS distinct steps the batch takes its coefficients from numpy's
     vector exp (not the scalar cache): a coefficient may differ in its last bit, and the
     recursion carries that as a relative error of a few 1e-16 per step that decays with the
-    modes; 1e-13 of the peak force is a wide bound for it (the test fails at 1e-10 errors)."""
+    modes; 1e-13 of the peak force bounds it on any CPU (measured 0 here, where the vector and
+    scalar exp agree on these steps)."""
     model = paper_model()
     t_ns, d = record("jitter", n=5000, seed=5)
     want, _ = reference_run(model, t_ns, d)
@@ -186,7 +187,7 @@ def test_material_clock_is_the_reference_in_reduced_time():
     """A member that sets the material clock steps each mode over dpsi = reduced_step(dt, d0,
     d1) with phi from its own per-step kernels (`advance_reduced`: Taylor polynomial and
     recurrences, not the cached `phi`): the reference step over dpsi agrees to rounding of
-    phi (~1e-15 relative per step)."""
+    phi (~1e-16 relative per step; measured 1.6e-16 of the peak force here)."""
     from bushing_ros.model.members.amplitude_dependent_relaxation import ShiftFactor
 
     base = paper_model()
@@ -202,7 +203,7 @@ def test_material_clock_is_the_reference_in_reduced_time():
         dpsi = clock.reduced_step(int(t_ns[i] - t_ns[i - 1]) * 1e-9, float(d[i - 1]), float(d[i]))
         h, f = recursion.step(base, h, float(d[i - 1]), float(d[i]), dpsi)
         want.append(f)
-    assert rel_err(got, np.array(want)) < 1e-13
+    assert rel_err(got, np.array(want)) < 1e-14
 
 
 # --- the joint bank and its compiled kernel: bit for bit -------------------------------------
@@ -323,8 +324,8 @@ def test_constant_step_column_is_the_reference_bit_for_bit(basis_name, tau):
 def test_column_on_any_steps_within_rounding_of_the_reference(basis_name, tau, kind):
     """Several steps: the long runs of one step are filtered together from zero and each run
     is given the state it inherits by superposition, h = y + a^k (h_in - y_before): the
-    subtraction costs up to a few ulp of the column's largest value, so 1e-13 of it, and
-    the direct fit's column is the same builder."""
+    subtraction costs a few ulp of the column's largest value (measured up to 1.0e-15 of it
+    here), bound 1e-14; the diagnosis's column is the same builder."""
     t_ns, d = record(kind, n=1500, seed=6)
     dt = np.concatenate(([0.0], np.diff(t_ns) * 1e-9))
     cuts = [0, 400, 901]
@@ -332,7 +333,7 @@ def test_column_on_any_steps_within_rounding_of_the_reference(basis_name, tau, k
     scale = np.max(np.abs(want))
     for col in (RecordSteps(dt, d, cuts).column(basis_name, tau),
                 hereditary_column(basis_name, tau, dt, d, from_rest=cuts)):
-        assert np.max(np.abs(col - want)) <= 1e-13 * scale
+        assert np.max(np.abs(col - want)) <= 1e-14 * scale
 
 
 @pytest.mark.parametrize("law", LAWS, ids=lambda b: b.name)
@@ -340,14 +341,15 @@ def test_law_and_reduced_time_columns_within_rounding_of_the_reference(law):
     """Columns of a parameterised basis, and on a reduced clock (dpsi = dt (1/a(d0) + 4/a(dm)
     + 1/a(d1)) / 6, Simpson on the step), are scanned in blocks by h_i = P_i (h + sum u_j /
     P_j) with P a cumulative product of decays through log and exp: each of those roundings
-    is ~1e-16 relative, so 1e-12 of the column's scale over a block of 48 samples."""
+    is ~1e-16 relative and a block is 48 samples (measured up to 6.1e-16 of the column's
+    scale here), bound 1e-14."""
     t_ns, d = record("uneven", n=500, seed=7)
     dt = np.concatenate(([0.0], np.diff(t_ns) * 1e-9))
     cuts = [0, 260]
     tau = 1.3
     want, _ = reference_run(unit_mode(law, tau), t_ns, d, cuts)
     got = hereditary_column(law.name, tau, dt, d, from_rest=cuts, law=law)
-    assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+    assert np.max(np.abs(got - want)) <= 1e-14 * np.max(np.abs(want))
 
     def inverse_a(x):
         return 1.0 / (1.0 + 0.5 * np.abs(x) / 4e-3)
@@ -363,7 +365,7 @@ def test_law_and_reduced_time_columns_within_rounding_of_the_reference(law):
             dpsi = dt[i] * (inverse_a(d0) + 4.0 * inverse_a(0.5 * (d0 + d1)) + inverse_a(d1)) / 6
             h, fi = recursion.step(model, h, d0, d1, float(dpsi))
         f.append(fi)
-    assert np.max(np.abs(got - np.array(f))) <= 1e-12 * np.max(np.abs(f))
+    assert np.max(np.abs(got - np.array(f))) <= 1e-14 * np.max(np.abs(f))
 
 
 def test_shifted_column_is_a_reference_partial_step():
