@@ -47,8 +47,10 @@ class _Record:
         rows, w = [], []
         for test in tests:
             sl = window_slice(campaign, test, window_s)
-            idx = np.arange(sl.start, sl.stop)
-            f = np.asarray(campaign.f[sl], dtype=float)
+            # two clocks: the rows are the force's own samples (the model runs over all)
+            sel = campaign.measured(sl)
+            idx = np.arange(sl.start, sl.stop) if sel is sl else sel
+            f = np.asarray(campaign.f[sel], dtype=float)
             rms = float(np.sqrt(np.mean(f**2))) if f.size else 0.0
             if f.size == 0 or not rms > 0:
                 continue

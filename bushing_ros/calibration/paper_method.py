@@ -408,7 +408,8 @@ def step_response_data(group, that_grid_s):
     the sample is the one at that time)."""
     rows = []
     for rt in group.tests:
-        t = rt.test.t
+        t_ns, f = rt.test.force_samples()   # two clocks: the force's own samples
+        t = (t_ns - rt.test.t_ns[0]) * 1e-9
         want = rt.hold_start_s + that_grid_s
         if want[-1] > t[-1] + 1e-9:
             raise BadInput(f"{rt.test.source}: test '{rt.test.id}': hold is "
@@ -416,7 +417,7 @@ def step_response_data(group, that_grid_s):
                            f"{that_grid_s[-1]:.3g} s")
         i = np.clip(np.searchsorted(t, want), 1, len(t) - 1)
         i = np.where(np.abs(t[i - 1] - want) <= np.abs(t[i] - want), i - 1, i)
-        rows.append(np.asarray(rt.test.f, dtype=float)[i])
+        rows.append(np.asarray(f, dtype=float)[i])
     return np.array(rows)
 
 
@@ -426,7 +427,7 @@ def table3_errors(model, campaigns, rh_tests, window_s=PAPER_WINDOW_S, forces=No
     out = {}
     for rt in rh_tests:
         camp = campaigns[rt.campaign]
-        sl = window_slice(camp, rt.test, window_s, start_offset_s=0.0)
+        sl = camp.measured(window_slice(camp, rt.test, window_s, start_offset_s=0.0))
         key = (rt.amplitude_m, rt.nominal_rise_time_s or rt.rise_time_s)
         out[key] = relative_error(forces[rt.campaign][sl], camp.f[sl])
     return out

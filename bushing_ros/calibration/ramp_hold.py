@@ -39,7 +39,8 @@ def _crossing(t, d, level):
 
 def ramp_hold_timing(test) -> RampHoldTiming:
     """Find amplitude, ramp start and hold start of one ramp-hold test (BadInput if none)."""
-    t, d = test.t, np.asarray(test.d, dtype=float)
+    t_ns, d = test.displacement_samples()   # two clocks: the displacement's own samples
+    t, d = (t_ns - test.t_ns[0]) * 1e-9, np.asarray(d, dtype=float)
     if len(t) < 8:
         raise BadInput(f"{test.source}: test '{test.id}': too few samples for a ramp-hold")
     sign = 1.0 if d[np.argmax(np.abs(d))] >= 0 else -1.0

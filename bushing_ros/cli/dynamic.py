@@ -244,6 +244,10 @@ def _loops(campaign, results, model):
         wins = cycle_windows(rec.t, lay.t_start_s, lay.frequency_hz, lay.cycles)
         wins = wins[est.cycles_skipped:]
         sl = slice(wins[0].start, wins[-1].stop)
+        if rec.f_measured is not None:
+            # two clocks: the loop at the force's own stamps (the displacement there is
+            # the straight line between its samples, where the model was stepped to)
+            sl = sl.start + np.flatnonzero(rec.f_measured[sl])
         fm = None
         if f_model is not None:
             cs = campaign.slice_of(rec)

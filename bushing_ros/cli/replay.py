@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BadInput
+from ..logs.campaign_layout import test_metadata
 from ..paths import default_params
 from . import argtypes
 from .log_input import add_log_options, read_input_logs
@@ -60,6 +61,8 @@ def run(args) -> dict:
     params = args.params or default_params()
     model = load_joint_model(params, args.joint_name)
     campaign = read_input_logs(args, [args.log])
+    if campaign.f_measured is not None:
+        return _two_clocks(args, model, params, campaign)
     if args.live:
         try:
             live = importlib.import_module("bushing_ros.nodes.live_replay")
@@ -84,3 +87,55 @@ def run(args) -> dict:
           f"max |F_new - F_recorded| = {max_diff:.6g} N; wrote {args.output}")
     return {"output": str(args.output), "samples": len(out.t_ns), "tests": len(out.tests),
             "max_abs_diff_N": max_diff, "params": str(params), "live": bool(args.live)}
+
+
+def _two_clocks(args, model, params, campaign) -> dict:
+    """A two-clock log: the new forces at the displacement's own stamps (the node's answer to
+    each displacement sample: offline and --live bit-identical), the recorded force beside them
+    at its own stamps; the difference taken at the force's stamps, the model stepped to each
+    (the displacement linear between its samples). No displacement is resampled or written
+    at stamps of its own making."""
+    from ..calibration.validation import model_forces
+    from ..logs.mcap_writer import CampaignWriter
+    from ..logs.records import Campaign
+    from .progress import Progress
+
+    own = np.flatnonzero(campaign.d_measured)
+    rest = sorted({int(np.searchsorted(own, i)) for i in campaign.from_rest} - {len(own)})
+    d_command = None if campaign.d_command is None else campaign.d_command[own]
+    inputs = Campaign(t_ns=campaign.t_ns[own], d=campaign.d[own],
+                      f=np.full(len(own), np.nan), tests=campaign.tests, meta=campaign.meta,
+                      source=campaign.source, from_rest=rest or [0], d_command=d_command)
+    if args.live:
+        try:
+            live = importlib.import_module("bushing_ros.nodes.live_replay")
+        except ModuleNotFoundError:
+            raise BadInput("--live: the DDS replay (bushing_ros.nodes.live_replay) is not "
+                           "available in this install") from None
+        forces = np.asarray(live.replay_forces(inputs, args), dtype=float)
+    else:
+        forces = offline_forces(model, inputs.t_ns, inputs.d, inputs.from_rest)
+    at = np.flatnonzero(campaign.f_measured)
+    t_rec, recorded = campaign.t_ns[at], campaign.f[at]
+    diff = np.abs(model_forces(model, campaign)[at] - recorded)
+    max_diff = float(np.nanmax(diff)) if np.isfinite(diff).any() else float("nan")
+    meta = dict(campaign.meta)
+    meta.update({"replay_of": str(args.log), "params": str(params),
+                 "writer": "bushing replay", "recorded_force_topic": RECORDED_TOPIC})
+    command = d_command is not None
+    with Progress(len(own) + len(at), "writing MCAP") as step, CampaignWriter(
+            args.output, command=command, extra_force_topics=(RECORDED_TOPIC,),
+            atomic=True) as w:
+        w.write_campaign(meta)
+        w.write_arrays(inputs.t_ns, inputs.d, forces, d_command=d_command, progress=step)
+        w.write_series(RECORDED_TOPIC, t_rec, recorded)
+        step(len(at))
+        for rec in campaign.tests:
+            w.write_test(test_metadata(rec))
+    print(f"replayed {args.log}: {len(own)} displacement samples, {len(campaign.tests)} "
+          f"tests; recorded force at its own {len(at)} stamps beside the new; max |F_new - "
+          f"F_recorded| = {max_diff:.6g} N (at the recorded force's stamps); wrote "
+          f"{args.output}")
+    return {"output": str(args.output), "samples": len(own), "tests": len(campaign.tests),
+            "max_abs_diff_N": max_diff, "params": str(params), "live": bool(args.live),
+            "recorded_force_samples": len(at), "two_clocks": True}

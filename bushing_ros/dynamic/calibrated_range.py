@@ -104,7 +104,8 @@ class CalibratedRange:
             return None
         d_lo, d_hi, longest, fastest = np.inf, -np.inf, 0.0, 0.0
         for t in tests:
-            d, ts = np.asarray(t.d, dtype=float), t.t
+            t_ns, d = t.displacement_samples()   # two clocks: its own samples
+            d, ts = np.asarray(d, dtype=float), (t_ns - t.t_ns[0]) * 1e-9
             d_lo, d_hi = min(d_lo, float(d.min())), max(d_hi, float(d.max()))
             longest = max(longest, float(ts[-1] - ts[0]))
             fastest = max(fastest, fastest_half_cycle_hz(ts, d))

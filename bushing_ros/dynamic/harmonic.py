@@ -113,21 +113,30 @@ def cycle_windows(t, t_start: float, frequency_hz: float, cycles: int):
 
 
 def estimate_stiffness(t, d, f, frequency_hz: float, t_start: float, cycles: int,
-                       skip_cycles: int, name: str = "sine test") -> StiffnessEstimate:
+                       skip_cycles: int, name: str = "sine test",
+                       t_f=None) -> StiffnessEstimate:
     """K* from each whole steady cycle; the estimate is their mean, u its standard error.
 
-    The first `skip_cycles` cycles are start-up transient and not used. Fewer than 2 steady
-    cycles leave no scatter to judge the estimate by: BadInput naming the test.
+    t (s), d (m) and f (N) are the test's samples; `t_f` (s), when given, the force's own
+    stamps (two clocks: f at t_f, d at t): each channel's cycles are then fitted at its own
+    samples. The first `skip_cycles` cycles are start-up transient and not used. Fewer than 2
+    steady cycles leave no scatter to judge the estimate by: BadInput naming the test.
     """
     t = np.asarray(t, dtype=float)
     d = np.asarray(d, dtype=float)
     f = np.asarray(f, dtype=float)
+    tf = t if t_f is None else np.asarray(t_f, dtype=float)
     windows = cycle_windows(t, t_start, frequency_hz, cycles)[skip_cycles:]
-    if len(windows) < 2:
-        raise BadInput(f"{name}: {len(windows)} steady cycle(s) at {frequency_hz:g} Hz after "
+    f_windows = windows if t_f is None else cycle_windows(tf, t_start, frequency_hz,
+                                                          cycles)[skip_cycles:]
+    if min(len(windows), len(f_windows)) < 2:
+        n = min(len(windows), len(f_windows))
+        raise BadInput(f"{name}: {n} steady cycle(s) at {frequency_hz:g} Hz after "
                        f"skipping {skip_cycles} start-up cycle(s); at least 2 are needed")
+    windows = windows[:len(f_windows)]
+    f_windows = f_windows[:len(windows)]
     omega = 2.0 * np.pi * frequency_hz
-    for w in windows:
+    for w in windows + (f_windows if t_f is not None else []):
         if w.stop - w.start < 8:
             raise BadInput(f"{name}: {w.stop - w.start} samples per cycle at {frequency_hz:g} "
                            f"Hz; at least 8 are needed for a first-harmonic fit")
@@ -135,14 +144,16 @@ def estimate_stiffness(t, d, f, frequency_hz: float, t_start: float, cycles: int
     # out over all steady cycles at once, a cubic at most; then each cycle on its own (mean
     # and harmonics only: nearly orthogonal, so no variance is lost to drift terms).
     whole = slice(windows[0].start, windows[-1].stop)
+    f_whole = slice(f_windows[0].start, f_windows[-1].stop)
     order = min(3, len(windows) - 1)
     d_steady = d[whole] - fit_drift(t[whole], d[whole], omega, order)
-    f_steady = f[whole] - fit_drift(t[whole], f[whole], omega, order)
+    f_steady = f[f_whole] - fit_drift(tf[f_whole], f[f_whole], omega, order)
     ks, amps, means = [], [], []
-    for w in windows:
+    for w, wf in zip(windows, f_windows):
         loc = slice(w.start - whole.start, w.stop - whole.start)
+        f_loc = slice(wf.start - f_whole.start, wf.stop - f_whole.start)
         d1 = fit_first_harmonic(t[w], d_steady[loc], omega)
-        f1 = fit_first_harmonic(t[w], f_steady[loc], omega)
+        f1 = fit_first_harmonic(tf[wf], f_steady[f_loc], omega)
         if d1 == 0:
             raise BadInput(f"{name}: no displacement oscillation at {frequency_hz:g} Hz")
         ks.append(f1 / d1)

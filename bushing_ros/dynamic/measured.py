@@ -57,6 +57,14 @@ def locate_sine(rec: TestRecord) -> SineLayout:
     """The sine's start, frequency and whole cycles, from metadata or from the signal."""
     name = _name(rec)
     t = rec.t
+    if rec.d_measured is not None:
+        # two clocks: found in the displacement's own samples, in s from the test's first stamp
+        t_d, d = rec.displacement_samples()
+        own = locate_sine(TestRecord(rec.id, rec.kind, t_d, d, np.full(len(t_d), np.nan),
+                                     rec.meta, rec.source))
+        if not own.from_metadata:
+            own.t_start_s += (t_d[0] - rec.t_ns[0]) * 1e-9
+        return own
     if len(t) < 4:
         raise BadInput(f"{name}: {len(t)} samples, too few for a sine test")
     fr = _number(rec.meta, "frequency_hz")
@@ -136,8 +144,14 @@ def analyse_test(rec: TestRecord, skip_cycles: int | None = None) -> StiffnessEs
     """Measured K*, delta of one sine test over its steady cycles (BadInput when too short)."""
     lay = locate_sine(rec)
     skip = default_skip(lay.cycles) if skip_cycles is None else int(skip_cycles)
-    return estimate_stiffness(rec.t, rec.d, rec.f, lay.frequency_hz, lay.t_start_s,
-                              lay.cycles, skip, name=_name(rec))
+    if rec.f_measured is None:
+        return estimate_stiffness(rec.t, rec.d, rec.f, lay.frequency_hz, lay.t_start_s,
+                                  lay.cycles, skip, name=_name(rec))
+    # two clocks: the displacement's and the force's cycles each at their own stamps
+    (t_d, d), (t_f, f) = rec.displacement_samples(), rec.force_samples()
+    return estimate_stiffness((t_d - rec.t_ns[0]) * 1e-9, d, f, lay.frequency_hz,
+                              lay.t_start_s, lay.cycles, skip, name=_name(rec),
+                              t_f=(t_f - rec.t_ns[0]) * 1e-9)
 
 
 def analyse_tests(tests, source: str = "log", skip_cycles: int | None = None) -> list:
@@ -169,4 +183,5 @@ def predict(model: BushingModel, frequency_hz: float, amplitude_m: float, offset
 
 
 def sample_period_s(rec: TestRecord) -> float:
-    return float(np.median(np.diff(rec.t_ns))) * 1e-9
+    """The median step (s) of the displacement's samples, the model's input."""
+    return float(np.median(np.diff(rec.displacement_samples()[0]))) * 1e-9

@@ -80,10 +80,11 @@ def parameter_covariance(model: BushingModel, campaign, ids=None) -> ParameterCo
     rows, weights = [], []
     for test in tests:
         sl = window_slice(campaign, test)
-        f = np.asarray(campaign.f[sl], dtype=float)
+        sel = campaign.measured(sl)   # two clocks: the force's own samples
+        f = np.asarray(campaign.f[sel], dtype=float)
         rms = float(np.sqrt(np.mean(f ** 2))) if f.size else 0.0
         if rms > 0:
-            rows.append(np.arange(sl.start, sl.stop))
+            rows.append(np.arange(sl.start, sl.stop) if sel is sl else sel)
             weights.append(np.full(f.size, 1.0 / rms))
     if not rows:
         raise BadInput(f"{campaign.source}: no test with non-zero force to take the "

@@ -81,7 +81,7 @@ def read_logs(paths, chain: bool = False, tests=None, **options) -> Campaign:
 
         apply_table(campaign, tests)
     _unique_ids(campaign)
-    return campaign
+    return campaign.mark_tests()
 
 
 def _unique_ids(campaign: Campaign):

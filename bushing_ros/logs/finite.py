@@ -45,4 +45,4 @@ def drop_non_finite(campaign):
                   extra_forces={k: v[ok] for k, v in campaign.extra_forces.items()},
                   d_measured=None if campaign.d_measured is None else campaign.d_measured[ok],
                   f_measured=None if campaign.f_measured is None else campaign.f_measured[ok])
-    return out, dropped
+    return out.mark_tests(), dropped

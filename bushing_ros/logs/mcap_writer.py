@@ -280,6 +280,24 @@ class CampaignWriter:
             if progress is not None:
                 progress(len(ts))
 
+    def write_series(self, topic, t_ns, values, block: int = 8192):
+        """One topic's samples at their own stamps (a channel on a clock of its own, e.g. the
+        recorded force of a two-clock log beside forces on the displacement's stamps)."""
+        t_ns = np.asarray(t_ns, dtype=np.int64)
+        values = np.asarray(values, dtype=float)
+        cid = self._channels[topic][0]
+        columns = getattr(self._mcap, "add_columns", None)
+        for i0 in range(0, len(t_ns), block):
+            ts = t_ns[i0:i0 + block]
+            data = self._template(topic).fill(ts, values[i0:i0 + block])
+            if columns is not None:
+                columns([cid], ts, [data])
+            else:
+                for t, r in zip(ts.tolist(), data):
+                    self._mcap.add_message(channel_id=cid, log_time=t, publish_time=t,
+                                           data=r.tobytes())
+            self.messages_written += len(ts)
+
     # ------------------------------------------------------------------ metadata, end
     def write_test(self, window):
         rec = window.metadata_record() if hasattr(window, "metadata_record") else window

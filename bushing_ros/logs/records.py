@@ -22,8 +22,24 @@ class TestRecord:
     source: str = ""          # file the test came from
     aborted: bool = False
     d_command: np.ndarray | None = None  # commanded displacement, m, where recorded
+    # Two clocks (Campaign.d_measured / f_measured over the test's samples): which of its
+    # samples are the displacement's own and which the force's; None with one clock.
+    d_measured: np.ndarray | None = None
+    f_measured: np.ndarray | None = None
 
     __test__ = False  # not a pytest test class
+
+    def displacement_samples(self):
+        """(t_ns, d): the displacement's own samples (all of them with one clock)."""
+        if self.d_measured is None:
+            return self.t_ns, self.d
+        return self.t_ns[self.d_measured], self.d[self.d_measured]
+
+    def force_samples(self):
+        """(t_ns, f): the force's own samples (all of them with one clock)."""
+        if self.f_measured is None:
+            return self.t_ns, self.f
+        return self.t_ns[self.f_measured], self.f[self.f_measured]
 
     @property
     def t(self) -> np.ndarray:
@@ -91,6 +107,15 @@ class Campaign:
         if self.f_measured is None:
             return sl
         return sl.start + np.flatnonzero(self.f_measured[sl])
+
+    def mark_tests(self):
+        """Each test's share of the two clocks' masks (nothing to do with one clock)."""
+        if self.f_measured is None:
+            return self
+        for t in self.tests:
+            sl = self.slice_of(t)
+            t.d_measured, t.f_measured = self.d_measured[sl], self.f_measured[sl]
+        return self
 
     def slice_of(self, test: TestRecord) -> slice:
         """Indices of a test's samples in the continuous arrays."""

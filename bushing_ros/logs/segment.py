@@ -468,15 +468,22 @@ def find_tests(campaign: Campaign, **options) -> list:
     """TestRecords cut from a campaign's continuous arrays, ids test_01, test_02, ... (the
     parts of a split test: test_05_preload, test_05_f01, ...)."""
     tests = []
-    sigma = noise_sigma(campaign.d)
-    for k, (w0, w1) in enumerate(find_windows(campaign.t_ns, campaign.d, **options)):
-        found = describe_window(campaign.t_ns[w0:w1 + 1], campaign.d[w0:w1 + 1], sigma)
+    # Two clocks: recognised from the displacement's own samples (the union's other points
+    # lie on straight lines between them and would read as a quieter signal), each test then
+    # holding every stamp of the union from its first displacement sample to its last.
+    own = None if campaign.d_measured is None else np.flatnonzero(campaign.d_measured)
+    t_ns, d = (campaign.t_ns, campaign.d) if own is None else (campaign.t_ns[own],
+                                                                campaign.d[own])
+    sigma = noise_sigma(d)
+    for k, (w0, w1) in enumerate(find_windows(t_ns, d, **options)):
+        found = describe_window(t_ns[w0:w1 + 1], d[w0:w1 + 1], sigma)
         base = f"test_{k + 1:02d}"
         for j, (kind, meta, i0, i1) in enumerate(found):
             tid = base
             if len(found) > 1:
                 tid = f"{base}_preload" if meta.get("preload_for") else f"{base}_f{j:02d}"
-            sl = slice(w0 + i0, w0 + i1 + 1)
+            sl = slice(w0 + i0, w0 + i1 + 1) if own is None else slice(
+                int(own[w0 + i0]), int(own[w0 + i1]) + 1)
             meta = dict(meta)
             meta["found_from_signal"] = True
             d_command = None if campaign.d_command is None else campaign.d_command[sl]

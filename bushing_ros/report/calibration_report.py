@@ -69,8 +69,9 @@ def _force_figures(out, campaigns, forces, rh):
                              "axial force (N)")
         for rt in sorted(by_amp[amp], key=lambda r: -r.rise_time_s):
             camp = campaigns[rt.campaign]
-            sl = camp.slice_of(rt.test)
-            t = (camp.t_ns[sl] - camp.t_ns[sl][0]) * 1e-9
+            whole = camp.slice_of(rt.test)
+            sl = camp.measured(whole)   # two clocks: the force's own stamps
+            t = (camp.t_ns[sl] - camp.t_ns[whole.start]) * 1e-9
             tt, fm, fp = thin(t, camp.f[sl], forces[rt.campaign][sl])
             line, = ax.plot(tt, fm, lw=1.2, label=f"rise time {rt.rise_time_s:.3g} s (T*)")
             ax.plot(tt, fp, "--", lw=1.0, color=line.get_color())
@@ -159,8 +160,9 @@ def _residual_figure(out, campaigns, forces, used):
     used = set(used)
     for ci, camp in enumerate(campaigns):
         for test in camp.tests:
-            sl = camp.slice_of(test)
-            t = (camp.t_ns[sl] - camp.t_ns[sl][0]) * 1e-9
+            whole = camp.slice_of(test)
+            sl = camp.measured(whole)   # two clocks: the force's own stamps
+            t = (camp.t_ns[sl] - camp.t_ns[whole.start]) * 1e-9
             tt, rr = thin(t, forces[ci][sl] - camp.f[sl], max_points=1500)
             ax.plot(tt, rr, lw=0.8, ls="-" if test.id in used else ":",
                     label=test.id if len(camp.tests) <= 12 else None)

@@ -43,12 +43,14 @@ def _measured_and_model(ax, title, xlabel, lw, x, measured, model):
 def _overview(out, campaign, fm):
     t = (campaign.t_ns - campaign.t_ns[0]) * 1e-9
     fig, (ax_d, ax_f) = plt.subplots(2, 1, figsize=(11, 6), dpi=100, sharex=True)
-    td, dd = thin(t, campaign.d * 1e3, max_points=20000)
+    own = slice(None) if campaign.d_measured is None else campaign.d_measured
+    td, dd = thin(t[own], campaign.d[own] * 1e3, max_points=20000)
     ax_d.plot(td, dd, lw=0.6, color="tab:blue")
     ax_d.set_ylabel("displacement (mm)")
     ax_d.set_title(f"Campaign {Path(campaign.source).name or 'log'}: displacement and axial "
                    "force vs time, measured and model")
-    tf, ff, mf = thin(t, campaign.f, fm, max_points=20000)
+    at = campaign.measured(slice(0, len(t)))   # two clocks: the force's own stamps
+    tf, ff, mf = thin(t[at], campaign.f[at], fm[at], max_points=20000)
     ax_f.plot(tf, ff, lw=0.6, color="k", label="measured")
     ax_f.plot(tf, mf, lw=0.6, color="tab:red", alpha=0.8, label="model")
     ax_f.set_ylabel("axial force (N)")
@@ -63,8 +65,9 @@ def _kind_figure(out, campaign, fm, kind, tests):
     shown = tests[:MAX_PANELS]
     fig, axes = _panels(len(shown), height=2.8)
     for ax, test in zip(axes, shown):
-        sl = campaign.slice_of(test)
-        t = (campaign.t_ns[sl] - campaign.t_ns[sl][0]) * 1e-9
+        whole = campaign.slice_of(test)
+        sl = campaign.measured(whole)   # two clocks: the force's own stamps
+        t = (campaign.t_ns[sl] - campaign.t_ns[whole.start]) * 1e-9
         _measured_and_model(ax, test.id, "time in test (s)", 0.8,
                             *thin(t, campaign.f[sl], fm[sl]))
     axes[0].legend(fontsize=7)
@@ -80,7 +83,7 @@ def _loops(out, campaign, fm, tests):
         return None
     fig, axes = _panels(len(shown), height=3.2)
     for ax, test in zip(axes, shown):
-        sl = campaign.slice_of(test)
+        sl = campaign.measured(campaign.slice_of(test))   # two clocks: the force's stamps
         _measured_and_model(ax, test.id, "displacement (mm)", 0.7,
                             *thin(campaign.d[sl] * 1e3, campaign.f[sl], fm[sl]))
     axes[0].legend(fontsize=7)
