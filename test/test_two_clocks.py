@@ -116,14 +116,14 @@ def test_two_clock_campaign_validates_as_the_one_clock_one(tmp_path, smoke, case
     assert a < 1.0 and b <= 1.2 * a and a <= 1.2 * b, (a, b)
 
 
-def test_one_clock_is_untouched_and_other_commands_refuse_two_clocks(tmp_path, smoke):
+def test_one_clock_is_untouched_and_diagnose_refuses_two_clocks(tmp_path, smoke):
     td, d = smoke
     rng = np.random.default_rng(3)
     one = read_logs(write_rosbags(tmp_path / "one", td, d, td, _forces_at(td, d, td, rng)))
     assert one.f_measured is None and one.d_measured is None
     two = write_rosbags(tmp_path / "two", td, d, td + 3_000_000,
                         _forces_at(td, d, td + 3_000_000, rng))
-    out = subprocess.run([sys.executable, "-m", "bushing_ros", "calibrate", str(two), "-o",
+    out = subprocess.run([sys.executable, "-m", "bushing_ros", "diagnose", str(two), "-o",
                           str(tmp_path / "p.yaml")], capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 2 and "two clocks" in out.stderr

@@ -1,0 +1,176 @@
+"""Every consumer on a two-clock record (the force stamped by its own driver) against the same
+campaign on one clock: calibrate (both methods), dynamic, report and replay give figures as
+close as the noise allows, and the two-clock code reduces exactly to the one-clock path when
+the force is stamped at every displacement sample."""
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags_bags import write_rosbags
+
+from bushing_ros.calibration.direct_method import calibrate_direct
+from bushing_ros.calibration.paper_method import calibrate_paper
+from bushing_ros.calibration.validation import model_forces, per_test_errors, pooled_error
+from bushing_ros.dynamic import measured
+from bushing_ros.logs import read_logs
+from bushing_ros.model import BushingState, paper_model
+from bushing_ros.rig.config import RigConfig
+from bushing_ros.rig.program import program_from_dict
+from bushing_ros.rig.runner import simulate_campaign
+
+T0 = 1_700_000_000_000_000_000
+SIGMA = 0.5
+HOLD_S = 8.0
+THAT = np.round(np.arange(0.0, HOLD_S - 0.5 + 1e-9, 0.1), 10)  # within the force samples
+CASES = ["offset_3ms", "half_rate_13.7ms", "faster", "varying"]
+PROGRAM = {
+    "name": "two_clocks", "sample_rate": "20 Hz", "rest": "6 s", "lead_in": "1 s",
+    "tests": [{"id": f"rh{a}_{r}", "kind": "ramp_hold", "amplitude": f"{a} mm",
+               "rise_time": f"{r} s", "hold": f"{HOLD_S:g} s"}
+              for a in (2, 4) for r in (0.5, 1, 2)]
+    + [{"id": "sine", "kind": "sine", "amplitude": "1 mm", "frequency": "0.5 Hz",
+        "cycles": 6, "offset": "2 mm", "preload_rise_time": "1 s", "preload_hold": "2 s"}]}
+
+
+@pytest.fixture(scope="module")
+def displacement():
+    c = simulate_campaign(program_from_dict(PROGRAM), paper_model(),
+                          RigConfig(noise_sigma_N=SIGMA), seed=3).to_campaign()
+    return c.t_ns + T0, c.d
+
+
+def _force_stamps(td, case, rng):
+    period = int(td[1] - td[0])
+    if case == "offset_3ms":
+        return td + 3_000_000
+    if case == "half_rate_13.7ms":
+        return td[::2] + 13_700_000
+    if case == "faster":
+        return np.sort(np.concatenate((td + 1_000_000, td + 1_000_000 + period // 2)))
+    return td + rng.integers(0, 9_000_000, len(td))
+
+
+def _forces_at(td, d, tf, rng, sigma=SIGMA):
+    """The Table 2 model's force at stamps tf, the displacement linear between its samples,
+    plus load-cell noise: what a load cell on its own clock records."""
+    u = np.union1d(td, tf)
+    du = np.interp((u - td[0]).astype(float), (td - td[0]).astype(float), d)
+    fu = BushingState(paper_model()).simulate_ns(u, du)
+    return fu[np.isin(u, tf)] + rng.normal(0.0, sigma, len(tf))
+
+
+@pytest.fixture(scope="module")
+def records(tmp_path_factory, displacement):
+    """{case: (campaign, bag)} with "one" the same campaign on one clock."""
+    tmp = tmp_path_factory.mktemp("clocks")
+    td, d = displacement
+    out = {}
+    for k, case in enumerate(["one"] + CASES):
+        rng = np.random.default_rng(11 + k)
+        tf = td if case == "one" else _force_stamps(td, case, rng)
+        bag = write_rosbags(tmp / case, td, d, tf, _forces_at(td, d, tf, rng))
+        out[case] = (read_logs(bag), bag)
+    return out
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_recognition_and_masks(records, case):
+    one, _ = records["one"]
+    two, _ = records[case]
+    assert one.f_measured is None and two.f_measured is not None
+    assert [t.kind for t in two.tests] == [t.kind for t in one.tests]
+    for a, b in zip(one.tests, two.tests):
+        # the tests found on the displacement's own samples: the same first and last sample
+        assert (a.t_ns[0], a.t_ns[-1]) == (b.t_ns[0], b.t_ns[-1])
+        t_d, d = b.displacement_samples()
+        assert np.array_equal(t_d, a.t_ns) and np.array_equal(d, a.d)
+        t_f, f = b.force_samples()
+        assert np.isfinite(f).all() and np.isin(t_f, two.t_ns[two.f_measured]).all()
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_validate_and_report_figures(records, case):
+    """Eq. 20 of the true model: the noise floor sigma / rms(F), each clock over its own force
+    samples; the ratio's spread is sqrt(1/2N_one + 1/2N_two) (a chi estimate of sigma from N
+    samples) plus the rms force over another set of instants: 1.2x is > 3 of those spreads."""
+    model = paper_model()
+    one, _ = records["one"]
+    two, _ = records[case]
+    a = pooled_error(model, [one], None, [model_forces(model, one)])
+    b = pooled_error(model, [two], None, [model_forces(model, two)])
+    assert b <= 1.2 * a and a <= 1.2 * b, (a, b)
+    errs = per_test_errors(model, [two])
+    assert len(errs) == len(two.tests) and all(np.isfinite(e.error_pct) for e in errs)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_dynamic_sine_at_each_channels_stamps(records, case):
+    """|K*| and delta of the sine: the two estimates of one truth with independent noise
+    differ by less than 4 of their combined standard errors (each from its own cycles)."""
+    one, _ = records["one"]
+    two, _ = records[case]
+    (r1, e1), = measured.analyse_tests(one.tests)
+    (r2, e2), = measured.analyse_tests(two.tests)
+    assert e1.cycles_used == e2.cycles_used
+    u = np.hypot(e1.k_abs_u, e2.k_abs_u)
+    assert abs(e1.k_abs - e2.k_abs) <= 4 * u, (e1.k_abs, e2.k_abs, u)
+    assert abs(e1.delta - e2.delta) <= 4 * np.hypot(e1.delta_u, e2.delta_u)
+    assert e2.amplitude_m == pytest.approx(e1.amplitude_m, rel=1e-6)
+
+
+def _reduced(one):
+    """The one-clock campaign as the two-clock code sees a force stamped at every
+    displacement sample: every mask all True."""
+    n = len(one.t_ns)
+    two = replace(one, tests=[replace(t) for t in one.tests], d_measured=np.ones(n, bool),
+                  f_measured=np.ones(n, bool))
+    return two.mark_tests()
+
+
+def test_two_clock_code_reduces_to_the_one_clock_path(records):
+    one, _ = records["one"]
+    two = _reduced(one)
+    model = paper_model()
+    assert [e.error_pct for e in per_test_errors(model, [two])] == [
+        e.error_pct for e in per_test_errors(model, [one])]
+    a, b = calibrate_direct([one], modes=2), calibrate_direct([two], modes=2)
+    assert a.rss == b.rss and a.model == b.model
+    a = calibrate_paper([one], that_grid_s=THAT, window_s=HOLD_S)
+    b = calibrate_paper([two], that_grid_s=THAT, window_s=HOLD_S)
+    assert np.array_equal(a.R, b.R) and a.model == b.model
+    (_, k1), = measured.analyse_tests(one.tests)
+    (_, k2), = measured.analyse_tests(two.tests)
+    assert np.array_equal(k1.per_cycle, k2.per_cycle)
+
+
+def _cli(*argv):
+    out = subprocess.run([sys.executable, "-m", "bushing_ros", *map(str, argv), "--json"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1]), out.stderr
+
+
+def test_replay_and_report_commands(records, tmp_path):
+    """replay: the new forces at the displacement's stamps are the one-clock replay's, bit for
+    bit (the same displacement samples), the recorded force kept at its own stamps; report
+    reads the record and writes its figures."""
+    _, bag1 = records["one"]
+    two, bag2 = records["half_rate_13.7ms"]
+    r1, _ = _cli("replay", bag1, "-o", tmp_path / "one.mcap")
+    r2, err = _cli("replay", bag2, "-o", tmp_path / "two.mcap")
+    assert r2["two_clocks"] and "two clocks" in err
+    back1, back2 = read_logs(tmp_path / "one.mcap"), read_logs(tmp_path / "two.mcap")
+    assert back2.f_measured is None       # new forces on the displacement's clock
+    assert np.array_equal(back2.t_ns, back1.t_ns) and np.array_equal(back2.f, back1.f)
+    assert np.array_equal(back2.d, back1.d)
+    at = two.t_ns[two.f_measured]
+    assert r2["recorded_force_samples"] == len(at) and r2["max_abs_diff_N"] < 6 * SIGMA
+    rep, _ = _cli("report", bag2, "-o", tmp_path / "rep")
+    assert Path(rep["report"]).is_file() and rep["figures"]
+    assert all(Path(tmp_path / "rep" / f).is_file() or Path(f).is_file()
+               for f in rep["figures"])
