@@ -93,6 +93,48 @@ def test_recognition_and_masks(records, case):
         assert np.isfinite(f).all() and np.isin(t_f, two.t_ns[two.f_measured]).all()
 
 
+def _heldout_error(model, one):
+    """Eq. 20 of a calibrated model over the one-clock record: the same data for every fit."""
+    return pooled_error(model, [one], None, [model_forces(model, one)])
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_calibrate_direct_rows_at_the_force_stamps(records, case):
+    """The direct fit of the two-clock record meets the one-clock record as the one-clock fit
+    does. Both errors are the one-clock record's noise floor e0 (the same samples for both)
+    plus each fit's estimation error: p parameters from N force samples add e0^2 p / N on
+    average, so the ratio stays below sqrt(1 + p/N_two) + sqrt(2 p / N_two) (the mean and two
+    standard errors of that term): 1.08-1.16 here for p = 14, N = 700-2800."""
+    one, _ = records["one"]
+    two, _ = records[case]
+    n_two = int(np.count_nonzero(two.f_measured))
+    a = _heldout_error(calibrate_direct([one], modes=2).model, one)
+    b = _heldout_error(calibrate_direct([two], modes=2).model, one)
+    p = 14      # g_inf and 2 x (g, tau) per basis, 2 bases, plus BIC's choice (margin)
+    bound = np.sqrt(1 + p / n_two) + np.sqrt(2 * p / n_two)
+    assert a < 1.0 and b <= bound * a, (case, a, b, bound)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_calibrate_paper_eq9_data_are_force_samples(records, case):
+    """The paper method's Eq. 9 data of a two-clock record: each F(T* + t-hat) is a force
+    sample of that test, the one whose own stamp is nearest to the wanted time (found here
+    by brute force over the force's stamps), never a value between samples."""
+    two, _ = records[case]
+    res = calibrate_paper([two], that_grid_s=THAT, window_s=HOLD_S)
+    assert res.groups
+    for g in res.groups:
+        for row, rt in zip(g.forces, g.tests):
+            t_ns, f = rt.test.force_samples()
+            t = (t_ns - rt.test.t_ns[0]) * 1e-9
+            want = rt.hold_start_s + THAT
+            nearest = np.argmin(np.abs(t[None, :] - want[:, None]), axis=1)
+            gap = np.abs(t[nearest] - want)
+            ties = np.abs(np.abs(t[np.clip(nearest + 1, 0, len(t) - 1)] - want) - gap) < 1e-12
+            assert np.array_equal(row[~ties], f[nearest][~ties])
+            assert np.isin(row, f).all()
+
+
 @pytest.mark.parametrize("case", CASES)
 def test_validate_and_report_figures(records, case):
     """Eq. 20 of the true model: the noise floor sigma / rms(F), each clock over its own force
