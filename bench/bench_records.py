@@ -4,8 +4,9 @@ Measured side by side in one run, all on the same samples: the single-file read 
 the records: the reference), the same campaign as a rosbag2 bag directory of 3 split files,
 the single file without test records (tests found from the displacement), the recognition
 alone, and a mixed-rate record (rests at 1 Hz, tests at 100 Hz) without records. Then the
-same samples as rosbag2 writes them elsewhere: the force on its own clock (stamped 3 ms after
-the displacement: the two-clock path), the bag in sqlite3 storage (`.db3`, read with
+paper's Table 1 at 100 Hz (1.24e6 samples) as rosbag2 writes it elsewhere, beside its own
+single file: the force on its own clock (stamped 3 ms after the displacement, and at half
+rate 13.7 ms late: the two-clock path), the bag in sqlite3 storage (`.db3`, read with
 db3_reader), and the same .db3 read by the `rosbags` library (deserialising every message;
 once, it is slow). Targets: a bag directory reads within 1.2x of the single file; reading with
 recognition >= 5e5 samples/s; the two-clock and the sqlite3 reads of the same order as the
@@ -54,9 +55,9 @@ def _raw_messages(path):
             yield channel.topic, schema.name, msg.log_time, msg.data
 
 
-def write_two_clock(src, dst, delay_ns=3_000_000):
-    """src's /displacement and /force with every force message (stamp and log time) moved
-    delay_ns later: the force on its own clock."""
+def write_two_clock(src, dst, delay_ns=3_000_000, every=1):
+    """src's /displacement and /force with every `every`-th force message kept and moved
+    (stamp and log time) delay_ns later: the force on its own clock."""
     import struct
 
     from mcap.writer import Writer
@@ -67,9 +68,14 @@ def write_two_clock(src, dst, delay_ns=3_000_000):
         w = Writer(fh)
         w.start(profile="ros2", library="bench")
         ids = {}
+        k = 0
         for topic, schema, log, data in _raw_messages(src):
             if topic not in ("/displacement", "/force"):
                 continue
+            if topic == "/force":
+                k += 1
+                if (k - 1) % every:
+                    continue
             if topic not in ids:
                 sid = w.register_schema(schema, "ros2msg", full_text(schema).encode())
                 ids[topic] = w.register_channel(topic, "cdr", sid)
@@ -142,19 +148,33 @@ def main():
         rows.append(("recognition alone", n, t_rec))
         mx, t_mx = timed(lambda: read_logs(tmp / "mixed.mcap"))
         rows.append(("mixed-rate file, no records", len(mixed.t_ns), t_mx))
-        # the same samples as other writers lay them out (no test records: tests recognised)
-        write_two_clock(tmp / "bare.mcap", tmp / "two.mcap")
+        # the same samples as other writers lay them out (no test records: tests recognised),
+        # on the paper's Table 1 at 100 Hz (1.24e6 samples, the issue's bag) beside its own
+        # single file
+        r1 = CampaignRunner(load_program(ROOT / "config/programs/paper_table1.yaml"),
+                            RigConfig(noise_sigma_N=0.5), seed=1)
+        r1.run_offline(paper_model())
+        c1 = r1.to_campaign()
+        n1 = len(c1.t_ns)
+        write_campaign_file(tmp / "t1.mcap", c1, windows=[])
+        _, t_t1 = timed(lambda: read_logs(tmp / "t1.mcap"))
+        others = [("Table 1 single file, no records (reference)", n1, t_t1)]
+        write_two_clock(tmp / "t1.mcap", tmp / "two.mcap")
         two, t_two = timed(lambda: read_logs(tmp / "two.mcap"))
-        assert two.f_measured is not None and np.array_equal(two.f[two.f_measured], c.f[:-1])
-        rows.append(("two clocks (force 3 ms late), no records", n, t_two))
-        write_db3(tmp / "bare.mcap", tmp / "db3")
+        assert two.f_measured is not None and np.array_equal(two.f[two.f_measured], c1.f[:-1])
+        others.append(("two clocks (force 3 ms late), no records", n1, t_two))
+        write_two_clock(tmp / "t1.mcap", tmp / "half.mcap", 13_700_000, every=2)
+        half, t_half = timed(lambda: read_logs(tmp / "half.mcap"))
+        assert np.array_equal(half.f[half.f_measured], c1.f[::2][:int(half.f_measured.sum())])
+        others.append(("two clocks (force half rate, 13.7 ms late)", n1, t_half))
+        write_db3(tmp / "t1.mcap", tmp / "db3")
         db3, t_db3 = timed(lambda: read_logs(tmp / "db3"))
-        assert np.array_equal(db3.f, c.f) and np.array_equal(db3.d, c.d)
-        rows.append(("sqlite3 bag (.db3), no records", n, t_db3))
+        assert np.array_equal(db3.f, c1.f) and np.array_equal(db3.d, c1.d)
+        others.append(("sqlite3 bag (.db3), no records", n1, t_db3))
         try:
             (rd, rf), t_rb = timed(lambda: read_rosbags(tmp / "db3"), repeat=1)
-            assert np.array_equal(rf, c.f) and np.array_equal(rd, c.d)
-            rows.append(("sqlite3 bag by rosbags (no tests)", n, t_rb))
+            assert np.array_equal(rf, c1.f) and np.array_equal(rd, c1.d)
+            others.append(("sqlite3 bag by rosbags (no tests)", n1, t_rb))
         except ImportError:
             t_rb = float("nan")
     kinds = sum(a.kind == w.kind for a, w in zip(bare.tests, runner.windows))
@@ -165,6 +185,10 @@ def main():
     print(f"{'read':40s} {'samples':>10s} {'cpu s':>8s} {'samples/s':>11s} {'x single':>9s}")
     for name, k, t in rows:
         print(f"{name:40s} {k:10d} {t:8.3f} {k / t:11.3g} {t / t_one:9.2f}")
+    print(f"the paper's Table 1 at 100 Hz: {n1} samples, as other writers lay them out")
+    print(f"{'read':44s} {'samples':>10s} {'cpu s':>8s} {'samples/s':>11s} {'x single':>9s}")
+    for name, k, t in others:
+        print(f"{name:44s} {k:10d} {t:8.3f} {k / t:11.3g} {t / t_t1:9.2f}")
     print(f"rosbags / our sqlite3 reader: {t_rb / t_db3:.1f}x")
     print("targets: bag dir <= 1.2x the single file; with recognition >= 5e5 samples/s; "
           "two clocks and sqlite3 of the same order as the single file without records")
