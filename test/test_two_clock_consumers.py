@@ -216,3 +216,25 @@ def test_replay_and_report_commands(records, tmp_path):
     assert Path(rep["report"]).is_file() and rep["figures"]
     assert all(Path(tmp_path / "rep" / f).is_file() or Path(f).is_file()
                for f in rep["figures"])
+
+
+@pytest.mark.parametrize("case", ["faster", "half_rate_13.7ms"])
+def test_tests_recognised_on_the_displacements_own_samples(tmp_path, displacement, case):
+    """With a position read-out noise of 10 um, the union of stamps holds points on straight
+    lines between the displacement's samples: a quieter signal, whose noise floor would let
+    rests read as motion (recognised on the union, both cases here find other tests than the
+    one-clock record: 1 test of 7 for a faster force, Eq. 20 then over other windows, 1.26x).
+    Found on the displacement's own samples, the tests are the one-clock ones and the figure
+    stays the noise floor's."""
+    td, d = displacement
+    d = d + np.random.default_rng(0).normal(0.0, 1e-5, len(d))
+    rng = np.random.default_rng(4)
+    one = read_logs(write_rosbags(tmp_path / "one", td, d, td, _forces_at(td, d, td, rng)))
+    tf = _force_stamps(td, case, rng)
+    two = read_logs(write_rosbags(tmp_path / "two", td, d, tf, _forces_at(td, d, tf, rng)))
+    assert [(t.kind, t.t_ns[0], t.t_ns[-1]) for t in two.tests] == [
+        (t.kind, t.t_ns[0], t.t_ns[-1]) for t in one.tests]
+    model = paper_model()
+    a = pooled_error(model, [one], None, [model_forces(model, one)])
+    b = pooled_error(model, [two], None, [model_forces(model, two)])
+    assert b <= 1.2 * a and a <= 1.2 * b, (a, b)
