@@ -11,7 +11,7 @@ from . import argtypes
 
 TABLE_SUFFIXES = (".csv", ".yaml", ".yml", ".txt")
 # the commands that compare the force at its own stamps (Campaign.f_measured)
-TWO_CLOCK_COMMANDS = ("validate", "calibrate", "dynamic", "report", "replay")
+TWO_CLOCK_COMMANDS = ("validate", "calibrate", "diagnose", "dynamic", "report", "replay")
 
 
 def _table_of(args):
@@ -98,8 +98,8 @@ def read_input_logs(args, paths=None):
     if campaign.f_measured is not None and command not in TWO_CLOCK_COMMANDS:
         raise BadInput(f"{campaign.source}: the force and the displacement are on two clocks "
                        f"(stamps of their own): `bushing {command}` reads only channels that "
-                       "share their stamps so far (validate, calibrate, dynamic, report and "
-                       "replay read both)")
+                       "share their stamps so far (validate, calibrate, diagnose, dynamic, "
+                       "report and replay read both)")
     prog = f"bushing {getattr(args, 'command', '')}".rstrip()
     if getattr(args, "specimen_per_file", False):
         for test in campaign.tests:

@@ -40,7 +40,10 @@ def _check_stamps(campaign, t_ns):
 
 def to_record(campaign, max_rate_hz: float = DEFAULT_MAX_RATE_HZ) -> Record:
     """The continuous record at its own stamps, each run of constant step thinned to at most
-    max_rate_hz (every k-th sample; runs slower than that are kept whole)."""
+    max_rate_hz (every k-th sample; runs slower than that are kept whole). Two clocks
+    (`campaign.f_measured`): `_two_clocks`."""
+    if getattr(campaign, "f_measured", None) is not None:
+        return _two_clocks(campaign, max_rate_hz)
     t_ns = np.asarray(campaign.t_ns, dtype=np.int64)
     if len(t_ns) < 10 or not campaign.tests:
         raise BadInput(f"{campaign.source or 'campaign'}: too little data to diagnose "
@@ -91,6 +94,56 @@ def to_record(campaign, max_rate_hz: float = DEFAULT_MAX_RATE_HZ) -> Record:
     rows = _rate_rows(decimation, n)
     return Record.from_stamps(t_ns_k, d, f, segments, windows,
                               [int(new_index[i]) for i in from_rest], rows)
+
+
+def _two_clocks(campaign, max_rate_hz) -> Record:
+    """The record of a campaign on two clocks: rows at the force's own samples (thinned as a
+    one-clock record is, by `to_record` on the force's stamps alone), d there the model's
+    input at that stamp (linear between the displacement's samples, as the reader gives it),
+    and `grid`, the model's input: every displacement sample and every kept force stamp, on
+    which the columns are computed and then taken at the rows (`Record.rows`). Force samples
+    outside the displacement's span were dropped and counted by the reader."""
+    from ..logs.records import Campaign
+
+    t_all = np.asarray(campaign.t_ns, dtype=np.int64)
+    _check_stamps(campaign, t_all)
+    own_f = np.asarray(campaign.f_measured, dtype=bool)
+    at_f = np.flatnonzero(own_f)
+    n = len(t_all)
+    # a fresh start at union sample i applies to the first force sample at or after it
+    fresh_f = sorted({int(np.searchsorted(at_f, int(i))) for i in
+                      getattr(campaign, "from_rest", [0]) if 0 <= int(i) < n} - {len(at_f)})
+    tests = []
+    for test in campaign.tests:
+        sl = campaign.slice_of(test)
+        j0, j1 = np.searchsorted(at_f, [sl.start, sl.stop])
+        if j1 > j0:      # a test without a force sample has nothing to compare
+            tests.append(type(test)(test.id, test.kind, t_all[at_f[j0:j1]],
+                                    campaign.d[at_f[j0:j1]], campaign.f[at_f[j0:j1]],
+                                    dict(test.meta)))
+    rows = to_record(Campaign(t_all[at_f], np.asarray(campaign.d, float)[at_f],
+                              np.asarray(campaign.f, float)[at_f], tests,
+                              source=campaign.source, from_rest=fresh_f or [0]), max_rate_hz)
+    kept_f = np.searchsorted(t_all, rows.t_ns)           # the rows' union indices
+    on_grid = np.asarray(campaign.d_measured, dtype=bool).copy()
+    on_grid[kept_f] = True
+    starts = [int(i) for i in getattr(campaign, "from_rest", [0]) if 0 <= int(i) < n]
+    on_grid[starts] = True
+    g = np.flatnonzero(on_grid)
+    index = np.cumsum(on_grid) - 1
+    rows.rows = index[kept_f]
+    at = rows.rows.tolist()
+    segments = [(tid, kind, slice(0 if sl.start == 0 else at[sl.start],
+                                  len(g) if sl.stop >= len(at) else at[sl.stop]), meta)
+                for tid, kind, sl, meta in rows.segments]
+    windows = {tid: slice(int(rows.rows[w.start]), int(rows.rows[w.stop - 1]) + 1)
+               for tid, w in rows.windows.items()}
+    rows.grid = Record.from_stamps(t_all[g], np.asarray(campaign.d, float)[g],
+                                   np.asarray(campaign.f, float)[g], segments, windows,
+                                   sorted({0, *(int(index[i]) for i in starts)}))
+    # one time origin for both: members' columns in t (a drift) mean the same on each
+    rows.t = rows.grid.t[rows.rows]
+    return rows
 
 
 def _rate_runs(dt_ns, from_rest):

@@ -71,6 +71,11 @@ class Record:
     from_rest: list = field(default_factory=lambda: [0])
     decimation: list = field(default_factory=list)   # per logged rate: factor, samples kept
     laws: dict = field(default_factory=dict)      # parameterised bases by name (stretch laws)
+    # Two clocks: the arrays above are the force's own samples (d: the model's input at each);
+    # `grid` is the model's input record (every displacement sample and every force stamp
+    # kept), on which the columns are computed, and `rows` the samples' indices in it.
+    grid: "Record | None" = None
+    rows: np.ndarray | None = None
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
@@ -128,7 +133,12 @@ def design(structure: Structure, shapes: dict, rec: Record):
     `record_factor`, then the `reading` and `record` members' own columns. A `record`
     member's delay (`delay_s`) evaluates the material columns at t + delay (the exact update
     stepped to that instant: `columns.ShiftedRecord`); the instrument's columns stay at the
-    record's stamps."""
+    record's stamps. Two clocks (`rec.grid`): the columns over the model's input grid, taken
+    at the force's own samples."""
+    if rec.grid is not None:
+        rec.grid.laws = rec.laws
+        x, names = design(structure, shapes, rec.grid)
+        return x[rec.rows], names
     clocks = [(c.inverse_clock(shapes), tuple(shapes[n] for n, _ in c.shapes))
               for c in structure.at_stage("clock")]
     inverse_a, clock_key = clocks[0] if clocks else (None, None)
