@@ -238,3 +238,108 @@ def test_tests_recognised_on_the_displacements_own_samples(tmp_path, displacemen
     a = pooled_error(model, [one], None, [model_forces(model, one)])
     b = pooled_error(model, [two], None, [model_forces(model, two)])
     assert b <= 1.2 * a and a <= 1.2 * b, (a, b)
+
+
+# diagnose: a generated campaign with a hidden effect (synth, the reduced program at 10 Hz, as
+# test_diagnosis.py), its force re-stamped by a load cell on its own clock
+DIAG_SEED = 20261216
+
+
+def _diag_two_clock(camp, truth, case, seed):
+    """The campaign `camp` (one clock, made from `truth`) as a load cell on its own clock
+    records it: the true force (synth.effects.true_force, the displacement linear between
+    its samples) at the force's stamps plus the truth's noise; force stamps past the last
+    displacement sample left out, as the reader drops them."""
+    from bushing_ros.logs.records import Campaign, TestRecord
+    from bushing_ros.synth.effects import true_force
+
+    rng = np.random.default_rng(seed)
+    td, d = camp.t_ns, camp.d
+    tf = _force_stamps(td, case, rng)
+    tf = tf[tf <= td[-1]]
+    u = np.union1d(td, tf)
+    du = np.interp((u - td[0]).astype(float), (td - td[0]).astype(float), d)
+    du[np.isin(u, td)] = d
+    spans = [(t.id, int(np.searchsorted(u, t.t_ns[0])),
+              int(np.searchsorted(u, t.t_ns[-1], side="right"))) for t in camp.tests]
+    fu, _ = true_force(truth, u, du, spans)
+    at_f = np.isin(u, tf)
+    f = np.full(len(u), np.nan)
+    f[at_f] = fu[at_f] + rng.normal(0.0, truth.noise_n, int(at_f.sum()))
+    tests = [TestRecord(t.id, t.kind, u[i0:i1], du[i0:i1], f[i0:i1], dict(t.meta))
+             for (_, i0, i1), t in zip(spans, camp.tests)]
+    return Campaign(u, du, f, tests, meta=dict(camp.meta), d_measured=np.isin(u, td),
+                    f_measured=at_f).mark_tests()
+
+
+@pytest.fixture(scope="module")
+def fast_relaxation():
+    from bushing_ros import synth
+    from bushing_ros.diagnosis import diagnose
+
+    camp, truth = synth.generate(["fast_relaxation"], seed=DIAG_SEED, rate_hz=10.0,
+                                 noise_n=0.5)
+    return camp, truth, diagnose.run(camp)
+
+
+@pytest.mark.parametrize("case", ["offset_3ms", "half_rate_13.7ms", "faster"])
+def test_diagnose_two_clocks_names_the_same_cause(fast_relaxation, case):
+    """The two-clock record names the cause the one-clock record names, with its held-out
+    Eq. 20 figure within the bound of test_validate_and_report_figures (both are the noise
+    floor over each clock's own force samples: 1.2x is > 3 spreads of the two chi
+    estimates) times the estimation term of the direct fit's test (p parameters from the N
+    fit rows: sqrt(1 + p/N) + sqrt(2p/N)). The faster force is thinned to 10 Hz
+    (--max-rate): the decimation applies to the force rows, the model still steps through
+    every displacement sample."""
+    from bushing_ros.diagnosis import dataset, diagnose
+
+    camp, truth, one = fast_relaxation
+    two_camp = _diag_two_clock(camp, truth, case, 7)
+    rate = 10.0 if case == "faster" else dataset.DEFAULT_MAX_RATE_HZ
+    rec = dataset.to_record(two_camp, rate)
+    # the rows are force samples at their own stamps; the grid holds every displacement one
+    assert np.isin(rec.t_ns, two_camp.t_ns[two_camp.f_measured]).all()
+    assert np.isin(camp.t_ns, rec.grid.t_ns).all()
+    assert np.array_equal(rec.grid.t_ns[rec.rows], rec.t_ns)
+    assert np.array_equal(rec.f, two_camp.f[np.searchsorted(two_camp.t_ns, rec.t_ns)])
+    two = diagnose.run(two_camp, max_rate_hz=rate)
+    a, b = one.summary, two.summary
+    assert [e["name"] for e in b["effects"]] == [e["name"] for e in a["effects"]] \
+        == ["fast_relaxation"]
+    assert b["fit_tests"] == a["fit_tests"] and b["heldout_tests"] == a["heldout_tests"]
+    n_fit = int(rec.mask_of(b["fit_tests"]).sum())
+    p = two.selection.final.n_params
+    bound = 1.2 * (np.sqrt(1 + p / n_fit) + np.sqrt(2 * p / n_fit))
+    ea, eb = a["extended_error_pct"], b["extended_error_pct"]
+    assert eb <= bound * ea and ea <= bound * eb, (case, ea, eb, bound)
+
+
+def test_diagnose_clean_two_clock_campaign_names_none():
+    from bushing_ros import synth
+    from bushing_ros.diagnosis import diagnose
+
+    camp, truth = synth.generate([], seed=DIAG_SEED, rate_hz=10.0, noise_n=0.5)
+    s = diagnose.run(_diag_two_clock(camp, truth, "half_rate_13.7ms", 9)).summary
+    assert [e["name"] for e in s["effects"]] == ["none"]
+
+
+def test_diagnose_two_clock_code_reduces_to_the_one_clock_path(fast_relaxation):
+    """A force stamped at every displacement sample through the two-clock code: the record
+    (rows and grid) and the whole diagnosis are the one-clock path's, bit for bit."""
+    from bushing_ros.diagnosis import dataset, diagnose
+
+    camp, _truth, one = fast_relaxation
+    two_camp = _reduced(camp)
+    a, b = dataset.to_record(camp), dataset.to_record(two_camp)
+    assert b.grid is not None and a.grid is None
+    assert np.array_equal(b.rows, np.arange(len(a.t)))
+    for rec in (b, b.grid):
+        assert np.array_equal(rec.t_ns, a.t_ns) and np.array_equal(rec.t, a.t)
+        assert np.array_equal(rec.d, a.d) and np.array_equal(rec.f, a.f)
+        assert rec.segments == a.segments and rec.windows == a.windows
+        assert rec.from_rest == a.from_rest
+    assert b.decimation == a.decimation
+    s1, s2 = one.summary, diagnose.run(two_camp).summary
+    for key in ("effects", "verdict", "baseline_error_pct", "extended_error_pct",
+                "heldout_tests"):
+        assert s2[key] == s1[key], key
