@@ -343,3 +343,14 @@ def test_diagnose_two_clock_code_reduces_to_the_one_clock_path(fast_relaxation):
     for key in ("effects", "verdict", "baseline_error_pct", "extended_error_pct",
                 "heldout_tests"):
         assert s2[key] == s1[key], key
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_diagnose_command_reads_two_clock_bags(records, case, tmp_path):
+    """`bushing diagnose` on the clean Table 2 campaign written by another writer on two
+    clocks: read (no refusal), analysed on the force's own samples, nothing named."""
+    two, bag = records[case]
+    s, err = _cli("diagnose", bag, "-o", tmp_path / "extended.yaml")
+    assert "two clocks" in err
+    assert s["verdict"] == ["none"], (case, s["effects"])
+    assert s["samples_analysed"] <= int(np.count_nonzero(two.f_measured))
