@@ -272,18 +272,30 @@ def _diag_two_clock(camp, truth, case, seed):
                     f_measured=at_f).mark_tests()
 
 
+# each case with another hidden effect: a hereditary one (its columns stepped through the
+# grid), a rate-independent one (its state on the displacement path), an instrument's (in t)
+DIAG_CASES = {"offset_3ms": "friction", "half_rate_13.7ms": "fast_relaxation",
+              "faster": "sensor_drift"}
+
+
 @pytest.fixture(scope="module")
-def fast_relaxation():
+def one_clock_diagnoses():
+    """{effect: (campaign, truth, its one-clock diagnosis)}, made when first asked for."""
     from bushing_ros import synth
     from bushing_ros.diagnosis import diagnose
 
-    camp, truth = synth.generate(["fast_relaxation"], seed=DIAG_SEED, rate_hz=10.0,
-                                 noise_n=0.5)
-    return camp, truth, diagnose.run(camp)
+    made = {}
+
+    def get(effect):
+        if effect not in made:
+            camp, truth = synth.generate([effect], seed=DIAG_SEED, rate_hz=10.0, noise_n=0.5)
+            made[effect] = camp, truth, diagnose.run(camp)
+        return made[effect]
+    return get
 
 
-@pytest.mark.parametrize("case", ["offset_3ms", "half_rate_13.7ms", "faster"])
-def test_diagnose_two_clocks_names_the_same_cause(fast_relaxation, case):
+@pytest.mark.parametrize("case", list(DIAG_CASES))
+def test_diagnose_two_clocks_names_the_same_cause(one_clock_diagnoses, case):
     """The two-clock record names the cause the one-clock record names, with its held-out
     Eq. 20 figure within the bound of test_validate_and_report_figures (both are the noise
     floor over each clock's own force samples: 1.2x is > 3 spreads of the two chi
@@ -293,7 +305,8 @@ def test_diagnose_two_clocks_names_the_same_cause(fast_relaxation, case):
     every displacement sample."""
     from bushing_ros.diagnosis import dataset, diagnose
 
-    camp, truth, one = fast_relaxation
+    effect = DIAG_CASES[case]
+    camp, truth, one = one_clock_diagnoses(effect)
     two_camp = _diag_two_clock(camp, truth, case, 7)
     rate = 10.0 if case == "faster" else dataset.DEFAULT_MAX_RATE_HZ
     rec = dataset.to_record(two_camp, rate)
@@ -305,7 +318,7 @@ def test_diagnose_two_clocks_names_the_same_cause(fast_relaxation, case):
     two = diagnose.run(two_camp, max_rate_hz=rate)
     a, b = one.summary, two.summary
     assert [e["name"] for e in b["effects"]] == [e["name"] for e in a["effects"]] \
-        == ["fast_relaxation"]
+        == [effect]
     assert b["fit_tests"] == a["fit_tests"] and b["heldout_tests"] == a["heldout_tests"]
     n_fit = int(rec.mask_of(b["fit_tests"]).sum())
     p = two.selection.final.n_params
@@ -323,12 +336,12 @@ def test_diagnose_clean_two_clock_campaign_names_none():
     assert [e["name"] for e in s["effects"]] == ["none"]
 
 
-def test_diagnose_two_clock_code_reduces_to_the_one_clock_path(fast_relaxation):
+def test_diagnose_two_clock_code_reduces_to_the_one_clock_path(one_clock_diagnoses):
     """A force stamped at every displacement sample through the two-clock code: the record
     (rows and grid) and the whole diagnosis are the one-clock path's, bit for bit."""
     from bushing_ros.diagnosis import dataset, diagnose
 
-    camp, _truth, one = fast_relaxation
+    camp, _truth, one = one_clock_diagnoses("sensor_drift")
     two_camp = _reduced(camp)
     a, b = dataset.to_record(camp), dataset.to_record(two_camp)
     assert b.grid is not None and a.grid is None
