@@ -116,7 +116,7 @@ def test_two_clock_campaign_validates_as_the_one_clock_one(tmp_path, smoke, case
     assert a < 1.0 and b <= 1.2 * a and a <= 1.2 * b, (a, b)
 
 
-def test_one_clock_is_untouched_and_diagnose_refuses_two_clocks(tmp_path, smoke):
+def test_one_clock_is_untouched_and_diagnose_reads_two_clocks(tmp_path, smoke):
     td, d = smoke
     rng = np.random.default_rng(3)
     one = read_logs(write_rosbags(tmp_path / "one", td, d, td, _forces_at(td, d, td, rng)))
@@ -126,5 +126,6 @@ def test_one_clock_is_untouched_and_diagnose_refuses_two_clocks(tmp_path, smoke)
     out = subprocess.run([sys.executable, "-m", "bushing_ros", "diagnose", str(two), "-o",
                           str(tmp_path / "p.yaml")], capture_output=True, text=True,
                          timeout=300)
-    assert out.returncode == 2 and "two clocks" in out.stderr
-    assert len(out.stderr.strip().splitlines()) == 1
+    # every command reads two clocks now (test_two_clock_consumers.py: what diagnose finds)
+    assert out.returncode == 0, out.stderr
+    assert "two clocks" in out.stderr and (tmp_path / "p.yaml").is_file()
