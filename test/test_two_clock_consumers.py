@@ -363,7 +363,8 @@ def test_diagnose_command_reads_two_clock_bags(records, case, tmp_path):
     """`bushing diagnose` on the clean Table 2 campaign written by another writer on two
     clocks: read (no refusal), analysed on the force's own samples, nothing named."""
     two, bag = records[case]
-    s, err = _cli("diagnose", bag, "-o", tmp_path / "extended.yaml")
-    assert "two clocks" in err
+    s, err = _cli("diagnose", bag, "-o", tmp_path / "extended.yaml", "--report",
+                  tmp_path / "rep")
+    assert "two clocks" in err and (tmp_path / "rep" / "report.md").is_file()
     assert s["verdict"] == ["none"], (case, s["effects"])
     assert s["samples_analysed"] <= int(np.count_nonzero(two.f_measured))
