@@ -1,5 +1,5 @@
 """Every consumer on a two-clock record (the force stamped by its own driver) against the same
-campaign on one clock: calibrate (both methods), dynamic, report and replay give figures as
+campaign on one clock: calibrate (both methods), dynamic, report, replay and diagnose give figures as
 close as the noise allows, and the two-clock code reduces exactly to the one-clock path when
 the force is stamped at every displacement sample."""
 
