@@ -9,7 +9,7 @@ rest is seconds.
 
 import numpy as np
 import pytest
-from test_diagnosis import NOISE_N, SEED, _check_evidence_agrees, _diagnose_log, _generated_log
+from test_diagnose import NOISE_N, SEED, _check_evidence_agrees, _diagnose_log, _generated_log
 
 from bushing_ros import synth
 from bushing_ros.diagnosis import dataset, fit, verdicts

@@ -49,13 +49,13 @@ def test_given_friction_is_named_by_diagnose(tmp_path, capsys):
     d = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert rc == 0 and d["verdict"] == ["friction"]
     fitted = d["effects"][0]["parameters"]
-    assert fitted["force_N"] == pytest.approx(12.0, rel=0.2)     # test_diagnosis's figures
+    assert fitted["force_N"] == pytest.approx(12.0, rel=0.2)     # test_diagnose's figures
     assert fitted["slip_m"] == pytest.approx(1e-4, rel=0.4)
 
 
 def test_clean_lab_campaign_calibrates_back_to_table2(tmp_path, capsys):
     """Clean lab-like campaign (Table 1 in full) -> `calibrate --method paper`: Table 2 within
-    the figures of test_calibration_paper's round trip."""
+    the figures of test_paper_method's round trip."""
     log = tmp_path / "lab.mcap"
     s = _synth(capsys, log, "--program", "lab", "--rate", "10", "--noise", "0")
     assert s["tests"] == 33 and s["effects"] == {}

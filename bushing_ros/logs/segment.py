@@ -29,7 +29,7 @@ exact samples when the ramp is exactly straight, as in a rendered program):
   `ramp_hold` test (`<id>_preload`, meta preload_for = sine); a lone cycle of another period
   (a start-up transient) joins its neighbour;
 - `unknown` for the rest (meta: found_from_signal only).
-Every test found here has meta["found_from_signal"] = True. Checked (test_logs_recognition)
+Every test found here has meta["found_from_signal"] = True. Checked (test_segment)
 against the generator's own table for every shipped program: exact on rendered programs,
 within 2 % under 3 um of noise, within 3 % / 0.25 s on the position of a 15 Hz actuator.
 """

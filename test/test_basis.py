@@ -66,7 +66,7 @@ def test_stretch_law_params_round_trip_and_state_paths():
 
 
 def test_gauge_length_offers_a_stretch_law_and_chooses_it():
-    from test_record_checks import RATE_HZ, _files_campaign, _vhb_like_specs
+    from test_evidence import RATE_HZ, _files_campaign, _vhb_like_specs
 
     from bushing_ros.model.pipkin_rogers import paper_model
 
