@@ -1,11 +1,15 @@
 """`model/mode_columns.RecordSteps`: unit Prony-mode columns over records whose every step has
 its own length (a logger without a real-time clock), checked against the core's exact step;
 the compiled run plan against its own Python source, bit for bit; the preparation linear in
-the samples."""
+the samples; the direct fit's and the diagnosis' columns on a mixed-rate record are the core's
+own unit-mode state."""
 
 import numpy as np
 import pytest
+from test_step_runs import mixed_stamps
 
+from bushing_ros.calibration.direct_method import unit_mode_response
+from bushing_ros.diagnosis.columns import hereditary_column
 from bushing_ros.model import (
     BushingModel,
     BushingState,
@@ -80,3 +84,18 @@ def test_preparation_is_linear_in_the_samples():
     assert steps.plan.shape == (n, 4)
     assert steps.long_groups.size == 0 and len(steps.group_index) == 0
     assert steps.short.size == n
+
+
+@pytest.mark.parametrize("basis_name,tau", [("d", 0.07), ("d3", 38.0), ("d2", 2.0),
+                                            ("d5", 1.4), ("d_abs_d", 0.5)])
+def test_mode_columns_are_the_core_unit_mode(basis_name, tau):
+    t_ns, d = mixed_stamps(3)
+    dt = np.concatenate(([0.0], np.diff(t_ns) * 1e-9))
+    cuts = [0, 500, 800]
+    unit = BushingModel((ViscoelasticTerm(basis_name, PronySeries(0.0, (1.0,), (tau,))),))
+    ref = BushingState(unit).simulate_ns(t_ns, d, cuts)
+    steps = RecordSteps(dt, d, cuts)
+    for col in (steps.column(basis_name, tau),
+                unit_mode_response(basis_name, tau, dt, d, from_rest=cuts),
+                hereditary_column(basis_name, tau, dt, d, from_rest=cuts)):
+        np.testing.assert_allclose(col, ref, rtol=1e-12, atol=1e-14 * np.max(np.abs(ref)))

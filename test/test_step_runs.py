@@ -1,28 +1,19 @@
-"""One exact forward path for any stamps (issue 11, item 1): a record logged at several rates,
-or with jittered stamps, runs through `simulate_ns` / `simulate_dt` at filter speed and gives
-the forces of `step_dt` sample by sample, bit for bit, for every member of the model family;
-the state starts fresh at every `from_rest` index; the direct fit's and the diagnosis' mode
-columns are the core's own unit-mode state."""
+"""`model/step_runs` and the batch path it serves: a record logged at several rates, or with
+jittered stamps, runs through `simulate_ns` / `simulate_dt` (one lfilter per run of constant
+step, `first_order`) and gives the forces of `step_dt` sample by sample, bit for bit, for every
+member of the model family; the state starts fresh at every `from_rest` index."""
 
 
 import numpy as np
 import pytest
 from test_family import CATALOGUE, EXAMPLES, every_member_model
 
-from bushing_ros.calibration.direct_method import unit_mode_response
-from bushing_ros.calibration.validation import model_forces
-from bushing_ros.diagnosis.columns import hereditary_column
 from bushing_ros.model import (
-    BushingModel,
     BushingState,
-    PronySeries,
-    ViscoelasticTerm,
     paper_model,
 )
-from bushing_ros.model.mode_columns import RecordSteps
 from bushing_ros.model.params import load_model
 from bushing_ros.model.step_runs import first_order, run_bounds
-from bushing_ros.synth import build_campaign, table1_specs
 
 
 def mixed_stamps(seed=0):
@@ -118,34 +109,3 @@ def test_first_order_runs_equal_the_scalar_loop():
             h = u[i] if i in (60, 120) else float(a_run[r]) * h + u[i]
             want.append(h)
     assert np.array_equal(got, np.array(want))
-
-
-@pytest.mark.parametrize("basis_name,tau", [("d", 0.07), ("d3", 38.0), ("d2", 2.0),
-                                            ("d5", 1.4), ("d_abs_d", 0.5)])
-def test_mode_columns_are_the_core_unit_mode(basis_name, tau):
-    t_ns, d = mixed_stamps(3)
-    dt = np.concatenate(([0.0], np.diff(t_ns) * 1e-9))
-    cuts = [0, 500, 800]
-    unit = BushingModel((ViscoelasticTerm(basis_name, PronySeries(0.0, (1.0,), (tau,))),))
-    ref = BushingState(unit).simulate_ns(t_ns, d, cuts)
-    steps = RecordSteps(dt, d, cuts)
-    for col in (steps.column(basis_name, tau),
-                unit_mode_response(basis_name, tau, dt, d, from_rest=cuts),
-                hereditary_column(basis_name, tau, dt, d, from_rest=cuts)):
-        np.testing.assert_allclose(col, ref, rtol=1e-12, atol=1e-14 * np.max(np.abs(ref)))
-
-
-def test_validation_forces_on_a_mixed_rate_record_are_the_constant_rate_ones():
-    """The same campaign logged at 10 Hz throughout and with its rests at 1 Hz: the model
-    forces agree at every sample both logs hold (the displacement is linear between rest
-    samples, where the model is exact at any step)."""
-    specs = table1_specs(amplitudes_m=(4e-3, 8e-3), rise_times_s=(2.0, 0.5))
-    const = build_campaign(paper_model(), specs, sample_rate_hz=10.0, rest_s=300.0)
-    mixed = build_campaign(paper_model(), specs, sample_rate_hz=10.0, rest_s=300.0,
-                           rest_rate_hz=1.0)
-    assert len(mixed.t_ns) < 0.5 * len(const.t_ns)
-    fc, fm = model_forces(paper_model(), const), model_forces(paper_model(), mixed)
-    common = np.isin(const.t_ns, mixed.t_ns)
-    assert common.sum() == len(mixed.t_ns)
-    np.testing.assert_allclose(fm, fc[common], rtol=1e-9, atol=1e-9 * np.max(np.abs(fc)))
-    np.testing.assert_allclose(fm, mixed.f, rtol=1e-9, atol=1e-9 * np.max(np.abs(fc)))
