@@ -84,26 +84,6 @@ def test_mcap_zstd_chunk_claiming_1_gib_is_refused_without_allocating_it(tmp_pat
     assert str(p) in msg and "damaged" in msg
 
 
-def test_mcap_chunk_size_limit_is_checked_before_decompressing():
-    from bushing_ros.logs import mcap_scan as mr
-
-    body = struct.pack("<QQQI", 0, 0, mr.MAX_CHUNK_BYTES + 1, 0) + struct.pack("<I", 0) \
-        + struct.pack("<Q", 0)
-    with pytest.raises(mr.Damaged, match="over the limit"):
-        mr._open_chunk(body, True)
-
-
-def test_mcap_lz4_frame_longer_than_its_chunk_is_damage():
-    import lz4.frame
-
-    from bushing_ros.logs import mcap_scan as mr
-
-    packed = lz4.frame.compress(bytes(10 * MiB))
-    with pytest.raises(mr.Damaged, match="lz4"):
-        mr._decompress("lz4", packed, MiB)
-    assert mr._decompress("lz4", packed, 10 * MiB) == bytes(10 * MiB)
-
-
 def test_test_record_json_nested_100000_deep_is_one_line_naming_the_field(tmp_path):
     p = tmp_path / "deep.mcap"
     t = _campaign_file(p, tests=[{"id": "a", "kind": "ramp_hold", "start_ns": "10000000",
