@@ -1,6 +1,7 @@
-"""Records logged as labs log them (issue 11, items 2-4): tests at the test rate, rests at 1 Hz.
-Every consumer gives the same answers as on the constant-rate log of the same campaign; the
-diagnosis analyses measured samples only (no grid, no interpolation) and measures the noise."""
+"""Records logged as labs log them: tests at the test rate, rests at 1 Hz. Every consumer gives
+the same answers as on the constant-rate log of the same campaign; the diagnosis analyses
+measured samples only (no grid, no interpolation). The noise measured on such records:
+test_selection.py."""
 
 from dataclasses import replace
 
@@ -11,7 +12,7 @@ from bushing_ros import synth
 from bushing_ros.calibration.direct_method import calibrate_direct
 from bushing_ros.calibration.paper_method import calibrate_paper
 from bushing_ros.calibration.validation import model_forces, per_test_errors
-from bushing_ros.diagnosis import dataset, diagnose, selection
+from bushing_ros.diagnosis import dataset, diagnose
 from bushing_ros.dynamic import measured
 from bushing_ros.errors import BadInput
 from bushing_ros.model import BushingState, paper_model
@@ -38,30 +39,6 @@ def pair(noise_n=0.0, seed=11, rate_hz=50.0, specs=SPECS, rest_s=300.0):
     mixed = build_campaign(paper_model(), specs, sample_rate_hz=rate_hz, rest_s=rest_s,
                            noise_n=noise_n, seed=seed, rest_rate_hz=1.0)
     return const, mixed
-
-
-@pytest.mark.parametrize("sigma", (0.2, 0.5, 1.0))
-def test_noise_measured_in_tests_and_rests_within_10_percent(sigma):
-    _const, mixed = pair(noise_n=sigma)
-    rec = dataset.to_record(mixed)
-    # a baseline with a smooth error: the second differences cancel it
-    pred = BushingState(perturbed(paper_model())).simulate_ns(rec.t_ns, rec.d, rec.from_rest)
-    used = np.zeros(len(rec.t), dtype=bool)
-    for sl in rec.windows.values():
-        used[sl] = True
-    est = selection.noise_estimates(rec, pred, used)
-    assert est["tests_N"] == pytest.approx(sigma, rel=0.10)
-    assert est["rests_N"] == pytest.approx(sigma, rel=0.10)
-    assert est["sigma_N"] == est["tests_N"] and est["source"].startswith("tests")
-
-
-def test_noise_free_log_reports_the_resolution_floor_as_such():
-    _const, mixed = pair()
-    rec = dataset.to_record(mixed)
-    pred = BushingState(paper_model()).simulate_ns(rec.t_ns, rec.d, rec.from_rest)
-    est = selection.noise_estimates(rec, pred, np.ones(len(rec.t), dtype=bool))
-    assert est["tests_N"] < 1e-6 and est["sigma_N"] == est["floor_N"] > est["tests_N"]
-    assert "resolution floor" in est["source"]
 
 
 def test_diagnosis_record_holds_measured_samples_only():
