@@ -1,4 +1,4 @@
-"""`bushing calibrate`: fit a bushing model to measured logs (issue 4).
+"""`bushing calibrate`: fit a bushing model to measured logs.
 
 --method paper follows the paper step by step (Eq. 7-17, 20); --method direct fits every
 basis's Prony series to all records at once through the recursive model. Either way the result

@@ -1,4 +1,4 @@
-"""`bushing diagnose`: what the paper's model gets wrong in measured logs, and why (issue 6).
+"""`bushing diagnose`: what the paper's model gets wrong in measured logs, and why.
 
 Logs only, no hints: the paper's model structure and every candidate of the discrepancy
 catalogue are fitted on the fit tests and scored on held-out tests; a candidate is named only

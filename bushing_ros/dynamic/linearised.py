@@ -26,7 +26,7 @@ of the steady force is exactly sum_n N_n(A, d0) G_n*(w), with N_n the describing
 of f_n (`describing_gain`: 3 d0^2 + 3/4 A^2 for d^3). That is the model's own amplitude
 dependence; it tends to K* as A -> 0.
 
-Extension members of the model family (issue 5) say themselves whether this covers them
+Extension members of the model family say themselves whether this covers them
 (`Member.linearised`, model/members/): an instrument offset has no first harmonic in steady
 state, and a member that sets the material clock a(d) (stage `clock`) linearises to time
 constants a(d0) tau (in `dynamic_stiffness`; the finite-amplitude `harmonic_stiffness` holds for

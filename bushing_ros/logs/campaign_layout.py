@@ -24,7 +24,7 @@ EFFORT_TOPIC = "/effort"
 CLOCK = "rosgraph_msgs/msg/Clock"
 CHUNK_SIZE = 64 * 1024
 RECORD_SIZE_LIMIT = 256 * 1024 * 1024
-LIBRARY = "bushing_ros mcap_io"   # the MCAP header's `library`: every writer's since issue 3
+LIBRARY = "bushing_ros mcap_io"   # the MCAP header's `library`, the same for every writer
 TEST_RECORD = "bushing_ros.test"
 CAMPAIGN_RECORD = "bushing_ros.campaign"
 

@@ -1,4 +1,4 @@
-"""Multi-joint campaign logs (issue 15): one displacement and one effort channel for all joints.
+"""Multi-joint campaign logs: one displacement and one effort channel for all joints.
 
 Layout (interfaces.md, "MCAP logs"; what a `bushing_node` serving many joints publishes):
 

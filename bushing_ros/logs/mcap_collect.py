@@ -247,8 +247,8 @@ def _collect_fast(fh, size, joint_name, unpack=None, force_axis="x") -> Collecte
 
 
 def _collect_mcap(fh, size, joint_name, unpack=None, force_axis="x") -> Collected:
-    """The mcap library's StreamReader, record by record (the reference path, and the
-    path before cdr_fast: kept for benchmarks and equivalence tests)."""
+    """The mcap library's StreamReader, record by record: the reference path of `engine="mcap"`
+    (benchmarks and equivalence tests compare the fast path with it)."""
     out = Collected(force_axis)
     schemas, channels = {}, {}
     reader = StreamReader(fh, record_size_limit=min(RECORD_SIZE_LIMIT, size))

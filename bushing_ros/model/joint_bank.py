@@ -25,7 +25,7 @@ Mullins, sensor drift; `model.extensions` not empty) are stepped by their own `B
 a Python loop over those joints only; the `sinh` basis and zero-crossing steps of `d_abs_d` go
 through their bases' `increment_array`, which loops over the affected modes in Python.
 
-Guard (issue 13): a message with a bad sample (non-finite or |d| beyond `d_limit_m`, a stamp
+Guard: a message with a bad sample (non-finite or |d| beyond `d_limit_m`, a stamp
 not after the joint's last one) raises `SampleRejected` with `.rejected` (bool, message order)
 before any state changes; `check()` gives the same mask without raising, to drop the bad joints
 and step the rest. A non-finite force resets those joints and raises `NonFiniteForce` with

@@ -1,4 +1,4 @@
-"""Parameters of many joints in one node (issue 15): `joints` plus `joint_params.<name>.*`.
+"""Parameters of many joints in one node: `joints` plus `joint_params.<name>.*`.
 
 Layout of a parameters file (ROS 2 `ros__parameters`; what rclpy hands the node is the same
 mapping flattened to dotted names):

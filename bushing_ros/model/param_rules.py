@@ -15,7 +15,7 @@ DISPLACEMENT_UNITS = {"m": 1.0, "mm": 1000.0, "um": 1e6, "in": 1.0 / 0.0254,
                       "rad": 1.0, "mrad": 1000.0, "deg": 180.0 / math.pi}
 FORCE_UNITS = {"N": 1.0, "kN": 1e-3, "lbf": 1.0 / 4.4482216152605,
                "N.m": 1.0, "Nm": 1.0, "N·m": 1.0, "N.mm": 1000.0}
-# A rotational joint (issue 15: a 6-DOF bushing is six joints): angle in, torque out (SI rad, N·m)
+# A rotational joint (a 6-DOF bushing is six joints): angle in, torque out (SI rad, N·m)
 ANGLE_UNITS = ("rad", "mrad", "deg")
 TORQUE_UNITS = ("N.m", "Nm", "N·m", "N.mm")
 TIME_UNITS = {"s": 1.0, "ms": 1000.0}

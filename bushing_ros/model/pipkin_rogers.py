@@ -67,7 +67,8 @@ class ViscoelasticTerm:
 
 @dataclass(frozen=True)
 class BushingModel:
-    """A bushing model: the separable viscoelastic terms plus optional extensions (issue 5)."""
+    """A bushing model: the separable viscoelastic terms (R(d, t) = Σ_n f_n(d) G_n(t), Eq. 13,
+    16) plus optional extensions."""
 
     terms: tuple
     calibrated_range_m: float = 8e-3

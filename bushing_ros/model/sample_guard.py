@@ -1,4 +1,4 @@
-"""What the model core refuses, so that no single sample can poison a specimen's memory (issue 13).
+"""What the model core refuses, so that no single sample can poison a specimen's memory.
 
 A displacement that is non-finite or beyond `displacement_limit(model)` (a hard backstop:
 DISPLACEMENT_LIMIT_FACTOR times the calibrated range), or a time step that is not a positive
@@ -11,7 +11,7 @@ Callers with their own, tighter gate (the node's parameter) check before steppin
 guard of last resort for every caller of `BushingState` and `JointBank`.
 """
 
-# 1e9 m into a Table 2 model once left forces off by ~1e32 N for 2000 s: 100x the calibrated
+# 1e9 m let into a Table 2 model leaves forces off by ~1e32 N for 2000 s: 100x the calibrated
 # range (0.8 m for the paper's 8 mm) is far beyond any real bushing stroke, still finite in d^7.
 DISPLACEMENT_LIMIT_FACTOR = 100.0
 

@@ -126,7 +126,7 @@ def main(args=None) -> int:
             executor.add_node(node)
             # What start-up made (rclpy, numpy, scipy, the models: some 10^5 objects) is kept
             # out of the cyclic collector: its collections then scan only what the samples
-            # made, and no longer stall an answer for a millisecond (p99 at 1 kHz: bench_node).
+            # made, and do not stall an answer for a millisecond (p99 at 1 kHz: bench_node).
             gc.collect()
             gc.freeze()
             try:

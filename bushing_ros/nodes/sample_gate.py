@@ -389,7 +389,8 @@ class SampleGate:
 
     # --- counters -----------------------------------------------------------------------
     def totals(self) -> dict:
-        """Counters over all joints and messages, flat (the single-joint names of old)."""
+        """Counters over all joints and messages, flat: {counter name: int}, named as a single
+        joint's counters are."""
         out = dict(self.message_counts)
         for k in JOINT_COUNTERS:
             if k != "answered":

@@ -1,4 +1,4 @@
-"""The extended bushing model family (issue 5), as one import: kernels and model helpers.
+"""The extended bushing model family as one import: every member's kernel class and model helpers.
 
 The members are declared in `model/members/` and listed by the registry `model/family.py`
 (docs/model_family.md); this module adds nothing to them. It gives every registered member's
