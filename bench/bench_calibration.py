@@ -1,6 +1,6 @@
 """Calibration wall times on the full default campaign (Table 1 + validation suite, 100 Hz).
 
-Targets (issue 4): paper method < 5 s, direct method < 60 s on this machine. Also the direct
+Targets: paper method < 5 s, direct method < 60 s on this machine. Also the direct
 method's time per forward simulation (one unit Prony mode over the whole continuous record)
 next to one full-model forward run, measured in the same process.
 """

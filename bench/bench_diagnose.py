@@ -4,7 +4,7 @@ friction example. The analysis runs at --max-rate (default 20 Hz).
 
 Then a lab-like >= 250 k-sample campaign (Table 1 held 160 s + fast histories, tests at 50 Hz,
 300 s rests logged at 1 Hz, 0.5 N noise): `diagnose` (with its progress) beside `calibrate
---method direct` (its default BIC mode search) on the same log, in one run (issue 12 goal:
+--method direct` (its default BIC mode search) on the same log, in one run (target:
 diagnose <= 2 min on 2 cores). `--only-250k` runs that part alone.
 
 Then stamps as a logger without a real-time clock writes them: the same 250 k campaign with

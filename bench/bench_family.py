@@ -1,7 +1,7 @@
 """Per-sample step cost of the model family against the paper model, measured side by side.
 
 Each model steps the same 100 Hz sine history; the figure is the best of several interleaved
-repeats (us per sample), and the ratio to the paper model in the same run. Issue 5 asks for
+repeats (us per sample), and the ratio to the paper model in the same run; the target is
 <= 3x with every member on.
 """
 

@@ -1,4 +1,4 @@
-"""What the hostile-input bounds cost on the normal path (issue 13), measured side by side in one
+"""What the hostile-input bounds cost on the normal path, measured side by side in one
 run on the default campaign (config/programs/campaign.yaml, ~2.2 M samples):
 
 - MCAP read with the chunk bounds (zstd frame header checked before every decompression)

@@ -1,4 +1,4 @@
-"""JointBank (issue 15): core step cost per message and per bushing vs N, beside N BushingStates.
+"""JointBank: core step cost per message and per bushing vs N, beside N BushingStates.
 
 All run in this process on the same messages (all joints, 1 kHz stamps, a sine per joint with
 its own phase); every force is checked bit-identical to the single states' on the way.

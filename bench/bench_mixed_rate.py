@@ -1,4 +1,4 @@
-"""Mixed-rate records (issue 11): tests at 50 Hz, rests logged at 1 Hz, ~250 k samples.
+"""Mixed-rate records: tests at 50 Hz, rests logged at 1 Hz, ~250 k samples.
 
 Measured side by side in one run, on the same campaign (the default program's first 42 tests,
 0.5 N load-cell noise) logged two ways: rests at 1 Hz (mixed) and at 50 Hz (constant):

@@ -1,4 +1,4 @@
-"""The paper's method on real-looking data, before and after the robustness work (issue 4).
+"""The paper's method on real-looking data, before and after the robustness work.
 
 The default campaign (Table 1 + validation suite, 100 Hz) recorded from the friction bushing
 (config/examples/friction.yaml) through the noisy load cell (config/rig/loadcell_noise.yaml),

@@ -1,4 +1,4 @@
-"""False-alarm rate, power and confusion of `diagnose` over generated campaigns (issue 12).
+"""False-alarm rate, power and confusion of `diagnose` over generated campaigns.
 
     python bench/sweep_diagnose.py run [--part clean|power|all] [--out FILE] [--workers N |
                                        --scheduler ADDRESS] [--slice I/N]

@@ -1,6 +1,6 @@
 """`bushing calibrate` and `bushing validate` end to end on real MCAP campaigns written by
 `bushing simulate`, the report files, exit codes, and the calibrated file run in bushing_node
-over DDS (issue 4)."""
+over DDS."""
 
 import json
 import sys
@@ -63,7 +63,7 @@ def test_paper_cli_round_trip_params_file_and_report(processes, table1_mcap, tmp
     assert len(cells) == 30 and max(cells) < 0.5
     assert set(s["table3_pct"]) == {"4", "5", "6", "7", "8"}
     assert s["modes"] == {"d": 2, "d3": 2}
-    # the file loads, carries its provenance, and is Table 2 within the issue's bounds
+    # the file loads, carries its provenance, and is Table 2 (g within 1 %, tau within 2 %)
     text = params.read_text()
     assert text.startswith("# Calibrated by `bushing calibrate --method paper`")
     assert read_ros_params_yaml(params)["calibration.tests_used"] == s["tests_used"]

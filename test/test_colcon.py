@@ -40,7 +40,7 @@ def readme_recipe(text=None):
 
 
 def test_readme_recipe_is_the_one_this_test_runs():
-    """Clone into src/, build, source, ros2 run from install/: the steps the issue asks for."""
+    """Clone into src/, build, source, ros2 run from install/: the steps the README gives."""
     lines = readme_recipe()
     assert re.fullmatch(r"mkdir -p ~/ws/src && git clone <this repository> ~/ws/src/bushing_ros",
                         lines[0]), lines[0]

@@ -1,5 +1,5 @@
 """The direct full-history calibration: round trip, noise within the reported uncertainties,
-and the fast-mode truth case that the paper's method cannot see (issue 4)."""
+and the fast-mode truth case that the paper's method cannot see."""
 
 import numpy as np
 import pytest
@@ -70,7 +70,8 @@ def test_noise_parameters_within_reported_uncertainties():
 def test_mode_search_on_a_row_subsample_adds_no_mode_for_noise():
     """The mode search compares fits on every k-th row; the BIC must count those rows. Scaled
     to the full record, the ~1 sigma^2 per parameter of noise a spurious mode fits on the
-    subsample outweighs the log n penalty, and the search used to add modes past the truth."""
+    subsample outweighs the log n penalty, and a search that counted only the subsample would add
+    modes past the truth."""
     truth = paper_model()
     specs = table1_specs(amplitudes_m=(4e-3, 6e-3, 8e-3), rise_times_s=(8.0, 2.0, 0.5))
     camp = build_campaign(truth, specs, sample_rate_hz=10.0, rest_s=300.0, noise_n=0.5, seed=4)

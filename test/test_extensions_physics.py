@@ -1,4 +1,4 @@
-"""Physics checks of the model family (issue 5), each member from its example parameter file."""
+"""Physics checks of the model family, each member from its example parameter file."""
 
 from pathlib import Path
 
@@ -156,5 +156,5 @@ def test_shift_factor_makes_relaxation_faster_at_larger_d():
 
     for a in (4e-3, 8e-3):
         assert normalised(model, a)[-1] < normalised(plain, a)[-1]
-    # normalised curves at different d no longer collapse
+    # normalised curves at different d do not collapse (they do for the plain model)
     assert normalised(model, 8e-3)[-1] < normalised(model, 4e-3)[-1] - 0.01

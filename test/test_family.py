@@ -1,4 +1,4 @@
-"""The model family (issue 5): one state for every member, paper bit for bit when all are off,
+"""The model family: one state for every member, paper bit for bit when all are off,
 batch bit-identical to step, parameter files per catalogue entry, validation messages."""
 
 import json

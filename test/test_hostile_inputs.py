@@ -1,6 +1,7 @@
-"""Issue 13's table, row by row (the node's rows belong to the node's tests): each hostile input
-ends in one BadInput line naming the file and what is wrong, in a child process under a time
-and memory limit, so a hang or an unjustified allocation fails the test instead of the machine.
+"""The hostile inputs of docs/hostile_input.md, row by row (the node's rows belong to the node's
+tests): each hostile input ends in one BadInput line naming the file and what is wrong, in a
+child process under a time and memory limit, so a hang or an unjustified allocation fails the
+test instead of the machine.
 """
 
 import json

@@ -100,7 +100,8 @@ def test_the_package_has_no_import_cycle(graph):
 
 
 def test_the_family_and_parameter_files_import_one_way(graph):
-    """The cycle this test was written for (issue 14): params <-> the family's members."""
+    """The family and the parameter files import one way: params -> family -> members, never
+    members -> params."""
     assert "bushing_ros.model.family" in graph["bushing_ros.model.params"]
     members = [m for m in graph if m.startswith("bushing_ros.model.members.")]
     assert len(members) >= 8

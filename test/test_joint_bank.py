@@ -1,4 +1,4 @@
-"""JointBank (issue 15 item 4): bit-identical to one BushingState per joint, exact, guarded."""
+"""`model/joint_bank.JointBank`: bit-identical to one BushingState per joint, exact, guarded."""
 
 from pathlib import Path
 

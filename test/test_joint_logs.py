@@ -1,4 +1,4 @@
-"""Multi-joint logs (issue 15 item 5): /displacement + /effort JointStates carrying all joints;
+"""Multi-joint logs (`logs/joint_logs`): /displacement + /effort JointStates carrying all joints;
 readers pick one joint by name; `bushing simulate` with a multi-joint params file."""
 
 import json

@@ -1,4 +1,5 @@
-"""Many joints' parameters (issue 15): `joints` + `joint_params.<name>.*`, the shipped examples."""
+"""Many joints' parameters (`model/joint_params`): `joints` + `joint_params.<name>.*`, the
+shipped examples."""
 
 import math
 from pathlib import Path

@@ -312,7 +312,7 @@ def test_help_answers_without_ros(processes):
 
 
 def test_absurd_displacement_refused_by_the_core_later_forces_exact(fresh, model):
-    """Issue 13 item 5: 1e9 m once left every later force off by ~1e32 N; the core refuses it
+    """1e9 m let in would leave every later force off by ~1e32 N; the core refuses it
     (beyond 100x the calibrated range), the node counts it and the history is untouched."""
     before = fresh.stats.get("dropped_absurd", 0)
     good = [(T0_NS + i * 10_000_000, 1e-3 * i) for i in range(1, 6)]

@@ -1,8 +1,8 @@
 """bushing_node ends on SIGTERM after its peer PROCESS is gone, with either executor.
 
-The scenario once seen with an early node on the EventsExecutor: started with
-`-p executor:=events`, a peer published a few samples and exited, then SIGTERM (from
-`timeout -s TERM 3`) was ignored and the node spun at 100% CPU for 20 minutes. Here the peer is a
+The scenario: a node on the EventsExecutor (`-p executor:=events`), a peer that publishes a
+few samples and exits, then SIGTERM (from `timeout -s TERM 3`); a node that ignores it spins
+at 100% CPU. Here the peer is a
 real rig_emulator process that plays a short program and exits.
 """
 

@@ -1,5 +1,5 @@
 """The paper's calibration method, step by step against hand-computed values, and end to end
-on data generated from the Table 2 model itself (issue 4)."""
+on data generated from the Table 2 model itself."""
 
 import numpy as np
 import pytest

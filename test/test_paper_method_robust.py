@@ -1,7 +1,7 @@
-"""The paper's method on real-looking data (issue 4, robustness): a bushing with friction under
-a load cell with noise, a campaign with negative ramps and repeats. The matrix takes each
-(d_i, T*) once and one sign, Eq. 10 and Eq. 16 stay physical (C >= 0, tau's apart), and a
-model whose own errors are huge is written but announced loudly."""
+"""The paper's method (`calibration/paper_method`) on real-looking data: a bushing with friction
+under a load cell with noise, a campaign with negative ramps and repeats. The matrix takes each
+(d_i, T*) once and one sign, Eq. 10 and Eq. 16 stay physical (C >= 0, tau's apart), and a model
+whose own errors are huge is written but announced loudly."""
 
 import itertools
 import json

@@ -1,4 +1,5 @@
-"""The recursive Pipkin-Rogers integrator against independent references (issue 2)."""
+"""`model/pipkin_rogers`: the recursive Pipkin-Rogers integrator (Eq. 18-19; its bases and
+phi_j kernels) against independent references."""
 
 import math
 

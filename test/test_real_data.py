@@ -1,4 +1,4 @@
-"""Measured data of a real elastomer (issue 12 item 7): the held-out error of the diagnosis
+"""Measured data of a real elastomer: the held-out error of the diagnosis
 baseline and of its extended model beside a plain direct fit (`calibrate --method direct` on
 the same fit tests). Skips without a converted copy of the public data set:
 

@@ -275,7 +275,7 @@ def test_effects_are_the_catalogue_and_backlash():
 @pytest.mark.parametrize("effect, verdict", [(None, ["none"]),
                                              ("elastic_nonlinearity", ["elastic_nonlinearity"])])
 def test_diagnose_on_a_bare_mixed_rate_log(effect, verdict, tmp_path, capsys):
-    """Issue 12 on records as labs keep them: no test records (tests recognised from the
+    """The diagnosis on records as labs keep them: no test records (tests recognised from the
     signal), rests logged at 1 Hz between 10 Hz tests; clean is `none`, an effect is named."""
     log = tmp_path / "bare.mcap"
     args = ["--program", "table1+validation", "--no-test-records", "--rest-rate", "1",
