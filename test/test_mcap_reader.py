@@ -1,6 +1,9 @@
-"""Channels as other drivers publish them (bags by rosbags): force as WrenchStamped, Wrench or
-Float64, the axis chosen; displacement as JointState or Float64; headerless messages stamped
-by the log time, and which topic and clock was used said on stderr and in --json."""
+"""`logs/mcap_reader` (and `mcap_collect`'s two engines under it): channels as other drivers
+publish them (bags by rosbags): force as WrenchStamped, Wrench or Float64, the axis chosen;
+displacement as JointState or Float64; headerless messages stamped by the log time, and which
+topic and clock was used said on stderr and in --json. Logs written by mcap's Writer as
+`ros2 bag record` writes them read as mcap_ros2 reads them; a file cut anywhere recovers what
+mcap's StreamReader recovers; a flipped byte ends the read there."""
 
 import json
 import subprocess
@@ -9,10 +12,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, IndexType, Writer
+from mcap_ros2._dynamic import serialize_dynamic
+from mcap_ros2.decoder import DecoderFactory
 from rosbags_bags import write_rosbags
+from test_mcap_writer import simulated_smoke_run
 
 from bushing_ros.errors import BadInput
 from bushing_ros.logs import read_logs
+from bushing_ros.logs.campaign_layout import JOINT_STATE, WRENCH_STAMPED, qos_yaml
+from bushing_ros.logs.mcap_io import CampaignWriter, read_campaign
+from bushing_ros.logs.msgdefs import full_text
 
 ROOT = Path(__file__).resolve().parent.parent
 T0 = 1_700_000_000_000_000_000
@@ -102,3 +113,135 @@ def test_cli_says_topic_and_clock_on_stderr_and_in_json(tmp_path, samples):
                                             "type": "geometry_msgs/msg/Wrench",
                                             "clock": "log time", "axis": "z"}
     assert summary["channels"]["displacement"]["clock"] == "header stamp"
+
+
+@pytest.fixture(scope="module")
+def smoke_run():
+    return simulated_smoke_run()
+
+
+def _bag_like(path, rng, n=1500, chunk_size=2000, compression=CompressionType.ZSTD,
+              index_types=IndexType.ALL, use_chunking=True):
+    """A `ros2 bag record`-like log written by mcap's Writer: JointStates with other joints,
+    velocities and changing frame ids, wrenches with changing frame ids, irregular
+    interleaving, an unrelated topic."""
+    w = Writer(str(path), chunk_size=chunk_size, compression=compression,
+               index_types=index_types, use_chunking=use_chunking)
+    w.start(profile="ros2", library="bag-like")
+    enc, ids = {}, {}
+    for topic, tname in (("/joint_states", JOINT_STATE), ("/wrench", WRENCH_STAMPED),
+                         ("/other", JOINT_STATE)):
+        text = full_text(tname)
+        sid = w.register_schema(tname, "ros2msg", text.encode())
+        enc[topic] = serialize_dynamic(tname, text)[tname]
+        ids[topic] = w.register_channel(topic, "cdr", sid,
+                                        {"offered_qos_profiles": qos_yaml()})
+    frame = "base"
+    for i in range(n):
+        t = 10**9 + i * 5_000_000
+        stamp = {"sec": t // 10**9, "nanosec": t % 10**9}
+        if i % 97 == 0:
+            frame = "f" * int(rng.integers(0, 9))
+        kind = (i // 300) % 4
+        names = [["axial"], ["a", "axial", "b"], ["x"], []][kind]
+        pos = list(rng.standard_normal(len(names) or int(i % 600 < 300)))
+        if i % 211 == 5:
+            pos = []
+        js = {"header": {"stamp": stamp, "frame_id": frame}, "name": names, "position": pos,
+              "velocity": list(rng.standard_normal(len(pos))) if kind == 1 else [],
+              "effort": []}
+        if rng.random() < 0.9:
+            w.add_message(ids["/joint_states"], t + 777, enc["/joint_states"](js), t)
+        if rng.random() < 0.3:
+            w.add_message(ids["/other"], t, enc["/other"](js), t)
+        if rng.random() < 0.85:
+            ws = {"header": {"stamp": stamp, "frame_id": frame if i % 5 else "load_cell"},
+                  "wrench": {"force": {"x": float(rng.standard_normal()), "y": 1.0, "z": 2.0},
+                             "torque": {"x": 3.0, "y": 4.0, "z": float(i)}}}
+            w.add_message(ids["/wrench"], t + 999, enc["/wrench"](ws), t)
+    w.finish()
+
+
+def _reference_pairs(path, joint="axial"):
+    """Pairs by stamp from mcap_ros2's decoded messages, first occurrence of each stamp."""
+    d, f = {}, {}
+    with open(path, "rb") as fh:
+        for _, ch, _, m in make_reader(fh, decoder_factories=[DecoderFactory()]) \
+                .iter_decoded_messages(topics=["/joint_states", "/wrench"],
+                                       log_time_order=False):
+            ns = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+            if ch.topic == "/wrench":
+                f.setdefault(ns, m.wrench.force.x)
+            else:
+                names, pos = list(m.name), list(m.position)
+                k = names.index(joint) if joint in names else 0
+                d.setdefault(ns, float(pos[k if k < len(pos) else 0]) if pos else np.nan)
+    t = np.array(sorted(set(d) & set(f)), dtype=np.int64)
+    return t, np.array([d[x] for x in t.tolist()]), np.array([f[x] for x in t.tolist()])
+
+
+@pytest.mark.parametrize("variant", [
+    dict(), dict(compression=CompressionType.LZ4, chunk_size=100_000),
+    dict(compression=CompressionType.NONE, index_types=IndexType.NONE),
+    dict(use_chunking=False)])
+def test_reader_on_bag_like_logs_equals_mcap_ros2(tmp_path, variant):
+    path = tmp_path / "bag.mcap"
+    _bag_like(path, np.random.default_rng(11), **variant)
+    t, d, f = _reference_pairs(path)
+    for engine in ("fast", "mcap"):
+        c = read_campaign(path, displacement_topic="/joint_states", force_topic="/wrench",
+                          engine=engine)
+        assert c.recovered == "" and c.meta == {}
+        assert np.array_equal(c.t_ns, t)
+        np.testing.assert_array_equal(c.d, d)  # NaN where a JointState has no position
+        assert np.array_equal(c.f, f)
+
+
+def test_cut_anywhere_recovers_what_mcap_stream_reader_recovers(tmp_path, smoke_run):
+    path = tmp_path / "whole.mcap"
+    with CampaignWriter(path, command=True, chunk_size=2048) as w:
+        w.write_campaign(smoke_run.campaign_meta())
+        w.write_arrays(smoke_run.t_ns, smoke_run.d_actual, smoke_run.f_measured,
+                       d_command=smoke_run.d_command)
+        for win in smoke_run.windows:
+            w.write_test(win)
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    checked = 0
+    for at in np.linspace(9, len(data) - 1, 45).astype(int).tolist():
+        cut.write_bytes(data[:at])
+        got = []
+        for engine in ("fast", "mcap"):
+            try:
+                got.append(read_campaign(cut, engine=engine))
+            except BadInput as exc:
+                msg = str(exc)
+                got.append(msg[:msg.find("(")] + msg[msg.find(")"):])  # the why may differ
+        a, b = got
+        if isinstance(a, str) or isinstance(b, str):
+            assert a == b, at
+            continue
+        checked += 1
+        # only a cut in the closing magic leaves the footer whole: then both call it complete
+        assert bool(a.recovered) == bool(b.recovered) == (at < len(data) - 8)
+        assert a.recovered == "" or str(len(a.t_ns)) in a.recovered
+        assert np.array_equal(a.t_ns, b.t_ns) and np.array_equal(a.f, b.f), at
+        assert np.array_equal(a.d, b.d) and np.array_equal(a.d_command, b.d_command)
+        assert [t.id for t in a.tests] == [t.id for t in b.tests]
+    assert checked > 30
+
+
+def test_flipped_byte_in_a_chunk_ends_the_read_there(tmp_path, smoke_run):
+    path = tmp_path / "flip.mcap"
+    with CampaignWriter(path, chunk_size=4096, engine="fast") as w:
+        w.write_arrays(smoke_run.t_ns, smoke_run.d_actual, smoke_run.f_measured)
+    data = bytearray(path.read_bytes())
+    with open(path, "rb") as fh:
+        chunks = make_reader(fh).get_summary().chunk_indexes
+    ci = chunks[len(chunks) // 2]
+    data[ci.chunk_start_offset + ci.chunk_length - 20] ^= 0x40  # inside the compressed data
+    path.write_bytes(bytes(data))
+    c = read_campaign(path)
+    assert c.recovered and 0 < len(c.t_ns) < len(smoke_run.t_ns)
+    assert np.array_equal(c.f, smoke_run.f_measured[:len(c.t_ns)])
+    assert c.t_ns[-1] < ci.message_start_time
