@@ -32,6 +32,8 @@ def flatten(value, prefix: str = "", out: dict | None = None) -> dict:
 
 
 def columns(rows) -> list:
+    """The table's column names: ROW_COLUMNS first, then every other key of the rows (dicts of
+    flattened summaries) in the order first seen."""
     cols = list(ROW_COLUMNS)
     seen = set(cols)
     for row in rows:
@@ -43,6 +45,8 @@ def columns(rows) -> list:
 
 
 def csv_text(rows) -> str:
+    """The rows as CSV text with a header line: a missing cell empty, bools as true/false, lists
+    and dicts as JSON."""
     cols = columns(rows)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -59,6 +63,7 @@ def _cell(v):
 
 
 def write_csv(rows, path):
+    """`csv_text(rows)` written to `path` atomically (files.atomic_output); returns path."""
     with atomic_output(path, "results table", "w", newline="") as fh:
         fh.write(csv_text(rows))
     return path
@@ -89,6 +94,7 @@ def arrow_table(rows):
 
 
 def write_parquet(rows, path):
+    """`arrow_table(rows)` written to `path` as Parquet, atomically; returns path."""
     import pyarrow.parquet as pq
 
     table = arrow_table(rows)

@@ -30,21 +30,27 @@ LOG_TIME_AT, PUBLISH_TIME_AT = 15, 23
 
 
 def pack_string(text: str) -> bytes:
+    """An MCAP string field: uint32 byte length (little-endian), then the UTF-8 bytes."""
     b = text.encode("utf-8")
     return struct.pack("<I", len(b)) + b
 
 
 def pack_map(d: dict) -> bytes:
+    """An MCAP map<string, string> field: uint32 byte length of the body, then each key and
+    value as `pack_string`, in the dict's order."""
     body = b"".join(pack_string(k) + pack_string(v) for k, v in d.items())
     return struct.pack("<I", len(body)) + body
 
 
 def record(opcode: int, body: bytes) -> bytes:
+    """A top-level MCAP record: opcode (uint8), body length (uint64), body."""
     return struct.pack("<BQ", opcode, len(body)) + body
 
 
 def message_record(channel_id: int, log_time: int, publish_time: int, data: bytes,
                    sequence: int = 0) -> bytes:
+    """A Message record (opcode 0x05): channel id (uint16), sequence (uint32), log and publish
+    time (uint64 ns), then the message data."""
     return struct.pack("<BQHIQQ", OP_MESSAGE, 22 + len(data), channel_id, sequence, log_time,
                        publish_time) + data
 
@@ -55,6 +61,8 @@ class Damaged(Exception):
 
 @dataclass
 class SchemaRec:
+    """A Schema record: id, name (the message type), encoding (`ros2msg`), data (the
+    definition's bytes)."""
     id: int
     name: str
     encoding: str
@@ -63,6 +71,7 @@ class SchemaRec:
 
 @dataclass
 class ChannelRec:
+    """A Channel record: id, schema id, topic, message encoding (`cdr`), metadata (string map)."""
     id: int
     schema_id: int
     topic: str
@@ -71,6 +80,8 @@ class ChannelRec:
 
 
 def read_string(b, o):
+    """(the string, the offset after it) of the string field at offset `o` of `b`; Damaged if it
+    runs past `b`."""
     n = struct.unpack_from("<I", b, o)[0]
     if o + 4 + n > len(b):
         raise Damaged("string runs past its record")
@@ -78,6 +89,8 @@ def read_string(b, o):
 
 
 def read_map(b, o):
+    """(the dict, the offset after it) of the map field at offset `o` of `b`; Damaged if it runs
+    past `b`."""
     n = struct.unpack_from("<I", b, o)[0]
     end = o + 4 + n
     if end > len(b):
@@ -92,6 +105,8 @@ def read_map(b, o):
 
 
 def parse_schema(body) -> SchemaRec:
+    """The Schema record of a record body (no opcode or length); Damaged if a field runs past
+    it."""
     sid = struct.unpack_from("<H", body, 0)[0]
     name, o = read_string(body, 2)
     enc, o = read_string(body, o)
@@ -102,6 +117,8 @@ def parse_schema(body) -> SchemaRec:
 
 
 def parse_channel(body) -> ChannelRec:
+    """The Channel record of a record body (no opcode or length); Damaged if a field runs past
+    it."""
     cid, sid = struct.unpack_from("<HH", body, 0)
     topic, o = read_string(body, 4)
     enc, o = read_string(body, o)
@@ -110,6 +127,7 @@ def parse_channel(body) -> ChannelRec:
 
 
 def parse_metadata(body):
+    """(name, {key: value}) of a Metadata record body; Damaged if a field runs past it."""
     name, o = read_string(body, 0)
     meta, _ = read_map(body, o)
     return name, meta

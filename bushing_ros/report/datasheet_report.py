@@ -27,6 +27,8 @@ def _cell_text(v):
 
 
 def write_csv(rows, path) -> Path:
+    """The data sheet's rows (dicts with the FIELDS keys, report units) as CSV at `path` (NaN as an
+    empty cell); returns the path."""
     path = Path(path)
     with path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=FIELDS)
@@ -37,6 +39,8 @@ def write_csv(rows, path) -> Path:
 
 
 def write_json(rows, info, path) -> Path:
+    """The rows and `info` (params, method, uncertainty, calibrated range) as JSON at `path`, with
+    the units of each quantity (Hz, mm, N/mm, deg) and NaN as null; returns the path."""
     def clean(v):
         return None if isinstance(v, float) and math.isnan(v) else v
     doc = dict(info, units={"frequency": "Hz", "amplitude": "mm", "preload": "mm",
@@ -116,6 +120,9 @@ def _num(v, fmt):
 
 
 def write_markdown(rows, info, figure, path) -> Path:
+    """report.md of the data sheet at `path`: the model, the method, the uncertainty, the
+    calibrated range and the cells outside it, the figure `figure`, a table row per cell (±
+    one standard uncertainty); returns the path."""
     lines = ["# Data sheet: dynamic stiffness of the bushing", "",
              f"Model: `{info['params']}`. {info['method']}", "",
              f"Uncertainty: {info['uncertainty']}.", "",
@@ -157,6 +164,8 @@ def _range(pair, unit):
 
 
 def write_datasheet(out_dir, rows, info) -> dict:
+    """Every data-sheet file in `out_dir` (CSV, JSON, PNG, report.md) from the rows and `info`;
+    returns {"csv", "json", "figure", "md": path as str}."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     title = (f"Data sheet of {Path(info['params']).name}: dynamic stiffness vs frequency by "

@@ -13,6 +13,7 @@ MAX_POINTS = 4000
 
 
 def new_figure(title, xlabel, ylabel, size=(8, 5)):
+    """(Figure, Axes) of `size` inches at 100 dpi with the title, axis labels and a light grid."""
     fig, ax = plt.subplots(figsize=size, dpi=100)
     ax.set_title(title)
     ax.set_xlabel(xlabel)
@@ -31,6 +32,8 @@ def thin(x, *ys, max_points=MAX_POINTS):
 
 
 def save(fig, path):
+    """The figure laid out tightly, written as PNG to `path` (files.save_figure: beside, then
+    renamed) and closed; returns path."""
     fig.tight_layout()
     save_figure(fig, path, format="png")
     plt.close(fig)
@@ -51,6 +54,8 @@ def relaxation_overlay(path, title, measured, model, model_label):
 
 
 def heat_map(path, title, matrix, row_labels, col_labels, xlabel, ylabel, unit="%"):
+    """A matrix of relative errors (rows x columns, NaN cells left blank) as a colour map with each
+    value written in its cell; saved to `path`, returns path."""
     fig, ax = new_figure(title, xlabel, ylabel, size=(8, 4.5))
     ax.grid(False)
     m = np.ma.masked_invalid(np.asarray(matrix, dtype=float))

@@ -21,6 +21,9 @@ TABLE1_RISE_TIMES_S = (8.0, 6.0, 4.0, 2.0, 1.0, 0.5)
 
 @dataclass
 class TestSpec:
+    """One test of a synthetic program: id, kind, the displacement as breakpoints [(t s, d m)] from
+    t = 0 (piecewise linear) or, for a sine, (amplitude m, frequency Hz, cycles) sampled
+    exactly; its metadata (SI) and the rest that follows it (s)."""
     id: str
     kind: str
     waypoints: list            # [(t_s, d_m)] piecewise linear, from t = 0
@@ -40,6 +43,8 @@ class TestSpec:
 # --- test kinds (each ends at zero, with its own rest) ------------------------------------
 
 def ramp_hold(tid, amplitude_m, rise_time_s, hold_s, unload_s=1.0, rest_s=20.0):
+    """A ramp-hold test (Eq. 12): d rises to amplitude_m (m) in rise_time_s, is held hold_s,
+    returns to 0 in unload_s; rest_s of rest after it (all s)."""
     a, r = amplitude_m, rise_time_s
     return TestSpec(tid, "ramp_hold", [(0.0, 0.0), (r, a), (r + hold_s, a),
                                        (r + hold_s + unload_s, 0.0)],
@@ -48,6 +53,8 @@ def ramp_hold(tid, amplitude_m, rise_time_s, hold_s, unload_s=1.0, rest_s=20.0):
 
 
 def triangle(tid, amplitude_m, rate_m_per_s, cycles=2, rest_s=20.0):
+    """`cycles` load-unload triangles between 0 and amplitude_m (m) at rate_m_per_s (m/s), rest_s
+    (s) after them."""
     half = abs(amplitude_m) / rate_m_per_s
     pts = [(0.0, 0.0)]
     for c in range(cycles):
@@ -58,6 +65,8 @@ def triangle(tid, amplitude_m, rate_m_per_s, cycles=2, rest_s=20.0):
 
 
 def sine(tid, amplitude_m, frequency_hz, cycles, rest_s=20.0):
+    """`cycles` cycles of amplitude_m sin(2 pi frequency_hz t) (m, Hz) from 0, rest_s (s) after
+    them."""
     return TestSpec(tid, "sine", [(0.0, 0.0), (cycles / frequency_hz, 0.0)],
                     {"amplitude_m": amplitude_m, "frequency_hz": frequency_hz,
                      "cycles": cycles}, rest_s, sine=(amplitude_m, frequency_hz, cycles))
@@ -71,6 +80,8 @@ def ramp_hold_points(amplitude_m, rise_time_s, end_s=120.0):
 
 
 def triangle_points(amplitude_m, rate_m_per_s, cycles=1):
+    """Breakpoints [(t s, d m)] of `cycles` triangles between 0 and amplitude_m at rate_m_per_s
+    (m/s)."""
     half = abs(amplitude_m) / rate_m_per_s
     pts = [(0.0, 0.0)]
     for _ in range(cycles):
@@ -79,6 +90,8 @@ def triangle_points(amplitude_m, rate_m_per_s, cycles=1):
 
 
 def sine_points(amplitude_m, frequency_hz, cycles, points_per_cycle=64):
+    """Breakpoints [(t s, d m)] of `cycles` sine cycles, points_per_cycle per cycle (the
+    piecewise-linear sine)."""
     n = int(cycles * points_per_cycle)
     t = np.arange(n + 1) / (frequency_hz * points_per_cycle)
     return list(zip(t.tolist(), (amplitude_m * np.sin(2 * np.pi * frequency_hz * t)).tolist()))
@@ -156,6 +169,7 @@ NAMED = {
 
 
 def named_program(name: str, hold_s: float = 60.0) -> list:
+    """The tests [TestSpec] of the program called `name` (NAMED), Table-1 holds of hold_s (s)."""
     return NAMED[name][0](hold_s)
 
 
