@@ -1,3 +1,5 @@
+"""`python -m bushing_ros <subcommand>`: the `bushing` command line (`cli.main`), its exit code."""
+
 import sys
 
 from .cli import main

@@ -20,8 +20,10 @@ def share_dir() -> Path:
 
 
 def config_path(*parts: str) -> Path:
+    """The path of `config/<parts...>` in the share directory (source tree or install)."""
     return share_dir().joinpath("config", *parts)
 
 
 def default_params() -> Path:
+    """The paper's Table 2 parameter file (config/table2_axial.yaml): the default model."""
     return config_path("table2_axial.yaml")

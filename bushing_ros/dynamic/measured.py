@@ -30,6 +30,7 @@ def default_skip(cycles: int) -> int:
 
 
 def sine_tests(tests) -> list:
+    """The tests of kind `sine` among `tests` (TestRecords), in order."""
     return [t for t in tests if t.kind == "sine"]
 
 
@@ -169,4 +170,5 @@ def predict(model: BushingModel, frequency_hz: float, amplitude_m: float, offset
 
 
 def sample_period_s(rec: TestRecord) -> float:
+    """The median step of a test's stamps (s)."""
     return float(np.median(np.diff(rec.t_ns))) * 1e-9

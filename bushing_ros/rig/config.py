@@ -25,6 +25,10 @@ MAX_SI = {"actuator.natural_frequency": 1e6, "actuator.damping_ratio": 1e3,
 
 @dataclass(frozen=True)
 class RigConfig:
+    """The rig's settings in SI: actuator natural frequency (Hz, None: the actual displacement
+    is the command) and damping ratio, load-cell noise sigma and resolution (N, 0: off),
+    stroke and force limits (m, N, None: none) and the time of the return to zero after an
+    abort (s)."""
     actuator_natural_frequency_hz: float | None = None
     actuator_damping_ratio: float = 0.7
     noise_sigma_N: float = 0.0
@@ -50,6 +54,10 @@ class RigConfig:
 
 
 def rig_config_from_dict(doc: dict, source: str = "<rig>") -> RigConfig:
+    """A RigConfig from a rig file's parsed YAML (sections actuator, load_cell, limits and
+    abort_return_time; quantities with units, bare numbers in the file's `units`); None gives
+    the all-off rig. BadInput naming `source` and the field for an unknown key or a bad
+    value."""
     if doc is None:
         return RigConfig()
     if not isinstance(doc, dict):
@@ -109,6 +117,7 @@ def rig_config_from_dict(doc: dict, source: str = "<rig>") -> RigConfig:
 
 
 def load_rig_config(path) -> RigConfig:
+    """The RigConfig of the rig YAML file at `path` (bounded read, see rig_config_from_dict)."""
     path = Path(path)
     doc = load_yaml_file(path, MAX_RIG_BYTES, "rig file")
     return rig_config_from_dict(doc, str(path))
