@@ -1,5 +1,6 @@
 """tools/check_log_contract.py, the in-repo checker of docs/interfaces.md: it passes our logs,
-accepts the type hash under rosbag2's key and the old one, and names what is wrong otherwise."""
+accepts the type hash under rosbag2's key or under `type_description_hash`, and names what is wrong
+otherwise."""
 
 import subprocess
 import sys
