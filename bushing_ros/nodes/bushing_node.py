@@ -75,6 +75,8 @@ def check_params_file(path):
 
 
 def make_executor(kind):
+    """The rclpy executor the `executor` parameter names: `events` (rclpy's EventsExecutor),
+    else a SingleThreadedExecutor."""
     if kind == "events":
         from rclpy.experimental import EventsExecutor
 
@@ -85,6 +87,10 @@ def make_executor(kind):
 
 
 def main(args=None) -> int:
+    """bushing_node's entry point; `args` an argv like sys.argv (program name first, ROS
+    arguments after --ros-args). Returns the exit code: 0 after --help or a stop (SIGINT,
+    SIGTERM, the context shut down), EXIT_BAD_PARAMS (2) on a bad parameter or parameter file
+    (one line)."""
     # `args` is an argv like sys.argv: program name first (rcl skips it).
     argv = list(sys.argv if args is None else args)
     if wants_help(argv[1:]):

@@ -16,6 +16,9 @@ WRENCH_CHOICES = ("auto", "on", "off")
 
 @dataclass(frozen=True)
 class Setting:
+    """One node parameter: name, default, unit (as the README table writes it), description; an
+    inclusive range (low, high) for numbers or the allowed strings (choices); read_only
+    unless it may change while the node runs."""
     name: str
     default: object
     unit: str
@@ -74,6 +77,8 @@ MODEL_ROWS = (
 
 
 def descriptor(setting: Setting):
+    """The rcl_interfaces ParameterDescriptor of a Setting: its description with the unit, its
+    range (FloatingPointRange or IntegerRange) and read_only."""
     from rcl_interfaces.msg import (
         FloatingPointRange,
         IntegerRange,

@@ -19,6 +19,8 @@ PARAMETERS = ("program", "output", "rig", "rate", "seed", "window", "timeout", "
 
 
 def build_parser():
+    """rig_emulator's argparse parser (OneLineParser: a bad flag is one line, exit 2): the
+    program, rig and params files, output, pacing, window, timeout, executor."""
     from ..cli import argtypes
     from ..paths import config_path
 
@@ -98,6 +100,7 @@ def program_path(name):
 
 
 def bad(option, rule):
+    """The BadInput of an option that breaks a rule: "option '<option>': <rule>"."""
     from ..errors import BadInput
 
     return BadInput(f"option '{option}': {rule}")

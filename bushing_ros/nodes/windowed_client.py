@@ -27,6 +27,7 @@ class NoAnswer(RuntimeError):
 
 
 def stamp_ns(stamp) -> int:
+    """A builtin_interfaces/Time as integer ns (sec * 1e9 + nanosec, exact)."""
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
