@@ -15,6 +15,9 @@ from scipy.signal import cont2discrete, lfilter, lfiltic
 
 @dataclass(frozen=True)
 class SecondOrderActuator:
+    """A displacement actuator as a second-order low pass: natural frequency (Hz) and damping
+    ratio; `respond` gives the actual positions (m) for a commanded history on a grid of
+    constant step."""
     natural_frequency_hz: float
     damping_ratio: float = 0.7
 

@@ -11,6 +11,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class LoadCell:
+    """A load cell: white noise of std noise_sigma_N and a read-out resolution (N; 0: none);
+    `measure` gives what it shows for a true force."""
     noise_sigma_N: float = 0.0
     resolution_N: float = 0.0
 

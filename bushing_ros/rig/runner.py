@@ -45,6 +45,9 @@ from .timeline import Timeline, render
 
 @dataclass(frozen=True)
 class Sample:
+    """One sample the runner hands out: its index and stamp (int ns), the commanded and the
+    actual displacement (m), the test it belongs to (index into runner.windows and id; -1 and
+    "" at rest)."""
     index: int
     t_ns: int
     d_command: float      # m, what the controller asks for
@@ -54,6 +57,12 @@ class Sample:
 
 
 class CampaignRunner:
+    """A rendered program (a Timeline, or a Program rendered here) played through the rig: the
+    samples yielded one at a time by iteration (`record` takes each one's force, as the DDS
+    rig does) or the whole campaign offline (`run_offline`); the actuator's response and the
+    load cell's noise (seeded) precomputed; a force over the limit aborts that test (see the
+    module docstring); BadInput if a test over-strokes."""
+
     def __init__(self, program: Program | Timeline, rig: RigConfig | None = None, seed: int = 0):
         self.timeline = program if isinstance(program, Timeline) else render(program)
         self.program = self.timeline.program

@@ -216,6 +216,8 @@ def render_test(spec: TestSpec, period_ns: int):
 
 
 def default_return_time_s(spec: TestSpec) -> float:
+    """The time (s) a test takes back to zero after an abort: its own `return_time`, else a
+    ramp-hold's rise time, else DEFAULT_RETURN_S."""
     if spec.return_time_s is not None:
         return spec.return_time_s
     if spec.kind == "ramp_hold":
