@@ -11,6 +11,7 @@ RECORD_BLOCK = 1024          # samples buffered before they go to the MCAP write
 
 class NoProgress:
     """A progress sink that shows nothing (the recorder's default)."""
+
     def sample_done(self, sample):
         pass
 
