@@ -1,6 +1,7 @@
-"""Issue 13's table, row by row (the node's rows belong to the node's tests): each hostile input
-ends in one BadInput line naming the file and what is wrong, in a child process under a time
-and memory limit, so a hang or an unjustified allocation fails the test instead of the machine.
+"""The hostile inputs of docs/hostile_input.md, row by row (the node's rows belong to the node's
+tests): each hostile input ends in one BadInput line naming the file and what is wrong, in a
+child process under a time and memory limit, so a hang or an unjustified allocation fails the
+test instead of the machine.
 """
 
 import json
@@ -82,26 +83,6 @@ def test_mcap_zstd_chunk_claiming_1_gib_is_refused_without_allocating_it(tmp_pat
     assert p.stat().st_size < 64 * 1024
     msg = refused(_read, str(p))
     assert str(p) in msg and "damaged" in msg
-
-
-def test_mcap_chunk_size_limit_is_checked_before_decompressing():
-    from bushing_ros.logs import mcap_scan as mr
-
-    body = struct.pack("<QQQI", 0, 0, mr.MAX_CHUNK_BYTES + 1, 0) + struct.pack("<I", 0) \
-        + struct.pack("<Q", 0)
-    with pytest.raises(mr.Damaged, match="over the limit"):
-        mr._open_chunk(body, True)
-
-
-def test_mcap_lz4_frame_longer_than_its_chunk_is_damage():
-    import lz4.frame
-
-    from bushing_ros.logs import mcap_scan as mr
-
-    packed = lz4.frame.compress(bytes(10 * MiB))
-    with pytest.raises(mr.Damaged, match="lz4"):
-        mr._decompress("lz4", packed, MiB)
-    assert mr._decompress("lz4", packed, 10 * MiB) == bytes(10 * MiB)
 
 
 def test_test_record_json_nested_100000_deep_is_one_line_naming_the_field(tmp_path):

@@ -30,6 +30,7 @@ def default_skip(cycles: int) -> int:
 
 
 def sine_tests(tests) -> list:
+    """The tests of kind `sine` among `tests` (TestRecords), in order."""
     return [t for t in tests if t.kind == "sine"]
 
 
