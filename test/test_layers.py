@@ -29,7 +29,7 @@ def read_rules(text: str):
     """({unit: units it may import}, {module: ROS packages it may import}) from the section.
 
     A unit is a package (`model/`) or top-level module (`errors`) of bushing_ros; a single
-    module (`rig.units`) may be allowed on its own; the word base stands for the units that
+    module (`rig.program`) may be allowed on its own; the word base stands for the units that
     the section's line "**base** = ..." lists. A module named in the third column with its
     ROS packages may import those (`none`: a pure module of nodes/)."""
     if TABLE_HEADING not in text:
@@ -131,7 +131,7 @@ def test_the_table_names_every_package_and_is_layered(rules):
     assert units <= set(allowed), sorted(units - set(allowed))
     assert allowed["model"] >= {"errors", "files"} and "logs" not in allowed["model"]
     # the batch's fleet package is pure: base only, below everything that uses it
-    assert allowed["fleet"] == {"errors", "files", "yaml_files", "paths"}
+    assert allowed["fleet"] == {"errors", "files", "yaml_files", "paths", "units"}
     assert "fleet" in allowed["cli"] and "fleet" in allowed["report"]
     # a package may import only packages strictly below it: no two allow each other
     for a, may in allowed.items():

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import BadInput
 from ..files import read_regular
-from ..rig.units import UNITS
+from ..units import UNITS
 from .records import Campaign, TestRecord
 from .segment import describe_from_signal, find_tests
 from .stamps import DEFAULT_MAX_GAP_S, clean_stamps
@@ -61,8 +61,9 @@ def parse_columns(spec) -> dict:
 
 
 def parse_units(spec) -> dict:
-    """{role: factor to SI} from a mapping or a string: "mm/N/ms" (each unit names its
-    dimension) or "displacement=mm,force=kN" (roles not named stay SI)."""
+    """{role: its unit's value in SI (the table of bushing_ros/units.py)} from a mapping or a
+    string: "mm/N/ms" (each unit names its dimension) or "displacement=mm,force=kN" (roles not
+    named stay SI)."""
     out = {"time": 1.0, "displacement": 1.0, "force": 1.0}
     if not spec:
         return out
@@ -87,7 +88,9 @@ def parse_units(spec) -> dict:
         raise BadInput(f"--units: expected e.g. mm/N/ms, got {str(spec)[:60]!r}")
     for role, unit in spec.items():
         if role not in _DIMS or not isinstance(unit, str) or unit not in UNITS[_DIMS[role]]:
-            raise BadInput(f"--units: {role}={str(unit)[:60]!r} is not a known {role} unit")
+            known = f" (known: {', '.join(UNITS[_DIMS[role]])})" if role in _DIMS else ""
+            raise BadInput(f"--units: {role}={str(unit)[:60]!r} is not a known {role} "
+                           f"unit{known}")
         out[role] = UNITS[_DIMS[role]][unit]
     return out
 

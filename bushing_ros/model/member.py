@@ -76,16 +76,17 @@ class Parameter:
 
 
 def _to_si(p: Parameter, v: float, units: dict) -> float:
-    """File value -> SI (units per metre, newtons per force unit, seconds per time unit)."""
+    """File value -> SI (file displacement units per metre, newtons per force unit, seconds
+    per time unit)."""
     if p.quantity == "displacement":
-        return v / param_rules.DISPLACEMENT_UNITS[units["displacement"]]
-    n_per = 1.0 / param_rules.FORCE_UNITS[units["force"]]
+        return v / param_rules.per_m(units["displacement"])
+    n_per = param_rules.FORCE_UNITS[units["force"]]
     if p.quantity == "force":
         return v * n_per
     if p.quantity == "force_rate":
-        return v * n_per / (1.0 / param_rules.TIME_UNITS[units["time"]])
+        return v * n_per / param_rules.TIME_UNITS[units["time"]]
     if p.quantity == "stiffness":
-        return v * n_per * param_rules.DISPLACEMENT_UNITS[units["displacement"]]
+        return v * n_per * param_rules.per_m(units["displacement"])
     return v
 
 
@@ -143,7 +144,7 @@ class Member:
 
     def to_flat(self, kernel, displacement_unit: str) -> dict:
         """Its block of a parameter file: displacement in `displacement_unit`, N, s."""
-        per_m = param_rules.DISPLACEMENT_UNITS[displacement_unit]
+        per_m = param_rules.per_m(displacement_unit)
         out = {}
         for p in self.parameters:
             v = getattr(kernel, p.field)

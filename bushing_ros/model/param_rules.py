@@ -8,17 +8,21 @@ import math
 import re
 
 from ..errors import BadInput
-from ..rig.units import digits
-from ..rig.units import short as _short
+from ..units import UNITS, digits, per_si, units_in
+from ..units import short as _short
 
-DISPLACEMENT_UNITS = {"m": 1.0, "mm": 1000.0, "um": 1e6, "in": 1.0 / 0.0254,
-                      "rad": 1.0, "mrad": 1000.0, "deg": 180.0 / math.pi}
-FORCE_UNITS = {"N": 1.0, "kN": 1e-3, "lbf": 1.0 / 4.4482216152605,
-               "N.m": 1.0, "Nm": 1.0, "N·m": 1.0, "N.mm": 1000.0}
-# A rotational joint (issue 15: a 6-DOF bushing is six joints): angle in, torque out (SI rad, N·m)
-ANGLE_UNITS = ("rad", "mrad", "deg")
-TORQUE_UNITS = ("N.m", "Nm", "N·m", "N.mm")
-TIME_UNITS = {"s": 1.0, "ms": 1000.0}
+# A parameter file's units, each its value in SI (bushing_ros/units.py). A joint is axial
+# (length in, force out) or rotational (angle in, torque out: a 6-DOF bushing is six joints).
+DISPLACEMENT_UNITS = units_in("length", "angle")
+FORCE_UNITS = units_in("force", "torque")
+TIME_UNITS = UNITS["time"]
+ANGLE_UNITS = tuple(UNITS["angle"])
+TORQUE_UNITS = tuple(UNITS["torque"])
+
+
+def per_m(displacement_unit: str) -> float:
+    """File displacement units per metre (or per radian): 1000.0 for mm."""
+    return per_si(displacement_unit, "length", "angle")
 
 
 class ParamsError(BadInput):

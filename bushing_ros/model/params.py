@@ -24,7 +24,7 @@ import numpy as np
 import yaml
 
 from ..files import write_text
-from ..rig.units import short as _short
+from ..units import short as _short
 from ..yaml_files import load_yaml_file
 from . import family
 from .basis import BASES, PARAMETRIC_BASES, make_basis
@@ -39,6 +39,7 @@ from .param_rules import (  # noqa: F401  (the unit tables and ParamsError are t
 )
 from .param_rules import fail as _fail
 from .param_rules import number as _number
+from .param_rules import per_m as _per_m
 from .pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
 
 MAX_FILE_BYTES = 4 * 1024 * 1024
@@ -95,9 +96,9 @@ def _numbers(source, name, value, positive=False):
 def model_from_flat(flat: dict, source: str = "<parameters>") -> BushingModel:
     """Validate a flat parameter mapping and build the SI model from it."""
     units = units_of(flat, source)
-    per_m = DISPLACEMENT_UNITS[units["displacement"]]
-    n_per_unit = 1.0 / FORCE_UNITS[units["force"]]
-    s_per_unit = 1.0 / TIME_UNITS[units["time"]]
+    per_m = _per_m(units["displacement"])
+    n_per_unit = FORCE_UNITS[units["force"]]
+    s_per_unit = TIME_UNITS[units["time"]]
     basis = flat.get("model.basis")
     if basis is None:
         _fail(source, "model.basis", "is required (a list of basis names, e.g. [d, d3])")
@@ -190,7 +191,7 @@ def load_model(path, node_name=None) -> BushingModel:
 
 def model_to_flat(model: BushingModel, units: str = "mm") -> dict:
     """The flat parameter mapping of a model, in displacement unit `units` and newtons."""
-    per_m = DISPLACEMENT_UNITS[units]
+    per_m = _per_m(units)
     flat = {"units.displacement": units, "units.force": "N", "units.time": "s",
             "model.basis": [t.basis_name for t in model.terms],
             "model.calibrated_range": float(model.calibrated_range_m * per_m)}

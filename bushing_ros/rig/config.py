@@ -10,10 +10,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from ..errors import BadInput
+from ..units import file_units, quantity, short
 from ..yaml_files import load_yaml_file
 from .actuator import SecondOrderActuator
 from .loadcell import LoadCell
-from .units import file_units, quantity, short
 
 MAX_RIG_BYTES = 1024 * 1024
 # Largest value each setting can mean, SI (beyond them the actuator's discretisation overflows,

@@ -34,8 +34,8 @@ import numpy as np
 
 from ..errors import BadInput
 from ..files import read_regular
+from ..units import file_units, quantity, short
 from ..yaml_files import load_yaml_file
-from .units import file_units, quantity, short
 
 MAX_PROGRAM_BYTES = 4 * 1024 * 1024
 MAX_SAMPLES_FILE_BYTES = 256 * 1024 * 1024

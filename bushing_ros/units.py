@@ -1,32 +1,61 @@
-"""Quantities with their units, as program and rig files write them: "4 mm", "0.5 s", "5 Hz".
+"""The units of every file a user writes: campaign programs, rig settings, parameter files, CSV
+logs (`--units`). One table, one convention: each unit is its value in SI (1 mm = 1e-3 m,
+1 kN = 1e3 N, 1 lbf = 4.4482216152605 N, 1 in = 0.0254 m, 1 deg = pi/180 rad).
 
-A bare number is in the file's declared unit for that dimension (the `units:` mapping) or SI.
+A reader multiplies a file's number by its unit's value (`quantity`, `file_units`, the CSV's
+`--units`); a parameter file's coefficients scale by the inverse, `per_si(unit)` (mm: 1000 per
+m), which for every unit here is the decimal per-SI constant to the last bit.
+
+Quantities in programs and rig files are numbers or "number unit" strings ("4 mm", "0.5 s",
+"5 Hz"); a bare number is in the file's declared unit for its dimension (the `units:` mapping)
+or SI.
 """
 
 import math
 import re
 import sys
 
-from ..errors import BadInput
+from .errors import BadInput
 
-# dimension -> {unit: factor to SI}
+# dimension -> {unit: its value in SI}
 UNITS = {
-    "length": {"m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "cm": 1e-2},
+    "length": {"m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "cm": 1e-2, "in": 0.0254},
+    "angle": {"rad": 1.0, "mrad": 1e-3, "deg": math.pi / 180.0},
     "time": {"s": 1.0, "ms": 1e-3, "min": 60.0, "h": 3600.0},
     "frequency": {"Hz": 1.0, "hz": 1.0, "kHz": 1e3, "mHz": 1e-3},
-    "rate": {"m/s": 1.0, "mm/s": 1e-3, "um/s": 1e-6, "mm/min": 1e-3 / 60.0, "cm/s": 1e-2},
-    "force": {"N": 1.0, "kN": 1e3, "mN": 1e-3},
+    "rate": {"m/s": 1.0, "mm/s": 1e-3, "um/s": 1e-6, "mm/min": 1e-3 / 60.0, "cm/s": 1e-2,
+             "in/s": 0.0254},
+    "force": {"N": 1.0, "kN": 1e3, "mN": 1e-3, "lbf": 4.4482216152605},
+    "torque": {"N.m": 1.0, "Nm": 1.0, "N·m": 1.0, "N.mm": 1e-3},
     "count": {"": 1.0},
 }
-# the `units:` keys a file may use for bare numbers, per dimension
+MM = UNITS["length"]["mm"]   # the millimetre in metres, for code that states sizes in mm
+
+# the `units:` keys a program or rig file may use for bare numbers, per dimension
 UNIT_KEYS = {"length": "displacement", "time": "time", "frequency": "frequency",
              "rate": "rate", "force": "force"}
 MAX_QUANTITY_CHARS = 100
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\s\d].*?)?\s*$")
+_EXAMPLE = {"length": "mm", "time": "s", "frequency": "Hz", "rate": "mm/s", "force": "N"}
+
+
+def units_in(*dimensions: str) -> dict:
+    """{unit: value in SI} of the named dimensions together (a joint's displacement is a
+    length or an angle: `units_in("length", "angle")`)."""
+    out = {}
+    for dim in dimensions:
+        out.update(UNITS[dim])
+    return out
+
+
+def per_si(unit: str, *dimensions: str) -> float:
+    """How many `unit` make one SI unit (mm: 1000.0 per m), `unit` of `dimensions`."""
+    return 1.0 / units_in(*dimensions)[unit]
 
 
 def file_units(tree, where: str) -> dict:
-    """{dimension: factor} from a file's optional `units:` mapping (e.g. displacement: mm)."""
+    """{dimension: value in SI of the unit of bare numbers} from a file's optional `units:`
+    mapping (e.g. displacement: mm); SI (1.0) for a dimension it does not name."""
     spec = tree.get("units", {}) if isinstance(tree, dict) else {}
     if spec is None:
         spec = {}
@@ -47,7 +76,8 @@ def file_units(tree, where: str) -> dict:
 
 
 def quantity(value, dimension: str, where: str, field: str, units=None) -> float:
-    """The SI value of a number or a "number unit" string; BadInput naming `where` and `field`."""
+    """The SI value of a number (in `units[dimension]`, from `file_units`, else SI) or of a
+    "number unit" string; BadInput naming `where` and `field`."""
     table = UNITS[dimension]
     if isinstance(value, bool):
         raise BadInput(f"{where}: field '{field}': expected a {dimension}, got {value!r}")
@@ -67,7 +97,7 @@ def quantity(value, dimension: str, where: str, field: str, units=None) -> float
                 out = float(m.group(1)) * (units or {}).get(dimension, 1.0)
                 return _finite(out, where, field)
             raise BadInput(f"{where}: field '{field}': cannot read {short(value)} as a "
-                           f"{dimension} (write e.g. '4 {_example(dimension)}'; units "
+                           f"{dimension} (write e.g. '4 {_EXAMPLE.get(dimension, '')}'; units "
                            f"{sorted(table)})")
         out = float(m.group(1)) * table[unit]
     else:
@@ -97,8 +127,3 @@ def _finite(x, where, field):
     if not math.isfinite(x):
         raise BadInput(f"{where}: field '{field}': must be finite, got {x!r}")
     return x
-
-
-def _example(dimension):
-    return {"length": "mm", "time": "s", "frequency": "Hz", "rate": "mm/s",
-            "force": "N"}.get(dimension, "")
