@@ -25,9 +25,9 @@ from bushing_ros.model.pipkin_rogers import BushingState, paper_model
 from bushing_ros.rig.config import RigConfig
 from bushing_ros.rig.program import load_program
 from bushing_ros.rig.runner import CampaignRunner
+from bushing_ros.units import MM
 
 NAME = "bump_stop"
-MM = 1e-3
 K_N_PER_M, GAP_M = 40e3, 5.0 * MM     # 40 N/mm beyond +-5 mm: 120 N at the paper's 8 mm
 SEED = 20261216
 

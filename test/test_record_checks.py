@@ -26,8 +26,8 @@ from bushing_ros.model.pipkin_rogers import (
     paper_model,
 )
 from bushing_ros.synth import programs, sampling
+from bushing_ros.units import MM
 
-MM = 1e-3
 RATE_HZ = 5.0
 
 

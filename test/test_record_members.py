@@ -32,9 +32,7 @@ from bushing_ros.synth.effects import (
     tare_offsets,
     unrecovered_amplitudes,
 )
-
-MM = 1e-3
-
+from bushing_ros.units import MM
 
 # --- record kernels ----------------------------------------------------------------------
 

@@ -14,9 +14,8 @@ import numpy as np
 
 from ..model import family
 from ..model.member import Candidate
+from ..units import MM
 from .fit import Structure
-
-MM = 1e-3
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ import numpy as np
 from ..model.basis import get_basis
 from ..model.exact_kernels import decay
 from ..model.mode_columns import RecordSteps
+from ..model.record_rules import fresh_starts
 
 _BLOCK = 48             # block length of the time-varying first-order scan
 
@@ -42,7 +43,7 @@ def hereditary_column(basis_name: str, tau: float, dt, d, from_rest=(0,),
         steps = RecordSteps(dt, d, from_rest) if steps is None else steps
         return steps.column(basis_name, tau)
     basis = law if law is not None else get_basis(basis_name)
-    fresh = sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < d.size)})
+    fresh = fresh_starts(from_rest, d.size)
     dprev = np.concatenate(([0.0], d[:-1]))
     dprev[fresh] = 0.0
     if inverse_a is None:
@@ -96,7 +97,7 @@ class ShiftedRecord:
         self.delay_ns = int(round(delay_s * 1e9))
         t_ns = np.asarray(rec.t_ns, dtype=np.int64)
         n = t_ns.size
-        fresh = sorted({0, *(int(i) for i in rec.from_rest if 0 <= int(i) < n)})
+        fresh = fresh_starts(rec.from_rest, n)
         lo, hi = np.empty(n, np.int64), np.empty(n, np.int64)
         for i0, i1 in zip(fresh, fresh[1:] + [n]):
             lo[i0:i1], hi[i0:i1] = t_ns[i0], t_ns[i1 - 1]

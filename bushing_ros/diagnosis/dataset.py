@@ -12,6 +12,7 @@ run of single steps each within UNEVEN_BAND of the run's first.
 import numpy as np
 
 from ..errors import BadInput
+from ..model.record_rules import fresh_starts
 from ..model.step_runs import run_edges
 from .fit import Record
 
@@ -47,8 +48,7 @@ def to_record(campaign, max_rate_hz: float = DEFAULT_MAX_RATE_HZ) -> Record:
                        f"({len(t_ns)} samples, {len(campaign.tests)} tests)")
     steps = _check_stamps(campaign, t_ns)
     n = len(t_ns)
-    from_rest = sorted({0, *(int(i) for i in getattr(campaign, "from_rest", [0])
-                             if 0 <= int(i) < n)})
+    from_rest = fresh_starts(getattr(campaign, "from_rest", [0]), n)
     keep = np.zeros(n, dtype=bool)
     keep[from_rest] = True
     keep[-1] = True

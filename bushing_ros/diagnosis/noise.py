@@ -11,6 +11,8 @@ standard deviation (it is the equal-step form when h0 = h1).
 
 import numpy as np
 
+from ..model.record_rules import mad_sigma
+
 MIN_TRIPLES = 20
 NEAR_UNIFORM = 2.0     # a triple whose two steps differ by more than this factor is not used
 
@@ -70,5 +72,4 @@ def second_difference_sigma(x, t_ns, mask=None, min_triples=MIN_TRIPLES) -> floa
         dd = (h1 * x[i - 1] - (h0 + h1) * x[i] + h0 * x[i + 1]) / np.sqrt(
             h0 * h0 + (h0 + h1) ** 2 + h1 * h1)
         scale = 1.0
-    mad = np.median(np.abs(dd - np.median(dd)))
-    return float(1.4826 * mad / scale)
+    return float(mad_sigma(dd) / scale)

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import param_rules
+from .record_rules import mad_sigma
 
 # what a parameter is, for its unit in the file: a length, a force, a force per time, a force
 # per length, or a pure number (`_to_si`); a file is written in its displacement unit, N and s
@@ -326,7 +327,7 @@ def beyond_one_line(rec, residual, base_per_span: bool, extra, min_samples: int 
 def steps_about_one_line(rec, residual, min_samples: int = 3):
     """(RMS of each test's mean zero-displacement residual about one line in time (N), the
     load-cell noise of one sample there (N): robust, from second differences of the
-    measured force at zero displacement, MAD / 0.6745 / sqrt(6)); None with fewer than three
+    measured force at zero displacement, `mad_sigma` / sqrt(6)); None with fewer than three
     tests that have zero-displacement samples."""
     zero = zero_rows(rec)
     t_mean, r_mean, d2 = [], [], []
@@ -342,5 +343,5 @@ def steps_about_one_line(rec, residual, min_samples: int = 3):
         return None
     line = np.polyval(np.polyfit(t_mean, r_mean, 1), t_mean)
     dd = np.concatenate(d2)
-    sigma = float(np.median(np.abs(dd - np.median(dd))) / 0.6745 / np.sqrt(6.0))
+    sigma = float(mad_sigma(dd) / np.sqrt(6.0))
     return float(np.sqrt(np.mean((np.array(r_mean) - line) ** 2))), sigma

@@ -21,6 +21,7 @@ from scipy.signal import lfilter
 from .basis import get_basis
 from .compiled import jit
 from .exact_kernels import decay
+from .record_rules import fresh_starts
 from .step_runs import run_edges
 
 
@@ -41,7 +42,7 @@ class RecordSteps:
         n = self.d.size
         if dt.shape != self.d.shape:
             raise ValueError("dt and d must have the same length")
-        self.fresh = sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < n)})
+        self.fresh = fresh_starts(from_rest, n)
         fresh = np.array(self.fresh, dtype=int)
         # the step into a fresh sample plays no part: give it its neighbour's, so that a
         # constant-rate record with several fresh starts still has one step

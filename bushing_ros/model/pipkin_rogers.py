@@ -23,6 +23,7 @@ from scipy.signal import lfilter
 from . import family
 from .basis import PAPER_BASIS, get_basis
 from .exact_kernels import decay
+from .record_rules import fresh_starts
 from .sample_guard import NonFiniteForce, SampleRejected, displacement_limit
 from .step_runs import first_order, run_bounds
 
@@ -460,7 +461,7 @@ class BushingState:
             i = int(bad[0]) + 1
             raise ValueError(f"stamps must increase strictly: sample {i} ({int(t_ns[i])} ns) "
                              f"after {int(t_ns[i - 1])} ns")
-        cuts = sorted({0, *(int(i) for i in (from_rest or ()) if 0 <= int(i) < n)})
+        cuts = fresh_starts(from_rest or (), n)
         out = np.empty(n)
         dt = np.concatenate(([0.0], steps * 1e-9))
         for i0, i1 in zip(cuts, cuts[1:] + [n]):

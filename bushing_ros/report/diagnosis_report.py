@@ -12,9 +12,8 @@ import numpy as np
 from ..diagnosis import evidence
 from ..files import output_dir, write_text
 from ..model import family
+from ..units import MM
 from . import figures
-
-MM = 1e-3
 
 
 def _ramp_holds(rec):

@@ -31,8 +31,8 @@ from ..model.pipkin_rogers import (
     ViscoelasticTerm,
     paper_model,
 )
+from ..units import MM
 
-MM = 1e-3
 CATALOGUE = ("fast_relaxation", "slow_relaxation", "elastic_nonlinearity", "asymmetry",
              "amplitude_dependent_relaxation", "friction", "mullins", "sensor_drift")
 # members of the family that act on the record, not on the specimen (stage `record`): in the

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-MM = 1e-3
+from ..units import MM
+
 TABLE1_AMPLITUDES_M = (4e-3, 5e-3, 6e-3, 7e-3, 8e-3)
 TABLE1_RISE_TIMES_S = (8.0, 6.0, 4.0, 2.0, 1.0, 0.5)
 

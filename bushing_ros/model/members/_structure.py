@@ -6,9 +6,8 @@ terms (`model.basis`, `model.<basis>.{g_inf, g, tau}`), which `params.py` reads 
 
 import numpy as np
 
+from ...units import MM
 from ..member import Candidate
-
-MM = 1e-3
 
 
 class ExtraMode(Candidate):

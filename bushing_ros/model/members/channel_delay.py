@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..member import NO_PLACE, Bound, Candidate, Member, Parameter
+from ..record_rules import fresh_starts
 
 NAME = "channel_delay"
 MAX_DELAY_S = 1.0          # the declared bound: a longer lag is a broken record, not a delay
@@ -48,7 +49,7 @@ class ChannelDelay:
         t_ns = np.asarray(t_ns, dtype=np.int64)
         d = np.asarray(d, dtype=float)
         n = t_ns.size
-        fresh = sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < n)})
+        fresh = fresh_starts(from_rest, n)
         out = np.empty(n)
         shift = int(round(self.delay_s * 1e9))
         for i0, i1 in zip(fresh, fresh[1:] + [n]):

@@ -17,10 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...units import MM
 from ..member import NO_PLACE, Bound, Candidate, Member, Parameter
+from ..record_rules import fresh_starts
 
 NAME = "friction"
-MM = 1e-3
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,7 @@ def friction_column(d, slip_m: float, from_rest=(0,)):
     """Dahl element normalised to +-1: z1 = s + (z0 - s) exp(-|dd| / slip), s = sgn(dd);
     z = 0 and d = 0 before the first sample and every from_rest sample."""
     d = np.asarray(d, dtype=float)
-    fresh = sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < d.size)})
+    fresh = fresh_starts(from_rest, d.size)
     prev = np.concatenate(([0.0], d[:-1]))
     prev[fresh] = 0.0
     steps = d - prev

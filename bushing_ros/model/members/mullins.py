@@ -15,10 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...units import MM
 from ..member import Bound, Candidate, Member, Parameter
+from ..record_rules import fresh_starts
 
 NAME = "mullins"
-MM = 1e-3
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,7 @@ def mullins_softness(d, width_m: float, from_rest=(0,)):
     from scipy.special import erf
 
     ad = np.abs(np.asarray(d, dtype=float))
-    fresh = sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < ad.size)})
+    fresh = fresh_starts(from_rest, ad.size)
     d_max = np.empty_like(ad)
     for i0, i1 in zip(fresh, fresh[1:] + [ad.size]):
         d_max[i0:i1] = np.maximum.accumulate(ad[i0:i1])

@@ -1,0 +1,24 @@
+"""What every consumer of a record reads the same way: where the specimen starts from rest, and
+the robust scale of the load-cell noise estimates.
+
+    fresh_starts(from_rest, n) -> [0, i1, i2, ...]   sorted sample indices, each once
+    mad_sigma(x) -> float                             1.4826 * median |x - median x|
+"""
+
+import numpy as np
+
+# The MAD of a normal sample times this is its standard deviation (1 / Phi^-1(3/4) = 1.48260..).
+MAD_TO_SIGMA = 1.4826
+
+
+def fresh_starts(from_rest, n: int) -> list:
+    """The indices of a record of `n` samples where the specimen starts from rest: 0 (at rest
+    before the first sample) and every index of `from_rest` inside [0, n), sorted, each once."""
+    return sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < n)})
+
+
+def mad_sigma(x) -> float:
+    """The standard deviation of white noise from samples `x` of it (any shape): the median
+    absolute deviation about the median, scaled to a normal's sigma (robust to outliers)."""
+    x = np.asarray(x, dtype=float)
+    return float(MAD_TO_SIGMA * np.median(np.abs(x - np.median(x))))
