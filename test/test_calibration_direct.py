@@ -110,3 +110,17 @@ def test_too_little_data_is_bad_input():
         calibrate_direct([camp], ids={"nothing"})
     with pytest.raises(BadInput, match="too little data"):
         calibrate_direct([camp], modes=40, search_rows=10**9)
+
+
+def test_the_mode_search_reports_each_fit_tried_by_name():
+    """`DirectFit.candidates` are `ModeChoice`s (modes, bic, rms); the chosen one is among
+    them, and its rms is the fit's own weighted residual over the record's rows."""
+    from bushing_ros.calibration.direct_method import ModeChoice
+
+    specs = table1_specs(amplitudes_m=(4e-3, 8e-3), rise_times_s=(2.0, 1.0, 0.5))
+    camp = build_campaign(paper_model(), specs, sample_rate_hz=5.0, rest_s=60.0, noise_n=0.2,
+                          seed=5)
+    fit = calibrate_direct([camp], max_modes=2)
+    assert fit.candidates and all(type(c) is ModeChoice for c in fit.candidates)
+    (chosen,) = [c for c in fit.candidates if c.modes == fit.modes and c.bic == fit.bic]
+    assert chosen.rms == pytest.approx(np.sqrt(fit.rss / fit.n_rows), rel=1e-12)

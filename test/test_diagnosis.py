@@ -9,6 +9,7 @@ from the MCAP file they are written to (what `bushing diagnose` does, minus the 
 start); one test runs the CLI itself, one records its campaign through DDS.
 """
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -307,7 +308,7 @@ def test_paper_method_needs_several_rise_times():
     tests.append(synth.triangle("tri", 6e-3, 1.5e-3))
     camp, _truth = synth.generate([], seed=SEED, rate_hz=RATE_HZ, tests=tests)
     rec = dataset.to_record(camp)
-    ids = [s[0] for s in rec.segments]
+    ids = [s.test_id for s in rec.segments]
     out, model = diagnose.paper_baseline(camp, rec, ids, rec.mask_of(ids))
     assert out["applicable"] is False and "3+ rise times" in out["why"] and model is None
 
@@ -353,3 +354,48 @@ def test_bad_input_exits_2(tmp_path):
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
 
+
+
+def test_a_record_holds_its_tests_as_named_segments():
+    """dataset.to_record hands the diagnosis `fit.Segment`s: each test's id, kind and metadata
+    as the campaign states them, and rows that tile the record from sample 0 in time order,
+    each holding its test's own window."""
+    tests = [synth.ramp_hold("rh", 6e-3, 1.0, 20.0), synth.triangle("tri", 4e-3, 2e-3),
+             synth.ramp_hold("rh_neg", -4e-3, 2.0, 10.0)]
+    camp, _ = synth.generate([], seed=SEED + 23, rate_hz=RATE_HZ, tests=tests)
+    rec = dataset.to_record(camp)
+    assert all(type(s) is fit.Segment for s in rec.segments)
+    by_id = {t.id: t for t in camp.tests}
+    assert [s.test_id for s in rec.segments] == sorted(by_id, key=lambda i: by_id[i].t_ns[0])
+    stop = 0
+    for s in rec.segments:
+        assert s.kind == by_id[s.test_id].kind and s.meta == dict(by_id[s.test_id].meta)
+        assert s.rows.start == stop
+        w = rec.windows[s.test_id]
+        assert s.rows.start <= w.start < w.stop <= s.rows.stop
+        np.testing.assert_array_equal(rec.t_ns[w], by_id[s.test_id].t_ns)
+        stop = s.rows.stop
+    assert stop == len(rec.t)
+    # a Record built from plain (id, kind, rows, meta) tuples holds Segments too
+    again = fit.Record.from_stamps(rec.t_ns, rec.d, rec.f, [tuple(s) for s in rec.segments],
+                                   rec.windows)
+    assert again.segments == rec.segments and type(again.segments[0]) is fit.Segment
+
+
+def test_a_scored_step_carries_the_bounds_its_fit_was_searched_in():
+    """selection.Step declares `bounds` (nothing bolted on): every shape of a scored fit lies
+    inside the bounds the step carries, the candidate's own among them."""
+    from bushing_ros.diagnosis import selection
+
+    tests = [synth.ramp_hold("rh4", 4e-3, 1.0, 20.0), synth.triangle("tri", 6e-3, 3e-3),
+             synth.ramp_hold("rh8", 8e-3, 1.0, 20.0), synth.triangle("tri2", 6e-3, 1.5e-3)]
+    camp, _ = synth.generate(["friction"], seed=SEED + 24, rate_hz=RATE_HZ, tests=tests)
+    rec = dataset.to_record(camp)
+    fm, hm = rec.mask_of(["rh4", "tri"]), rec.mask_of(["rh8", "tri2"])
+    sel = selection.select(rec, fm, hm, candidate_list=[family.get("friction").candidate])
+    assert "bounds" in {f.name for f in dataclasses.fields(selection.Step)}
+    (step,) = [s for s in sel.tried if s.name == "friction"]
+    assert "friction_slip_m" in step.bounds
+    for name, value in step.fit.shapes.items():
+        lo, hi = step.bounds[name]
+        assert lo <= value <= hi, (name, value, lo, hi)

@@ -332,3 +332,27 @@ def test_big_endian_cdr_decoded_like_mcap_ros2():
     stamps, values = cdr_fast.decode_batch(buf, np.array(offsets), cdr_fast.wrench_layout,
                                            slow)
     assert list(zip(stamps.tolist(), values.tolist())) == want
+
+
+def test_the_record_walk_reports_how_it_ended_by_name(tmp_path, smoke_run):
+    """mcap_scan.scan_file returns a `ScanResult`: complete with no reason on a whole file;
+    on a file cut inside its records not complete, with the reason mcap_collect reports."""
+    import os
+
+    from bushing_ros.logs.mcap_collect import collect_file
+    from bushing_ros.logs.mcap_scan import Scanner, ScanResult, scan_file
+
+    path = tmp_path / "whole.mcap"
+    write_campaign_file(path, smoke_run.to_campaign(), windows=smoke_run.windows)
+    with open(path, "rb") as fh:
+        whole = scan_file(fh, os.path.getsize(path), Scanner(), 1 << 30)
+    assert type(whole) is ScanResult and whole == ScanResult(complete=True, reason="")
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(path.read_bytes()[: os.path.getsize(path) * 2 // 3])
+    with open(cut, "rb") as fh:
+        part = scan_file(fh, os.path.getsize(cut), Scanner(), 1 << 30)
+    assert type(part) is ScanResult and not part.complete and part.reason
+    got = collect_file(cut)
+    assert (got.complete, got.error) == (part.complete, part.reason)
+    assert scan_file(io.BytesIO(b"not an mcap file"), 16, Scanner(), 1 << 30) == (
+        False, "bad magic")

@@ -129,8 +129,8 @@ def test_real_offset_with_rests_is_named_from_the_rest_samples():
     at0 = np.abs(rec.d) < 1e-9
     zero = at0 & np.roll(at0, 1) & np.roll(at0, -1)
     zero[0], zero[-1] = at0[0] and at0[1], at0[-1] and at0[-2]
-    for tid, _k, _sl, _m in rec.segments:
-        w = rec.windows[tid]
+    for seg in rec.segments:
+        w = rec.windows[seg.test_id]
         lead = np.flatnonzero(~at0[w])
         zero[w.start:w.start + (int(lead[0]) if len(lead) else 0)] = True
     material = BushingState(family.material_model(diag.extended_model)).simulate_ns(

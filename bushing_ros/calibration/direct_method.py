@@ -15,6 +15,7 @@ residual at the optimum. Needs no special rise times: any histories do.
 
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import least_squares, nnls
@@ -67,6 +68,30 @@ class _Record:
         return sub
 
 
+class ModeFit(NamedTuple):
+    """One fit of the mode search: `modes` {basis: number of Prony modes}, `bic` (on the
+    searched rows), `rms` (weighted residual RMS, estimated for the full record), `tau` (s,
+    every mode's time constant, basis by basis), `g` (per basis g_inf then its modes' g, SI:
+    N/m^k), `residual` (weighted, of the searched rows), `converged` (the search's status)."""
+
+    modes: dict
+    bic: float
+    rms: float
+    tau: list
+    g: np.ndarray
+    residual: np.ndarray
+    converged: bool
+
+
+class ModeChoice(NamedTuple):
+    """A fit tried by the mode search, as `DirectFit.candidates` reports it: `modes`
+    {basis: number of Prony modes}, `bic`, `rms` (weighted residual RMS)."""
+
+    modes: dict
+    bic: float
+    rms: float
+
+
 @dataclass
 class DirectFit:
     model: BushingModel
@@ -76,7 +101,7 @@ class DirectFit:
     n_rows: int
     bic: float
     tests_used: list
-    candidates: list = field(default_factory=list)  # (modes, bic, rms) of every fit tried
+    candidates: list = field(default_factory=list)  # [ModeChoice] of every fit tried
     forward_time_s: float = 0.0        # mean time of one unit-mode forward simulation
     forward_evals: int = 0
     converged: bool = True
@@ -214,7 +239,7 @@ def _jacobian_sigma(problem, modes, tau, g, r):
 def _resolved(candidate, problem, lo, hi, margin=0.05):
     """Every mode of a fit carries force and has a time constant inside (lo, hi) by `margin`
     in log tau."""
-    mcount, _bic, _rms, tau, g = candidate[:5]
+    mcount, tau, g = candidate.modes, candidate.tau, candidate.g
     lt = np.log(np.asarray(tau, dtype=float))
     inside = bool(np.all(lt > np.log(lo) + margin) and np.all(lt < np.log(hi) - margin))
     return inside and bool(np.all(g[~_is_g_inf_mask(problem, mcount)] > 0))
@@ -287,7 +312,7 @@ def calibrate_direct(campaigns, basis=PAPER_BASIS, modes=None, max_modes=4, ids=
         # fitted noise outweighs the log(n) penalty and the search adds spurious modes
         # (a 250 k campaign of the paper's 2 + 2 model went to 3 + 3, with twin taus).
         bic = _bic(float(r @ r), n_search, len(basis) + 2 * n_tau, floor)
-        candidates.append((dict(mcount), bic, float(np.sqrt(rss / n)), tau, g, r, ok))
+        candidates.append(ModeFit(dict(mcount), bic, float(np.sqrt(rss / n)), tau, g, r, ok))
         return candidates[-1]
 
     if modes is not None:
@@ -301,14 +326,14 @@ def calibrate_direct(campaigns, basis=PAPER_BASIS, modes=None, max_modes=4, ids=
         while True:
             trials = []
             for name in basis:
-                if best[0][name] >= max_modes:
+                if best.modes[name] >= max_modes:
                     continue
-                mc = dict(best[0])
+                mc = dict(best.modes)
                 mc[name] += 1
                 k_ins = sum(mc[b] for b in basis[: basis.index(name) + 1]) - 1
                 starts = []
                 for new in (scales[0], scales[2], scales[-1]):
-                    s = list(best[3])
+                    s = list(best.tau)
                     s.insert(k_ins, new)
                     starts.append(np.asarray(s))
                 trials.append(fit(mc, starts))
@@ -317,16 +342,17 @@ def calibrate_direct(campaigns, basis=PAPER_BASIS, modes=None, max_modes=4, ids=
             # for whatever changes from one sample to the next), one at the upper bound is
             # set by the bound; and a fit that did not converge cannot be compared.
             useful = [c for c in trials
-                      if c[6] and _resolved(c, problem, float(np.median(dts)), hi)]
+                      if c.converged and _resolved(c, problem, float(np.median(dts)), hi)]
             if not useful:
                 break
-            top = min(useful, key=lambda c: c[1])
+            top = min(useful, key=lambda c: c.bic)
             # a BIC gain under 10 is not worth a mode (conventional "strong evidence")
-            if top[1] < best[1] - 10.0:
+            if top.bic < best.bic - 10.0:
                 best = top
             else:
                 break
-    mcount, bic, _rms, tau, g, r, ok = best
+    mcount, bic, tau, g = best.modes, best.bic, best.tau, best.g
+    r, ok = best.residual, best.converged
     if stride > 1 and sum(mcount.values()):
         tau, g, r, ok2 = _fit_modes(full, mcount, [np.asarray(tau)], lo, hi, max_nfev=60)
         ok = ok and ok2
@@ -353,7 +379,7 @@ def calibrate_direct(campaigns, basis=PAPER_BASIS, modes=None, max_modes=4, ids=
     amp = max(float(np.max(np.abs(r.d))) for r in records)
     model = BushingModel(tuple(terms), calibrated_range_m=amp)
     return DirectFit(model, mcount, sigma, float(r @ r), n, float(bic), used,
-                     [(c[0], c[1], c[2]) for c in candidates],
+                     [ModeChoice(c.modes, c.bic, c.rms) for c in candidates],
                      (problem.sim_time + search_sims[0]) / max(problem.sim_count + search_sims[1],
                                                                1),
                      problem.sim_count + search_sims[1], ok)

@@ -148,8 +148,8 @@ def run(args) -> dict:
         t3 = table3_errors(model, campaigns, rh, PAPER_WINDOW_S) if rh else {}
         summary.update(modes=dict(res.modes), uncertainty=res.sigma,
                        table3_pct=table3_json(t3), bic=res.bic,
-                       candidates=[{"modes": m, "bic": b, "rms_weighted": r}
-                                   for m, b, r in res.candidates],
+                       candidates=[{"modes": c.modes, "bic": c.bic, "rms_weighted": c.rms}
+                                   for c in res.candidates],
                        forward_time_s=res.forward_time_s, forward_evals=res.forward_evals)
         errors_line = (f"modes {res.modes} (BIC{' ' if modes is None else ', given'}); "
                        f"Table 3 max {max(t3.values()):.3g} %" if t3 else f"modes {res.modes}")

@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import BadInput
 from ..model.record_rules import fresh_starts
 from ..model.step_runs import run_edges
-from .fit import Record
+from .fit import Record, Segment
 
 DEFAULT_MAX_RATE_HZ = 20.0
 MAX_GAP_S = 3600.0     # a longer pause between samples is a stamp glitch or another session
@@ -86,7 +86,8 @@ def to_record(campaign, max_rate_hz: float = DEFAULT_MAX_RATE_HZ) -> Record:
     for j, (test, i0, i1) in enumerate(starts):
         nxt = starts[j + 1][1] if j + 1 < len(starts) else len(t)
         i_from = 0 if j == 0 else i0
-        segments.append((test.id, test.kind, slice(i_from, max(nxt, i1)), dict(test.meta)))
+        segments.append(Segment(test.id, test.kind, slice(i_from, max(nxt, i1)),
+                                dict(test.meta)))
         windows[test.id] = slice(i0, i1)
     rows = _rate_rows(decimation, n)
     return Record.from_stamps(t_ns_k, d, f, segments, windows,
@@ -133,7 +134,7 @@ def _rate_rows(decimation, n):
 def resolve(spec, rec: Record, what: str):
     """Test ids from a list of ids or kinds (a kind selects every test of that kind)."""
     ids = []
-    known = {s[0]: s[1] for s in rec.segments}
+    known = {s.test_id: s.kind for s in rec.segments}
     for item in spec:
         if item in known:
             ids.append(item)

@@ -82,7 +82,7 @@ def direct_baseline(campaign, rec, fit_ids, fit_mask):
 
 
 def _user_split(fit, holdout, rec):
-    all_ids = [s[0] for s in rec.segments]
+    all_ids = [s.test_id for s in rec.segments]
     fit_ids = dataset.resolve(fit, rec, "fit") if fit else None
     ho_ids = dataset.resolve(holdout, rec, "holdout") if holdout else None
     if fit_ids is None:

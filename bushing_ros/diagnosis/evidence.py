@@ -85,7 +85,8 @@ def loop_widths(rec, preds=()):
     loop shrinks at slow rates, a friction loop keeps about twice the sliding force.
     """
     rows = []
-    for tid, kind, _sl, meta in rec.segments:
+    for seg in rec.segments:
+        tid, kind, meta = seg.test_id, seg.kind, seg.meta
         a = meta.get("amplitude_m")
         if kind != "triangle" or not isinstance(a, (int, float)) or a == 0:
             continue
@@ -117,7 +118,8 @@ def repeats(rec):
     """(first, repeat) test id pairs: same kind and amplitude, a larger test in between."""
     pairs = []
     seen = []
-    for tid, kind, _sl, meta in rec.segments:
+    for seg in rec.segments:
+        tid, kind, meta = seg.test_id, seg.kind, seg.meta
         a = meta.get("amplitude_m")
         if not isinstance(a, (int, float)):
             continue
@@ -258,8 +260,8 @@ def zero_displacement(rec, tol_rel=1e-3):
     near = np.abs(rec.d) <= tol
     # at rest: it and both neighbours at zero (a loop turning at d = 0 is not a rest)
     out = near & np.concatenate(([True], near[:-1])) & np.concatenate((near[1:], [True]))
-    for tid, _kind, _sl, _meta in rec.segments:
-        w = rec.windows[tid]
+    for seg in rec.segments:
+        w = rec.windows[seg.test_id]
         moved = np.flatnonzero(np.abs(rec.d[w]) > tol)
         stop = w.start + (int(moved[0]) if len(moved) else w.stop - w.start)
         out[w.start:stop] = True

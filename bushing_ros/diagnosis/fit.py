@@ -9,6 +9,7 @@ on the projected residual. Which columns a member adds, and how, its candidate s
 """
 
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
@@ -54,6 +55,18 @@ class Structure:
             name for cand in self.candidates() for name, log in cand.shapes if log}
 
 
+class Segment(NamedTuple):
+    """One test of a diagnosis record: `test_id`, `kind` ("ramp_hold", "triangle", ...,
+    "unknown"), `rows` (the slice of the record's samples from the test's start to the next
+    test's: the test and the rest after it; the first test's from sample 0) and `meta` (the
+    test's metadata, SI: amplitude_m, rise_time_s, hold_s, frequency_hz, ...)."""
+
+    test_id: str
+    kind: str
+    rows: slice
+    meta: dict
+
+
 @dataclass
 class Record:
     """A continuous record of measured samples at their own stamps, with the tests it holds as
@@ -64,7 +77,7 @@ class Record:
     t: np.ndarray        # s from the first sample
     d: np.ndarray        # m
     f: np.ndarray        # N
-    segments: list       # [(test_id, kind, slice, meta)] test window + the rest that follows
+    segments: list       # [Segment]: each test's window and the rest that follows
     windows: dict = field(default_factory=dict)   # test_id -> slice of the test itself
     t_ns: np.ndarray | None = None                # int64 stamps of the samples
     steps: np.ndarray | None = None
@@ -74,6 +87,7 @@ class Record:
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
+        self.segments = [Segment(*s) for s in self.segments]
         if self.t_ns is None:     # a constant step given as dt
             self.t_ns = np.round(np.asarray(self.t, dtype=float) * 1e9).astype(np.int64)
         if self.steps is None:
@@ -104,9 +118,9 @@ class Record:
     def mask_of(self, test_ids) -> np.ndarray:
         mask = np.zeros(len(self.t), dtype=bool)
         wanted = set(test_ids)
-        for tid, _kind, sl, _meta in self.segments:
-            if tid in wanted:
-                mask[sl] = True
+        for seg in self.segments:
+            if seg.test_id in wanted:
+                mask[seg.rows] = True
         return mask
 
 

@@ -57,6 +57,11 @@ CONFIDENCE = 0.99
 
 @dataclass
 class Step:
+    """One candidate scored in a round: its `fit` (diagnosis.fit.Fit), held-out SSE (N^2), z
+    (gain in noise standard errors), share of the held-out excess over the noise it removes,
+    whether it was accepted, its reported parameters, and the shape bounds its fit was
+    searched in (the next round's, once accepted)."""
+
     name: str
     fit: object
     sse_holdout: float
@@ -68,6 +73,7 @@ class Step:
     check: object = None        # member.Check: what the record shows of its claim
     law: str = ""               # the variant chosen (`Candidate.variants`), e.g. an elastic law
     compared: list = field(default_factory=list)   # every variant: law, held-out error, params
+    bounds: dict = field(default_factory=dict, repr=False)   # shape bounds its fit searched in
 
 
 @dataclass
@@ -90,9 +96,9 @@ class Selection:
 
 
 def data_scales(rec: Record) -> cands.DataScales:
-    rises = [m.get("rise_time_s") for _i, k, _s, m in rec.segments if k == "ramp_hold"]
+    rises = [s.meta.get("rise_time_s") for s in rec.segments if s.kind == "ramp_hold"]
     rises = [r for r in rises if isinstance(r, (int, float)) and r > 0]
-    holds = [m.get("hold_s") for _i, k, _s, m in rec.segments if k == "ramp_hold"]
+    holds = [s.meta.get("hold_s") for s in rec.segments if s.kind == "ramp_hold"]
     holds = [h for h in holds if isinstance(h, (int, float)) and h > 0]
     shortest = min(rises) if rises else 10 * rec.dt
     longest = max(holds) if holds else 0.2 * rec.t[-1]
@@ -199,9 +205,8 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
             diff = (f2.prediction - current.prediction)[ho_mask]
             z = gain / (2.0 * sigma * max(float(np.sqrt(diff @ diff)), 1e-12))
             step = Step(cand.name, f2, sse2, z, gain / excess, False,
-                        cand.report(f2, current.structure))
-            step._bounds = b2
-            step.law, step.compared = getattr(cand, "law", ""), compared
+                        cand.report(f2, current.structure), law=getattr(cand, "law", ""),
+                        compared=compared, bounds=b2)
             steps.append(step)
             if progress:
                 progress(f"  {cand.name:32s} held-out SSE {sse2:12.1f}  z {z:8.1f}  "
@@ -218,7 +223,7 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
             break
         best.accepted = True
         named.append(best)
-        current, cur_sse, bounds = best.fit, best.sse_holdout, best._bounds
+        current, cur_sse, bounds = best.fit, best.sse_holdout, best.bounds
     r_final = (current.prediction - rec.f)[ho_mask]
     rms_ratio = float(np.sqrt(cur_sse / n_ho) / sigma) if sigma > 0 else float("inf")
     rho = lag1(r_final)

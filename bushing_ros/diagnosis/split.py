@@ -25,7 +25,8 @@ def _num(meta, key):
 def paper_matrix(segments) -> list:
     """Ids of the ramp-holds the paper's method would calibrate on, in time order."""
     first = {}
-    for tid, kind, _sl, meta in segments:
+    for seg in segments:
+        tid, kind, meta = seg.test_id, seg.kind, seg.meta
         a, r, hold = _num(meta, "amplitude_m"), _num(meta, "rise_time_s"), _num(meta, "hold_s")
         if kind != "ramp_hold" or None in (a, r, hold) or hold < PAPER_WINDOW_S - 1e-6:
             continue
@@ -34,7 +35,7 @@ def paper_matrix(segments) -> list:
     for (a, _r), tid in first.items():
         per_amp.setdefault(a, []).append(tid)
     keep = {t for ids in per_amp.values() if len(ids) >= MIN_RISE_TIMES for t in ids}
-    return [s[0] for s in segments if s[0] in keep]
+    return [s.test_id for s in segments if s.test_id in keep]
 
 
 def _group_key(kind, meta):
@@ -46,12 +47,12 @@ def _group_key(kind, meta):
 
 def choose(segments):
     """(fit ids, held-out ids, how the split was made) for the tests in `segments`."""
-    order = [s[0] for s in segments]
+    order = [s.test_id for s in segments]
     matrix = set(paper_matrix(segments))
     groups = {}
-    for tid, kind, _sl, meta in segments:
-        if tid not in matrix:
-            groups.setdefault(_group_key(kind, meta), []).append(tid)
+    for seg in segments:
+        if seg.test_id not in matrix:
+            groups.setdefault(_group_key(seg.kind, seg.meta), []).append(seg.test_id)
     fit_ids, ho_ids = list(matrix), []
     for ids in groups.values():
         for i, tid in enumerate(ids):

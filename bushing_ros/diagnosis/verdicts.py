@@ -81,7 +81,8 @@ def facts(rec, ids, repeat_pairs) -> dict:
     out = {"n": 0, "negative": [], "sine_hz": [], "scales_s": [], "loop_rates": [],
            "repeats": [p for p in repeat_pairs if p[1] in wanted],
            "zero_starts": [tid for tid in zero_starts(rec) if tid in wanted]}
-    for tid, kind, _sl, meta in rec.segments:
+    for seg in rec.segments:
+        tid, kind, meta = seg.test_id, seg.kind, seg.meta
         if tid not in wanted:
             continue
         out["n"] += 1

@@ -242,7 +242,8 @@ class _LazySlow:
 def _collect_fast(fh, size, joint_name, unpack=None, force_axis="x") -> Collected:
     out = Collected(force_axis)
     scanner = _FastScanner(joint_name, out, unpack)
-    out.complete, out.error = scan_file(fh, size, scanner, min(RECORD_SIZE_LIMIT, size))
+    scan = scan_file(fh, size, scanner, min(RECORD_SIZE_LIMIT, size))
+    out.complete, out.error = scan.complete, scan.reason
     return out
 
 

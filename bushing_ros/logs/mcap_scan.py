@@ -9,6 +9,7 @@ cut short (SIGKILL) yields every complete chunk before the cut.
 
 import struct
 import zlib
+from typing import NamedTuple
 
 import numpy as np
 
@@ -35,6 +36,14 @@ from .mcap_format import (
 )
 
 CUT_AT_RECORD = "file ends without a footer"  # scan_file's reason for a clean cut
+
+
+class ScanResult(NamedTuple):
+    """How a `scan_file` walk ended: `complete` when it reached the footer; `reason` why it
+    stopped early ("" when it did not: CUT_AT_RECORD for a file cut between records)."""
+
+    complete: bool
+    reason: str
 
 
 class Scanner:
@@ -250,13 +259,13 @@ def _shifted(index_lists, bases) -> dict:
 
 
 def scan_file(fh, size: int, scanner: Scanner, record_size_limit: int,
-              validate_crc: bool = True):
-    """Walk the file from its start; returns (complete, reason): complete when the footer was
-    reached, reason why the walk stopped early ("" if it did not). BadInput raised by the
-    scanner passes through; any other failure is damage, and ends the walk there."""
+              validate_crc: bool = True) -> ScanResult:
+    """Walk the file from its start, the records to `scanner`; returns a `ScanResult`.
+    BadInput raised by the scanner passes through; any other failure is damage, and ends the
+    walk there."""
     fh.seek(0)
     if fh.read(len(MAGIC)) != MAGIC:
-        return False, "bad magic"
+        return ScanResult(False, "bad magic")
     batch = _Batch(scanner)
     state = {"chunk": None, "indexes": [], "loose": bytearray(), "loose_offs": {}}
 
@@ -327,4 +336,4 @@ def scan_file(fh, size: int, scanner: Scanner, record_size_limit: int,
         except Exception as exc:  # noqa: BLE001
             reason = reason or f"{type(exc).__name__}: {exc}".replace("\n", " ")[:200]
             complete = False
-    return complete, reason
+    return ScanResult(complete, reason)

@@ -17,9 +17,9 @@ from . import figures
 
 
 def _ramp_holds(rec):
-    return [(tid, meta) for tid, kind, _sl, meta in rec.segments if kind == "ramp_hold"
-            and isinstance(meta.get("amplitude_m"), (int, float))
-            and isinstance(meta.get("rise_time_s"), (int, float))]
+    return [(s.test_id, s.meta) for s in rec.segments if s.kind == "ramp_hold"
+            and isinstance(s.meta.get("amplitude_m"), (int, float))
+            and isinstance(s.meta.get("rise_time_s"), (int, float))]
 
 
 def _residual_vs_time(out, rec, base, ext):
@@ -59,7 +59,7 @@ def _residual_vs_d_and_rate(out, rec, base, ext):
 
 
 def _loops(out, rec, base, ext):
-    tri = [tid for tid, k, _sl, _m in rec.segments if k == "triangle"]
+    tri = [s.test_id for s in rec.segments if s.kind == "triangle"]
     if not tri:
         return None
     fig, ax = figures.plt.subplots(1, len(tri), figsize=(4 * len(tri), 3.5), squeeze=False)

@@ -98,7 +98,8 @@ def check(ctx):
     every amplitude, claims a contrast the holds do not show."""
     rec, cur = ctx.rec, ctx.current
     groups = {}
-    for tid, kind, _sl, meta in rec.segments:
+    for seg in rec.segments:
+        tid, kind, meta = seg.test_id, seg.kind, seg.meta
         a, rise = meta.get("amplitude_m"), meta.get("rise_time_s")
         if kind != "ramp_hold" or not isinstance(a, (int, float)) or a == 0:
             continue

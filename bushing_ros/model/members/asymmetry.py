@@ -12,10 +12,9 @@ from ._structure import ExtraElastic, hold_end_figure, negative_check
 
 def describe(ctx):
     rec, r, who = ctx.rec, ctx.r, ctx.who
-    neg = [rec.windows[t] for t, _k, _s, _m in rec.segments
-           if len(rec.d[rec.windows[t]]) and rec.d[rec.windows[t]].min() < 0]
-    pos = [rec.windows[t] for t, _k, _s, _m in rec.segments
-           if len(rec.d[rec.windows[t]]) and rec.d[rec.windows[t]].min() >= 0]
+    wins = [rec.windows[s.test_id] for s in rec.segments]
+    neg = [w for w in wins if len(rec.d[w]) and rec.d[w].min() < 0]
+    pos = [w for w in wins if len(rec.d[w]) and rec.d[w].min() >= 0]
     ctx.add("fitted even term g_inf_d2", ctx.p["g_inf_d2_SI"], "N/m^2", "fitted model",
             "fitted d^2 term {}")
     if neg and pos:

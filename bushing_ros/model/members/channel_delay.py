@@ -104,7 +104,8 @@ def signature(rec, model_force, ids=None):
     from the measured force's scatter about its harmonic (sigma / (A sqrt(m / 2)) / ω).
     None when the record has no sine test (nothing to measure a lag at)."""
     rows = []
-    for tid, kind, _sl, meta in rec.segments:
+    for seg in rec.segments:
+        tid, kind, meta = seg.test_id, seg.kind, seg.meta
         fhz = meta.get("frequency_hz")
         if kind != "sine" or not isinstance(fhz, (int, float)) or fhz <= 0:
             continue

@@ -53,8 +53,8 @@ def specimens_of(rec) -> list:
     """The specimens the record's tests declare, in order of first use."""
     def make():
         out = []
-        for _tid, _kind, _sl, meta in sorted(rec.segments, key=lambda s: s[2].start):
-            lab = label_of(meta)
+        for seg in sorted(rec.segments, key=lambda s: s.rows.start):
+            lab = label_of(seg.meta)
             if lab is not None and lab not in out:
                 out.append(lab)
         return out
@@ -62,7 +62,7 @@ def specimens_of(rec) -> list:
 
 
 def _span_labels(rec):
-    meta = {tid: m for tid, _k, _sl, m in rec.segments}
+    meta = {s.test_id: s.meta for s in rec.segments}
     return [(label_of(meta.get(tid, {})), i0, i1) for tid, i0, i1 in spans_of(rec)]
 
 
@@ -125,7 +125,8 @@ def signature(rec, ids=None):
     if len(specs) < 2:
         return None
     groups = {}
-    for tid, kind, _sl, meta in rec.segments:
+    for seg in rec.segments:
+        tid, kind, meta = seg.test_id, seg.kind, seg.meta
         if ids is not None and tid not in ids:
             continue
         lab = label_of(meta)
