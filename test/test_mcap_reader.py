@@ -5,6 +5,7 @@ topic and clock was used said on stderr and in --json. Logs written by mcap's Wr
 `ros2 bag record` writes them read as mcap_ros2 reads them; a file cut anywhere recovers what
 mcap's StreamReader recovers; a flipped byte ends the read there."""
 
+import io
 import json
 import subprocess
 import sys
@@ -22,7 +23,7 @@ from test_mcap_writer import simulated_smoke_run
 from bushing_ros.errors import BadInput
 from bushing_ros.logs import read_logs
 from bushing_ros.logs.campaign_layout import JOINT_STATE, WRENCH_STAMPED, qos_yaml
-from bushing_ros.logs.mcap_io import CampaignWriter, read_campaign
+from bushing_ros.logs.mcap_io import CampaignWriter, read_campaign, write_campaign_file
 from bushing_ros.logs.msgdefs import full_text
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -245,3 +246,27 @@ def test_flipped_byte_in_a_chunk_ends_the_read_there(tmp_path, smoke_run):
     assert c.recovered and 0 < len(c.t_ns) < len(smoke_run.t_ns)
     assert np.array_equal(c.f, smoke_run.f_measured[:len(c.t_ns)])
     assert c.t_ns[-1] < ci.message_start_time
+
+
+def test_the_record_walk_reports_how_it_ended_by_name(tmp_path, smoke_run):
+    """mcap_scan.scan_file returns a `ScanResult`: complete with no reason on a whole file;
+    on a file cut inside its records not complete, with the reason mcap_collect reports."""
+    import os
+
+    from bushing_ros.logs.mcap_collect import collect_file
+    from bushing_ros.logs.mcap_scan import Scanner, ScanResult, scan_file
+
+    path = tmp_path / "whole.mcap"
+    write_campaign_file(path, smoke_run.to_campaign(), windows=smoke_run.windows)
+    with open(path, "rb") as fh:
+        whole = scan_file(fh, os.path.getsize(path), Scanner(), 1 << 30)
+    assert type(whole) is ScanResult and whole == ScanResult(complete=True, reason="")
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(path.read_bytes()[: os.path.getsize(path) * 2 // 3])
+    with open(cut, "rb") as fh:
+        part = scan_file(fh, os.path.getsize(cut), Scanner(), 1 << 30)
+    assert type(part) is ScanResult and not part.complete and part.reason
+    got = collect_file(cut)
+    assert (got.complete, got.error) == (part.complete, part.reason)
+    assert scan_file(io.BytesIO(b"not an mcap file"), 16, Scanner(), 1 << 30) == (
+        False, "bad magic")

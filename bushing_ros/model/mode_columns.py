@@ -25,6 +25,7 @@ from scipy.signal import lfilter
 from .basis import get_basis
 from .compiled import jit
 from .exact_kernels import decay
+from .record_rules import fresh_starts
 from .step_runs import run_edges
 
 _BLOCK = 48             # block length of the time-varying first-order scan
@@ -47,7 +48,7 @@ class RecordSteps:
         n = self.d.size
         if dt.shape != self.d.shape:
             raise ValueError("dt and d must have the same length")
-        self.fresh = sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < n)})
+        self.fresh = fresh_starts(from_rest, n)
         fresh = np.array(self.fresh, dtype=int)
         # the step into a fresh sample plays no part: give it its neighbour's, so that a
         # constant-rate record with several fresh starts still has one step
@@ -243,7 +244,7 @@ def stepwise_column(basis, tau, dpsi, d, from_rest=(0,)):
     (h = f(d)) at sample 0 and every from_rest sample; d in m. Agrees with the exact step to
     rounding of `scan`."""
     d = np.asarray(d, dtype=float)
-    fresh = sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < d.size)})
+    fresh = fresh_starts(from_rest, d.size)
     dprev = np.concatenate(([0.0], d[:-1]))
     dprev[fresh] = 0.0
     x = np.asarray(dpsi, dtype=float) / tau

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..member import NO_PLACE, Bound, Candidate, Member, Parameter
+from ..record_rules import fresh_starts
 
 NAME = "channel_delay"
 MAX_DELAY_S = 1.0          # the declared bound: a longer lag is a broken record, not a delay
@@ -48,7 +49,7 @@ class ChannelDelay:
         t_ns = np.asarray(t_ns, dtype=np.int64)
         d = np.asarray(d, dtype=float)
         n = t_ns.size
-        fresh = sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < n)})
+        fresh = fresh_starts(from_rest, n)
         out = np.empty(n)
         shift = int(round(self.delay_s * 1e9))
         for i0, i1 in zip(fresh, fresh[1:] + [n]):
@@ -103,7 +104,8 @@ def signature(rec, model_force, ids=None):
     from the measured force's scatter about its harmonic (sigma / (A sqrt(m / 2)) / ω).
     None when the record has no sine test (nothing to measure a lag at)."""
     rows = []
-    for tid, kind, _sl, meta in rec.segments:
+    for seg in rec.segments:
+        tid, kind, meta = seg.test_id, seg.kind, seg.meta
         fhz = meta.get("frequency_hz")
         if kind != "sine" or not isinstance(fhz, (int, float)) or fhz <= 0:
             continue
