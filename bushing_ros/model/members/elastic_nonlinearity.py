@@ -27,7 +27,10 @@ LAWS = (("d^5", ("d5",), False, False),
 # with a gauge length (Record.laws): stretch-based laws in place of d, d^3 in the long-time
 # force, the relaxation kept on d and d^3 (label, bases)
 STRETCH_LAWS = (("Mooney-Rivlin in stretch", ("neo_hooke", "mooney")),
-                ("Yeoh in stretch", ("neo_hooke", "yeoh2", "yeoh3")))
+                ("Yeoh in stretch", ("neo_hooke", "yeoh2", "yeoh3")),
+                # both invariants: the C01 term stiffens small stretches that Yeoh's I1 terms,
+                # fitted over a wide range, leave too soft
+                ("Yeoh with a Mooney term in stretch", ("neo_hooke", "mooney", "yeoh2", "yeoh3")))
 HIGHER = ("d5", "d7", "d4", "neo_hooke", "mooney", "yeoh2", "yeoh3")
 
 
