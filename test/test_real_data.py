@@ -29,7 +29,7 @@ pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason="BUSHING_VHB4910_DIR n
 VOCABULARY = set(synth.CATALOGUE) | set(synth.RECORD) | {"none", "unexplained", "inconclusive"}
 
 
-# the diagnosis of 81 k analysed samples takes ~16 min on the shared machine (docs/real_data.md):
+# the diagnosis of 81 k analysed samples takes ~30 min on the shared machine (docs/real_data.md):
 # beyond the suite's default 600 s, and run only where the data are given
 @pytest.mark.timeout(7200)
 def test_vhb4910_relaxations_predict_cycles():
@@ -73,3 +73,6 @@ def test_vhb4910_relaxations_predict_cycles():
     if s["extended_error_pct"] > direct_pct:
         pytest.xfail(f"issue 22: held-out {s['extended_error_pct']:.1f}% above the plain direct "
                      f"fit's {direct_pct:.1f}%")
+    if s["extended_error_pct"] > 10.0:
+        pytest.xfail(f"issue 22: held-out {s['extended_error_pct']:.1f}% above the 10 % target "
+                     "(the residual left is rate-structured: docs/real_data.md)")
