@@ -65,6 +65,8 @@ def test_stretch_law_params_round_trip_and_state_paths():
     assert np.max(np.abs(a - np.array(b))) <= 1e-12 * np.max(np.abs(a))
 
 
+# a diagnosis with every law fitted (~1-2 min alone; 6-8 min on the shared machine, load 12-17)
+@pytest.mark.timeout(1800)
 def test_gauge_length_offers_a_stretch_law_and_chooses_it():
     from test_record_checks import RATE_HZ, _files_campaign, _vhb_like_specs
 
@@ -90,3 +92,47 @@ def test_gauge_length_offers_a_stretch_law_and_chooses_it():
     assert eff["law"].startswith("Yeoh in stretch")
     assert eff["parameters"]["g_inf_yeoh2_SI"] == pytest.approx(4.0e5, rel=0.1)
     assert any(r["law"].startswith("Mooney-Rivlin") for r in eff["compared"])
+
+
+# a diagnosis with every law fitted (~1-2 min alone; 6-8 min on the shared machine, load 12-17)
+@pytest.mark.timeout(1800)
+def test_gauge_length_chooses_the_law_with_both_invariants_where_the_record_has_a_c01_term():
+    """A Mooney (C01) term beside Yeoh's I1 terms: Yeoh alone cannot take its shape (it
+    saturates, the I1 terms do not), and the law with both invariants is chosen on the
+    held-out cycles, its C01 coefficient near the truth; the written model runs as fitted."""
+    from test_record_checks import RATE_HZ, _files_campaign, _vhb_like_specs
+
+    from bushing_ros.model.pipkin_rogers import paper_model
+
+    fit_specs, ho_specs = _vhb_like_specs()
+    base = paper_model()
+    lw, mr, y2, y3 = (make_basis(k, gauge_length_m=L)
+                      for k in ("neo_hooke", "mooney", "yeoh2", "yeoh3"))
+    terms = [ViscoelasticTerm(t.basis_name, PronySeries(0.0, t.relaxation.g, t.relaxation.tau))
+             for t in base.terms]
+    truth = BushingModel(terms=tuple(terms) + (
+        ViscoelasticTerm("neo_hooke", PronySeries(0.8e5, (), ()), law=lw),
+        ViscoelasticTerm("mooney", PronySeries(1.2e5, (), ()), law=mr),
+        ViscoelasticTerm("yeoh2", PronySeries(4.0e5, (), ()), law=y2),
+        ViscoelasticTerm("yeoh3", PronySeries(-3.0e4, (), ()), law=y3)))
+    camp = _files_campaign(truth, fit_specs + ho_specs, noise_n=0.5, seed=13)
+    fit_ids, ho_ids = [s.id for s in fit_specs], [s.id for s in ho_specs]
+    diag = diagnose.run(camp, fit_ids, ho_ids, max_rate_hz=RATE_HZ, gauge_length_m=L)
+    s = diag.summary
+    print(s["verdict"], [e.get("evidence") for e in s["effects"]])
+    assert s["verdict"][0] == "elastic_nonlinearity"
+    eff = s["effects"][0]
+    assert eff["law"].startswith("Yeoh with a Mooney term in stretch")
+    assert eff["parameters"]["g_inf_mooney_SI"] == pytest.approx(1.2e5, rel=0.1)
+    rows = {r["law"]: r for r in eff["compared"]}
+    yeoh = [r for k, r in rows.items() if k.startswith("Yeoh in stretch")]
+    assert yeoh and all(r["heldout_error_pct"] > rows[eff["law"]]["heldout_error_pct"]
+                        for r in yeoh)
+    # the written model, run by the core over the analysed record, gives the chosen row's error
+    from bushing_ros.diagnosis import evidence
+
+    rec = diag.record
+    pred = BushingState(diag.extended_model).simulate_ns(rec.t_ns, rec.d, rec.from_rest)
+    ho = rec.mask_of(ho_ids)
+    assert evidence.relative_error_pct(pred[ho], rec.f[ho]) == pytest.approx(
+        rows[eff["law"]]["heldout_error_pct"], rel=1e-6)
