@@ -65,7 +65,7 @@ def test_stretch_law_params_round_trip_and_state_paths():
     assert np.max(np.abs(a - np.array(b))) <= 1e-12 * np.max(np.abs(a))
 
 
-# a diagnosis with every law fitted (~1-2 min alone; 6-8 min on the shared machine, load 12-17)
+# a diagnosis with every law fitted: 374-508 s measured on the shared machine at load 8-17
 @pytest.mark.timeout(1800)
 def test_gauge_length_offers_a_stretch_law_and_chooses_it():
     from test_record_checks import RATE_HZ, _files_campaign, _vhb_like_specs
@@ -94,7 +94,7 @@ def test_gauge_length_offers_a_stretch_law_and_chooses_it():
     assert any(r["law"].startswith("Mooney-Rivlin") for r in eff["compared"])
 
 
-# a diagnosis with every law fitted (~1-2 min alone; 6-8 min on the shared machine, load 12-17)
+# a diagnosis with every law fitted: 374-508 s measured on the shared machine at load 8-17
 @pytest.mark.timeout(1800)
 def test_gauge_length_chooses_the_law_with_both_invariants_where_the_record_has_a_c01_term():
     """A Mooney (C01) term beside Yeoh's I1 terms: Yeoh alone cannot take its shape (it
