@@ -9,7 +9,7 @@ rest is seconds.
 
 import numpy as np
 import pytest
-from test_diagnosis import NOISE_N, SEED, _check_evidence_agrees, _diagnose_log, _generated_log
+from test_diagnose import NOISE_N, SEED, _check_evidence_agrees, _diagnose_log, _generated_log
 
 from bushing_ros import synth
 from bushing_ros.diagnosis import dataset, fit, verdicts
@@ -32,9 +32,7 @@ from bushing_ros.synth.effects import (
     tare_offsets,
     unrecovered_amplitudes,
 )
-
-MM = 1e-3
-
+from bushing_ros.units import MM
 
 # --- record kernels ----------------------------------------------------------------------
 

@@ -1,7 +1,7 @@
 """Every consumer on a two-clock record (the force stamped by its own driver) against the same
-campaign on one clock: calibrate (both methods), dynamic, report, replay and diagnose give figures as
-close as the noise allows, and the two-clock code reduces exactly to the one-clock path when
-the force is stamped at every displacement sample."""
+campaign on one clock: calibrate (both methods), dynamic, report, replay and diagnose give
+figures as close as the noise allows, and the two-clock code reduces exactly to the
+one-clock path when the force is stamped at every displacement sample."""
 
 import json
 import subprocess
@@ -313,7 +313,7 @@ def test_diagnose_two_clocks_names_the_same_cause(one_clock_diagnoses, case):
     # the rows are force samples at their own stamps; the grid holds every displacement one
     assert np.isin(rec.t_ns, two_camp.t_ns[two_camp.f_measured]).all()
     assert np.isin(camp.t_ns, rec.grid.t_ns).all()
-    assert np.array_equal(rec.grid.t_ns[rec.rows], rec.t_ns)
+    assert np.array_equal(rec.grid.t_ns[rec.grid_rows], rec.t_ns)
     assert np.array_equal(rec.f, two_camp.f[np.searchsorted(two_camp.t_ns, rec.t_ns)])
     two = diagnose.run(two_camp, max_rate_hz=rate)
     a, b = one.summary, two.summary
@@ -345,7 +345,7 @@ def test_diagnose_two_clock_code_reduces_to_the_one_clock_path(one_clock_diagnos
     two_camp = _reduced(camp)
     a, b = dataset.to_record(camp), dataset.to_record(two_camp)
     assert b.grid is not None and a.grid is None
-    assert np.array_equal(b.rows, np.arange(len(a.t)))
+    assert np.array_equal(b.grid_rows, np.arange(len(a.t)))
     for rec in (b, b.grid):
         assert np.array_equal(rec.t_ns, a.t_ns) and np.array_equal(rec.t, a.t)
         assert np.array_equal(rec.d, a.d) and np.array_equal(rec.f, a.f)

@@ -21,6 +21,7 @@ import numpy as np
 from ..model.basis import get_basis
 from ..model.exact_kernels import decay
 from ..model.mode_columns import RecordSteps, stepwise_column
+from ..model.record_rules import fresh_starts
 
 
 def hereditary_column(basis_name: str, tau: float, dt, d, from_rest=(0,),
@@ -45,7 +46,7 @@ def hereditary_column(basis_name: str, tau: float, dt, d, from_rest=(0,),
         dpsi = np.array(dt, dtype=float)
     else:
         dprev = np.concatenate(([0.0], d[:-1]))
-        dprev[sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < d.size)})] = 0.0
+        dprev[fresh_starts(from_rest, d.size)] = 0.0
         dpsi = dt * (inverse_a(dprev) + 4.0 * inverse_a(0.5 * (dprev + d)) + inverse_a(d)) / 6.0
     return stepwise_column(basis, tau, dpsi, d, from_rest)
 
@@ -65,7 +66,7 @@ class ShiftedRecord:
         self.delay_ns = int(round(delay_s * 1e9))
         t_ns = np.asarray(rec.t_ns, dtype=np.int64)
         n = t_ns.size
-        fresh = sorted({0, *(int(i) for i in rec.from_rest if 0 <= int(i) < n)})
+        fresh = fresh_starts(rec.from_rest, n)
         lo, hi = np.empty(n, np.int64), np.empty(n, np.int64)
         for i0, i1 in zip(fresh, fresh[1:] + [n]):
             lo[i0:i1], hi[i0:i1] = t_ns[i0], t_ns[i1 - 1]

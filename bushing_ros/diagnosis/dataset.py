@@ -12,8 +12,9 @@ run of single steps each within UNEVEN_BAND of the run's first.
 import numpy as np
 
 from ..errors import BadInput
+from ..model.record_rules import fresh_starts
 from ..model.step_runs import run_edges
-from .fit import Record
+from .fit import Record, Segment
 
 DEFAULT_MAX_RATE_HZ = 20.0
 MAX_GAP_S = 3600.0     # a longer pause between samples is a stamp glitch or another session
@@ -50,8 +51,7 @@ def to_record(campaign, max_rate_hz: float = DEFAULT_MAX_RATE_HZ) -> Record:
                        f"({len(t_ns)} samples, {len(campaign.tests)} tests)")
     steps = _check_stamps(campaign, t_ns)
     n = len(t_ns)
-    from_rest = sorted({0, *(int(i) for i in getattr(campaign, "from_rest", [0])
-                             if 0 <= int(i) < n)})
+    from_rest = fresh_starts(getattr(campaign, "from_rest", [0]), n)
     keep = np.zeros(n, dtype=bool)
     keep[from_rest] = True
     keep[-1] = True
@@ -89,7 +89,8 @@ def to_record(campaign, max_rate_hz: float = DEFAULT_MAX_RATE_HZ) -> Record:
     for j, (test, i0, i1) in enumerate(starts):
         nxt = starts[j + 1][1] if j + 1 < len(starts) else len(t)
         i_from = 0 if j == 0 else i0
-        segments.append((test.id, test.kind, slice(i_from, max(nxt, i1)), dict(test.meta)))
+        segments.append(Segment(test.id, test.kind, slice(i_from, max(nxt, i1)),
+                                dict(test.meta)))
         windows[test.id] = slice(i0, i1)
     rows = _rate_rows(decimation, n)
     return Record.from_stamps(t_ns_k, d, f, segments, windows,
@@ -101,7 +102,7 @@ def _two_clocks(campaign, max_rate_hz) -> Record:
     one-clock record is, by `to_record` on the force's stamps alone), d there the model's
     input at that stamp (linear between the displacement's samples, as the reader gives it),
     and `grid`, the model's input: every displacement sample and every kept force stamp, on
-    which the columns are computed and then taken at the rows (`Record.rows`). Force samples
+    which the columns are computed and then taken at the rows (`Record.grid_rows`). Force samples
     outside the displacement's span were dropped and counted by the reader."""
     from ..logs.records import Campaign
 
@@ -111,8 +112,8 @@ def _two_clocks(campaign, max_rate_hz) -> Record:
     at_f = np.flatnonzero(own_f)
     n = len(t_all)
     # a fresh start at union sample i applies to the first force sample at or after it
-    fresh_f = sorted({int(np.searchsorted(at_f, int(i))) for i in
-                      getattr(campaign, "from_rest", [0]) if 0 <= int(i) < n} - {len(at_f)})
+    fresh_f = sorted({int(np.searchsorted(at_f, i)) for i in
+                      fresh_starts(getattr(campaign, "from_rest", [0]), n)} - {len(at_f)})
     tests = []
     for test in campaign.tests:
         sl = campaign.slice_of(test)
@@ -127,22 +128,22 @@ def _two_clocks(campaign, max_rate_hz) -> Record:
     kept_f = np.searchsorted(t_all, rows.t_ns)           # the rows' union indices
     on_grid = np.asarray(campaign.d_measured, dtype=bool).copy()
     on_grid[kept_f] = True
-    starts = [int(i) for i in getattr(campaign, "from_rest", [0]) if 0 <= int(i) < n]
+    starts = fresh_starts(getattr(campaign, "from_rest", [0]), n)
     on_grid[starts] = True
     g = np.flatnonzero(on_grid)
     index = np.cumsum(on_grid) - 1
-    rows.rows = index[kept_f]
-    at = rows.rows.tolist()
-    segments = [(tid, kind, slice(0 if sl.start == 0 else at[sl.start],
-                                  len(g) if sl.stop >= len(at) else at[sl.stop]), meta)
+    rows.grid_rows = index[kept_f]
+    at = rows.grid_rows.tolist()
+    segments = [Segment(tid, kind, slice(0 if sl.start == 0 else at[sl.start],
+                                         len(g) if sl.stop >= len(at) else at[sl.stop]), meta)
                 for tid, kind, sl, meta in rows.segments]
-    windows = {tid: slice(int(rows.rows[w.start]), int(rows.rows[w.stop - 1]) + 1)
+    windows = {tid: slice(int(rows.grid_rows[w.start]), int(rows.grid_rows[w.stop - 1]) + 1)
                for tid, w in rows.windows.items()}
     rows.grid = Record.from_stamps(t_all[g], np.asarray(campaign.d, float)[g],
                                    np.asarray(campaign.f, float)[g], segments, windows,
-                                   sorted({0, *(int(index[i]) for i in starts)}))
+                                   fresh_starts([int(index[i]) for i in starts], len(g)))
     # one time origin for both: members' columns in t (a drift) mean the same on each
-    rows.t = rows.grid.t[rows.rows]
+    rows.t = rows.grid.t[rows.grid_rows]
     return rows
 
 
@@ -186,7 +187,7 @@ def _rate_rows(decimation, n):
 def resolve(spec, rec: Record, what: str):
     """Test ids from a list of ids or kinds (a kind selects every test of that kind)."""
     ids = []
-    known = {s[0]: s[1] for s in rec.segments}
+    known = {s.test_id: s.kind for s in rec.segments}
     for item in spec:
         if item in known:
             ids.append(item)

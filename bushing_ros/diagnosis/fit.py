@@ -9,6 +9,7 @@ on the projected residual. Which columns a member adds, and how, its candidate s
 """
 
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
@@ -54,6 +55,18 @@ class Structure:
             name for cand in self.candidates() for name, log in cand.shapes if log}
 
 
+class Segment(NamedTuple):
+    """One test of a diagnosis record: `test_id`, `kind` ("ramp_hold", "triangle", ...,
+    "unknown"), `rows` (the slice of the record's samples from the test's start to the next
+    test's: the test and the rest after it; the first test's from sample 0) and `meta` (the
+    test's metadata, SI: amplitude_m, rise_time_s, hold_s, frequency_hz, ...)."""
+
+    test_id: str
+    kind: str
+    rows: slice
+    meta: dict
+
+
 @dataclass
 class Record:
     """A continuous record of measured samples at their own stamps, with the tests it holds as
@@ -64,7 +77,7 @@ class Record:
     t: np.ndarray        # s from the first sample
     d: np.ndarray        # m
     f: np.ndarray        # N
-    segments: list       # [(test_id, kind, slice, meta)] test window + the rest that follows
+    segments: list       # [Segment]: each test's window and the rest that follows
     windows: dict = field(default_factory=dict)   # test_id -> slice of the test itself
     t_ns: np.ndarray | None = None                # int64 stamps of the samples
     steps: np.ndarray | None = None
@@ -73,12 +86,13 @@ class Record:
     laws: dict = field(default_factory=dict)      # parameterised bases by name (stretch laws)
     # Two clocks: the arrays above are the force's own samples (d: the model's input at each);
     # `grid` is the model's input record (every displacement sample and every force stamp
-    # kept), on which the columns are computed, and `rows` the samples' indices in it.
+    # kept), on which the columns are computed, and `grid_rows` the samples' indices in it.
     grid: "Record | None" = None
-    rows: np.ndarray | None = None
+    grid_rows: np.ndarray | None = None
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
+        self.segments = [Segment(*s) for s in self.segments]
         if self.t_ns is None:     # a constant step given as dt
             self.t_ns = np.round(np.asarray(self.t, dtype=float) * 1e9).astype(np.int64)
         if self.steps is None:
@@ -109,9 +123,9 @@ class Record:
     def mask_of(self, test_ids) -> np.ndarray:
         mask = np.zeros(len(self.t), dtype=bool)
         wanted = set(test_ids)
-        for tid, _kind, sl, _meta in self.segments:
-            if tid in wanted:
-                mask[sl] = True
+        for seg in self.segments:
+            if seg.test_id in wanted:
+                mask[seg.rows] = True
         return mask
 
 
@@ -138,7 +152,7 @@ def design(structure: Structure, shapes: dict, rec: Record):
     if rec.grid is not None:
         rec.grid.laws = rec.laws
         x, names = design(structure, shapes, rec.grid)
-        return x[rec.rows], names
+        return x[rec.grid_rows], names
     clocks = [(c.inverse_clock(shapes), tuple(shapes[n] for n, _ in c.shapes))
               for c in structure.at_stage("clock")]
     inverse_a, clock_key = clocks[0] if clocks else (None, None)

@@ -242,13 +242,14 @@ class _LazySlow:
 def _collect_fast(fh, size, joint_name, unpack=None, force_axis="x") -> Collected:
     out = Collected(force_axis)
     scanner = _FastScanner(joint_name, out, unpack)
-    out.complete, out.error = scan_file(fh, size, scanner, min(RECORD_SIZE_LIMIT, size))
+    scan = scan_file(fh, size, scanner, min(RECORD_SIZE_LIMIT, size))
+    out.complete, out.error = scan.complete, scan.reason
     return out
 
 
 def _collect_mcap(fh, size, joint_name, unpack=None, force_axis="x") -> Collected:
-    """The mcap library's StreamReader, record by record (the reference path, and the
-    path before cdr_fast: kept for benchmarks and equivalence tests)."""
+    """The mcap library's StreamReader, record by record: the reference path of `engine="mcap"`
+    (benchmarks and equivalence tests compare the fast path with it)."""
     out = Collected(force_axis)
     schemas, channels = {}, {}
     reader = StreamReader(fh, record_size_limit=min(RECORD_SIZE_LIMIT, size))

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import param_rules
+from .record_rules import mad_sigma
 
 # what a parameter is, for its unit in the file: a length, a force, a force per time, a force
 # per length, or a pure number (`_to_si`); a file is written in its displacement unit, N and s
@@ -76,16 +77,17 @@ class Parameter:
 
 
 def _to_si(p: Parameter, v: float, units: dict) -> float:
-    """File value -> SI (units per metre, newtons per force unit, seconds per time unit)."""
+    """File value -> SI (file displacement units per metre, newtons per force unit, seconds
+    per time unit)."""
     if p.quantity == "displacement":
-        return v / param_rules.DISPLACEMENT_UNITS[units["displacement"]]
-    n_per = 1.0 / param_rules.FORCE_UNITS[units["force"]]
+        return v / param_rules.per_m(units["displacement"])
+    n_per = param_rules.FORCE_UNITS[units["force"]]
     if p.quantity == "force":
         return v * n_per
     if p.quantity == "force_rate":
-        return v * n_per / (1.0 / param_rules.TIME_UNITS[units["time"]])
+        return v * n_per / param_rules.TIME_UNITS[units["time"]]
     if p.quantity == "stiffness":
-        return v * n_per * param_rules.DISPLACEMENT_UNITS[units["displacement"]]
+        return v * n_per * param_rules.per_m(units["displacement"])
     return v
 
 
@@ -143,7 +145,7 @@ class Member:
 
     def to_flat(self, kernel, displacement_unit: str) -> dict:
         """Its block of a parameter file: displacement in `displacement_unit`, N, s."""
-        per_m = param_rules.DISPLACEMENT_UNITS[displacement_unit]
+        per_m = param_rules.per_m(displacement_unit)
         out = {}
         for p in self.parameters:
             v = getattr(kernel, p.field)
@@ -325,7 +327,7 @@ def beyond_one_line(rec, residual, base_per_span: bool, extra, min_samples: int 
 def steps_about_one_line(rec, residual, min_samples: int = 3):
     """(RMS of each test's mean zero-displacement residual about one line in time (N), the
     load-cell noise of one sample there (N): robust, from second differences of the
-    measured force at zero displacement, MAD / 0.6745 / sqrt(6)); None with fewer than three
+    measured force at zero displacement, `mad_sigma` / sqrt(6)); None with fewer than three
     tests that have zero-displacement samples."""
     zero = zero_rows(rec)
     t_mean, r_mean, d2 = [], [], []
@@ -341,5 +343,5 @@ def steps_about_one_line(rec, residual, min_samples: int = 3):
         return None
     line = np.polyval(np.polyfit(t_mean, r_mean, 1), t_mean)
     dd = np.concatenate(d2)
-    sigma = float(np.median(np.abs(dd - np.median(dd))) / 0.6745 / np.sqrt(6.0))
+    sigma = float(mad_sigma(dd) / np.sqrt(6.0))
     return float(np.sqrt(np.mean((np.array(r_mean) - line) ** 2))), sigma

@@ -1,5 +1,5 @@
 """The direct full-history calibration: round trip, noise within the reported uncertainties,
-and the fast-mode truth case that the paper's method cannot see (issue 4)."""
+and the fast-mode truth case that the paper's method cannot see."""
 
 import numpy as np
 import pytest
@@ -70,7 +70,8 @@ def test_noise_parameters_within_reported_uncertainties():
 def test_mode_search_on_a_row_subsample_adds_no_mode_for_noise():
     """The mode search compares fits on every k-th row; the BIC must count those rows. Scaled
     to the full record, the ~1 sigma^2 per parameter of noise a spurious mode fits on the
-    subsample outweighs the log n penalty, and the search used to add modes past the truth."""
+    subsample outweighs the log n penalty, and a search that counted only the subsample would add
+    modes past the truth."""
     truth = paper_model()
     specs = table1_specs(amplitudes_m=(4e-3, 6e-3, 8e-3), rise_times_s=(8.0, 2.0, 0.5))
     camp = build_campaign(truth, specs, sample_rate_hz=10.0, rest_s=300.0, noise_n=0.5, seed=4)
@@ -110,3 +111,17 @@ def test_too_little_data_is_bad_input():
         calibrate_direct([camp], ids={"nothing"})
     with pytest.raises(BadInput, match="too little data"):
         calibrate_direct([camp], modes=40, search_rows=10**9)
+
+
+def test_the_mode_search_reports_each_fit_tried_by_name():
+    """`DirectFit.candidates` are `ModeChoice`s (modes, bic, rms); the chosen one is among
+    them, and its rms is the fit's own weighted residual over the record's rows."""
+    from bushing_ros.calibration.direct_method import ModeChoice
+
+    specs = table1_specs(amplitudes_m=(4e-3, 8e-3), rise_times_s=(2.0, 1.0, 0.5))
+    camp = build_campaign(paper_model(), specs, sample_rate_hz=5.0, rest_s=60.0, noise_n=0.2,
+                          seed=5)
+    fit = calibrate_direct([camp], max_modes=2)
+    assert fit.candidates and all(type(c) is ModeChoice for c in fit.candidates)
+    (chosen,) = [c for c in fit.candidates if c.modes == fit.modes and c.bic == fit.bic]
+    assert chosen.rms == pytest.approx(np.sqrt(fit.rss / fit.n_rows), rel=1e-12)
