@@ -1,0 +1,104 @@
+"""What the diagnosis knows of a member of the model family: how it offers the member as a
+candidate (`Candidate`), what the record shows of a fitted claim (`Check`), and the adapter
+that holds both with the member's evidence sentence (`Adapter`, one per member in
+diagnosis/members/, listed by diagnosis/adapters.py).
+"""
+
+from dataclasses import dataclass
+
+SHOWN, CONTRADICTED, NO_PLACE = "shown", "contradicted", "no place"
+
+
+@dataclass(frozen=True)
+class Check:
+    """What the record itself shows of a fitted candidate's claim, at the member's own place
+    in the record (rests for an offset, repeats for Mullins, slow loops for friction, ...).
+
+    status: SHOWN (measured there, with the sign and size the fit claims), CONTRADICTED (the
+    place is in the record and does not show it: the candidate is not named) or NO_PLACE (the
+    record has no sample that could show it: `inconclusive`, with `decide_with`). `figures`
+    are evidence figures (`evidence.figure`), each written in `text`.
+    """
+
+    status: str
+    text: str
+    figures: tuple = ()
+    decide_with: str = ""
+
+    def __post_init__(self):
+        if self.status not in (SHOWN, CONTRADICTED, NO_PLACE):
+            raise ValueError(f"unknown check status {self.status!r}")
+
+
+class Candidate:
+    """How the diagnosis offers a member: the structure it adds to, where its shape parameters
+    start and how far they may go (ranges from the data: `DataScales`), how its fitted values
+    read back (`report`) and which are physically possible (`admissible`).
+
+    A member with a kernel is in `Structure.members`; it also gives the diagnosis its linear
+    form for fixed shapes: `shapes` ((name, searched in log?), ...), and by its stage
+    `inverse_clock(shapes)` (1/a(d) on arrays, None when a == 1), `factor(rec, shapes)` or
+    `columns(rec, shapes)` ([(amplitude name, column)]), and `kernel_from_fit(amplitudes,
+    shapes)`. A `record` member (no kernel) may also give `delay_s(shapes)` (the material
+    columns are evaluated at t + delay: the displacement channel stamped that much late) and
+    `read(rec, x, names, coef, mask)` (the amplitudes the fit rows do not determine, read
+    from the record's own samples, e.g. a held-out test's zero-displacement samples),
+    `record_factor(rec, shapes)` (a factor on the material's force per sample) and
+    `offered(rec)` (False where the record cannot carry it).
+    """
+
+    name = ""
+    adds = ""
+    shapes = ()
+    # fit the candidate from the baseline's generic mode starts too, every start refined: for
+    # a member that changes what the modes had to take up everywhere (a factor per specimen)
+    restart_modes = False
+
+    def extend(self, structure):
+        return structure.with_member(self.name)
+
+    def present(self, structure) -> bool:
+        return self.name in structure.members
+
+    def starts(self, structure, scales) -> list:
+        return [{}]
+
+    def bounds(self, structure, scales) -> dict:
+        return {}
+
+    def report(self, fit, structure_before) -> dict:
+        raise NotImplementedError
+
+    def delay_s(self, shapes) -> float:
+        return 0.0
+
+    def record_factor(self, rec, shapes):
+        """A `record` member's factor on the material's force per sample, or None."""
+        return None
+
+    def offered(self, rec) -> bool:
+        """Whether the record can carry this candidate at all (e.g. two specimens declared)."""
+        return True
+
+    def read(self, rec, x, names, coef, mask):
+        return coef
+
+    def admissible(self, params: dict) -> bool:
+        """Physically possible fitted values (a candidate that needs others is rejected)."""
+        return True
+
+
+
+@dataclass(frozen=True)
+class Adapter:
+    """A member's diagnosis: its candidate, `describe(ctx)` (its evidence figures, ctx an
+    `evidence.Evidence`), `check(ctx) -> Check` (what the record shows of the fit's claim, ctx
+    an `evidence.CheckContext`), `signature(rec, ...)` (a record-level member's own signature
+    measured, or None) and `decide_with` (the test that would decide where the record has no
+    place for it). Only the candidate is required."""
+
+    candidate: Candidate
+    describe: object = None
+    check: object = None
+    signature: object = None
+    decide_with: str = ""
