@@ -1,6 +1,6 @@
 """The candidate extensions of the discrepancy catalogue, as additions to a fitted structure.
 
-Each member of the family (model/members/) declares its candidate (`member.Candidate`): which
+Each member of the family has its candidate (`candidate.Candidate`, diagnosis/members/): which
 columns it adds (`extend`), where its own shape parameters start and how far they may go
 (`starts`, `bounds`, from `DataScales`), and how to read its fitted parameters back (`report`).
 The shape ranges come from the data (shortest rise time, longest hold), not from the truth.
@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import family
-from ..model.member import Candidate
+from . import adapters
+from .candidate import Candidate
 from .fit import Structure
 
 MM = 1e-3
@@ -42,7 +42,7 @@ class _Catalogue(Sequence):
     offered too), in the catalogue's order; a sequence like the tuple it replaces."""
 
     def _now(self):
-        return tuple(m.candidate for m in family.members() if m.candidate is not None)
+        return adapters.candidates()
 
     def __getitem__(self, i):
         return self._now()[i]
@@ -55,10 +55,7 @@ CANDIDATES = _Catalogue()
 
 
 def by_name(name: str) -> Candidate:
-    candidate = family.get(name).candidate
-    if candidate is None:
-        raise KeyError(name)
-    return candidate
+    return adapters.candidate(name)
 
 
 def applicable(candidate: Candidate, structure: Structure) -> bool:

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import BadInput
-from . import dataset, evidence, selection, split, verdicts
+from . import adapters, dataset, evidence, selection, split, verdicts
 from .fit import Fit, Structure, design
 
 # Fewer fit samples than this per baseline parameter (10: g_inf and two modes on d and d^3,
@@ -98,7 +98,7 @@ def _user_split(fit, holdout, rec):
 def _effects(sel, rec, base_pred, base_label):
     out = []
     for step in sel.named:
-        text, figs = evidence.describe(step.name, step, rec, base_pred, base_label)
+        text, figs = adapters.describe(step.name, step, rec, base_pred, base_label)
         out.append({"name": step.name, "evidence": text, "figures": figs,
                     "parameters": step.parameters,
                     **({"law": step.law, "compared": step.compared} if step.compared else {})})

@@ -1,12 +1,13 @@
-"""Evidence from residuals: errors per test and phase, noise, force at rest, and the fitted
-model turned back into a family model (so it can be written as a params file)."""
-
-import sys
+"""Evidence from residuals: errors per test and phase, noise, force at rest, the record
+analyses the members' adapters (diagnosis/members/) import, the contexts their `describe` and
+`check` work with, and the fitted model turned back into a family model (so it can be written
+as a params file)."""
 
 import numpy as np
 
 from ..model import family
 from ..model.pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
+from .candidate import CONTRADICTED, NO_PLACE, SHOWN, Check
 from .noise import second_difference_sigma
 
 
@@ -170,10 +171,9 @@ class _Figures:
             self.parts.append(text.format(fmt(self.figs[-1])))
 
 
-class _Evidence(_Figures):
+class Evidence(_Figures):
     """What a member's `describe(ctx)` works with: the record, the fitted step and its
-    parameters (`p`), the baseline's residual (`r`, named `who`), `add` for each figure, and
-    this module's record analyses (`ev`)."""
+    parameters (`p`), the baseline's residual (`r`, named `who`), `add` for each figure."""
 
     def __init__(self, step, rec, baseline_pred, base_label):
         self.step, self.rec, self.baseline_pred, self.base_label = (step, rec, baseline_pred,
@@ -181,7 +181,6 @@ class _Evidence(_Figures):
         self.p = step.parameters
         self.r = rec.f - baseline_pred
         self.who = f"the {base_label} residual"
-        self.ev = sys.modules[__name__]
         self.figs, self.parts = [], []
 
 
@@ -196,8 +195,8 @@ class CheckContext(_Figures):
     """What a member's `check(ctx)` works with: the record (`rec`), the fitted step (`step`,
     its parameters `p`), the change the fit claims over the model it extends (`e` = extended
     minus current prediction, N, per sample) and what the record shows beyond that model
-    (`r` = measured minus current, N), the noise (`sigma`, N), the fit and held-out masks, this
-    module (`ev`) and `add` for each figure; `result(status, decide_with)` gives the Check."""
+    (`r` = measured minus current, N), the noise (`sigma`, N), the fit and held-out masks and
+    `add` for each figure; `result(status, decide_with)` gives the Check."""
 
     def __init__(self, step, rec, current_pred, sigma, fit_mask, ho_mask,
                  label="current model"):
@@ -208,12 +207,9 @@ class CheckContext(_Figures):
         self.r = rec.f - current_pred
         self.fit_mask, self.ho_mask = fit_mask, ho_mask
         self.label = label
-        self.ev = sys.modules[__name__]
         self.figs, self.parts = [], []
 
     def result(self, status, decide_with="", note=""):
-        from ..model.member import Check
-
         text = "; ".join(self.parts) + (f" ({note})" if note else "")
         return Check(status, text, tuple(self.figs), decide_with)
 
@@ -222,8 +218,6 @@ def judge(measured, claimed, se) -> str:
     """SHOWN when `measured` (what the record shows) is Z_SHOW standard errors `se` from zero,
     of the sign of `claimed` (what the fit says the same place shows) and of its size; else
     CONTRADICTED."""
-    from ..model.member import CONTRADICTED, SHOWN
-
     if not (np.isfinite(measured) and np.isfinite(claimed)) or claimed == 0.0:
         return CONTRADICTED
     if abs(measured) < Z_SHOW * se or measured * claimed <= 0.0:
@@ -333,8 +327,6 @@ def claimed_share(ctx, place, group_of=None):
 def share_check(ctx, place, where, decide_with, group_of=None):
     """The generic check: the record's residual at `place` (a mask; `where` says what it is)
     along the change the fit claims there (`claimed_share`); NO_PLACE when place is empty."""
-    from ..model.member import NO_PLACE
-
     if not np.any(place & (ctx.fit_mask | ctx.ho_mask)):
         ctx.parts.append(f"no {where} in this record")
         return ctx.result(NO_PLACE, decide_with)
@@ -350,44 +342,6 @@ def share_check(ctx, place, where, decide_with, group_of=None):
     ctx.add(f"standard error of that share at the {where}", 100.0 * se, "%",
             "noise / size of the claimed change", "(standard error {})", same_clause=True)
     return ctx.result(judge(k, 1.0, se))
-
-
-def check(name, step, rec, current_pred, sigma, fit_mask, ho_mask, label="current model"):
-    """The member's check of its fitted claim against the record (`member.Check`), or None
-    when the member declares none (it is then named on the held-out evidence alone)."""
-    try:
-        member = family.get(name)
-    except KeyError:
-        return None
-    if member.check is None:
-        return None
-    return member.check(CheckContext(step, rec, current_pred, sigma, fit_mask, ho_mask, label))
-
-
-def describe(name, step, rec, baseline_pred, base_label="paper model"):
-    """(sentence, figures): every number of the sentence is one of the figures, computed from
-    the fitted extension (step.parameters) or from the residual of the model it names."""
-    ctx = _Evidence(step, rec, baseline_pred, base_label)
-    try:
-        member = family.get(name)
-    except KeyError:
-        member = None
-    if member is not None and member.describe is not None:
-        member.describe(ctx)
-    found = getattr(step, "check", None)
-    if found is not None:
-        ctx.parts.append("in the record: " + found.text)
-        ctx.figs.extend(found.figures)
-    add = ctx.add
-    add("held-out SSE removed, share of the excess over noise", 100.0 * step.excess_share, "%",
-        "held-out residuals", "it removes {} of the held-out SSE above the noise")
-    add("held-out gain in noise standard errors", step.z, "sigma", "held-out residuals",
-        "({} wide)", same_clause=True)
-    for rival, z in step.separation.items():
-        add(f"held-out margin over {rival}", z, "sigma", "held-out residuals",
-            f"and beats {rival} by {{}}", same_clause=True)
-    text = (f"The {base_label} misses {where(name)}: " + "; ".join(ctx.parts) + ".")
-    return text, ctx.figs
 
 
 def family_model(fit, calibrated_range_m=8e-3, laws=None) -> BushingModel:
@@ -411,12 +365,3 @@ def family_model(fit, calibrated_range_m=8e-3, laws=None) -> BushingModel:
             continue    # a record-level member: the params file holds the material only
         model = family.with_member(model, cand.name, cand.kernel_from_fit(a, sh))
     return model
-
-
-def prediction_with(fit, rec, **shapes):
-    """The fitted model's force over the record with some shape parameters changed and
-    the same amplitudes (e.g. a delay set to 0: the model without it)."""
-    from .fit import design
-
-    x, names = design(fit.structure, {**fit.shapes, **shapes}, rec)
-    return x @ np.array([fit.amplitudes[n] for n in names])

@@ -5,7 +5,7 @@ of the tests before it; only the samples of the fitting tests enter the loss. Fo
 parameters the force is linear in the amplitudes (g_inf, g, the members' own), which are
 solved by least squares; the few shape parameters are searched by `scipy.optimize.least_squares`
 on the projected residual. Which columns a member adds, and how, its candidate says
-(model/members/, `member.Candidate`).
+(diagnosis/members/, `candidate.Candidate`).
 """
 
 from dataclasses import dataclass, field, replace
@@ -16,7 +16,7 @@ from scipy.optimize import least_squares
 
 from ..model import family
 from ..model.mode_columns import RecordSteps
-from . import columns
+from . import adapters, columns
 
 
 @dataclass(frozen=True)
@@ -36,11 +36,11 @@ class Structure:
         return replace(self, members=tuple(n for n in family.names() if n in have))
 
     def candidates(self) -> list:
-        """The candidate (model/member.py) of each member in the structure."""
-        return [family.get(n).candidate for n in self.members]
+        """The candidate (diagnosis/candidate.py) of each member in the structure."""
+        return [adapters.candidate(n) for n in self.members]
 
     def at_stage(self, stage: str) -> list:
-        return [family.get(n).candidate for n in self.members if family.get(n).stage == stage]
+        return [adapters.candidate(n) for n in self.members if family.get(n).stage == stage]
 
     def shape_names(self) -> list:
         names = [f"tau[{i}]" for i in range(len(self.modes))]
@@ -119,6 +119,12 @@ class Fit:
     sse_fit: float
     n_params: int
     record: object = field(default=None, repr=False, compare=False)   # the Record fitted on
+
+    def prediction_with(self, rec, **shapes) -> np.ndarray:
+        """The fitted model's force (N, per sample of rec) with some shape parameters changed
+        and the same amplitudes (e.g. a delay set to 0: the model without it)."""
+        x, names = design(self.structure, {**self.shapes, **shapes}, rec)
+        return x @ np.array([self.amplitudes[n] for n in names])
 
 
 def design(structure: Structure, shapes: dict, rec: Record):

@@ -32,9 +32,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..model.member import CONTRADICTED, NO_PLACE
+from . import adapters, verdicts
 from . import candidates as cands
-from . import evidence, verdicts
+from .candidate import CONTRADICTED, NO_PLACE
 from .fit import Record, design, evaluate, fit
 from .noise import noise_triples, second_difference_sigma
 
@@ -209,7 +209,7 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
                          + (f"  (law: {step.law})" if step.law else ""))
         tried += steps
         def checker(step, current=current):
-            return evidence.check(step.name, step, rec, current.prediction, sigma, fit_mask,
+            return adapters.check(step.name, step, rec, current.prediction, sigma, fit_mask,
                                   ho_mask, "model it extends")
 
         best, open_question = decide_round(steps, rec, ho_mask, sigma, fit_facts, ho_facts,

@@ -21,7 +21,8 @@ candidate against the model it extends.
 
 import numpy as np
 
-from ..model.members import channel_delay, tare
+from .members import channel_delay, tare
+from .record_rows import spans_of, zero_rows
 
 FAST_SINE_HZ = 1.0
 FAST_SCALE = 10.0
@@ -106,7 +107,6 @@ def facts(rec, ids, repeat_pairs) -> dict:
 def zero_starts(rec) -> list:
     """Tests with zero-displacement samples of their own (at least MIN_ZERO_SAMPLES, d = 0
     and still): in the rest before them or before their displacement moves."""
-    from ..model.member import spans_of, zero_rows
 
     zero = zero_rows(rec)
     return [tid for tid, i0, i1 in spans_of(rec)
