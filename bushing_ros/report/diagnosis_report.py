@@ -11,16 +11,11 @@ import numpy as np
 
 from ..diagnosis import evidence
 from ..files import output_dir, write_text
-from ..model import family
 from . import figures
+from .member_figures import FIGURES
+from .record_curves import ramp_holds, relaxation_curves
 
 MM = 1e-3
-
-
-def _ramp_holds(rec):
-    return [(tid, meta) for tid, kind, _sl, meta in rec.segments if kind == "ramp_hold"
-            and isinstance(meta.get("amplitude_m"), (int, float))
-            and isinstance(meta.get("rise_time_s"), (int, float))]
 
 
 def _residual_vs_time(out, rec, base, ext):
@@ -78,7 +73,7 @@ def _loops(out, rec, base, ext):
 
 
 def _table3(out, rec, pred, name, label):
-    rh = _ramp_holds(rec)
+    rh = ramp_holds(rec)
     if not rh:
         return None
     amps = sorted({round(m["amplitude_m"] / MM, 4) for _t, m in rh})
@@ -96,37 +91,11 @@ def _table3(out, rec, pred, name, label):
                   "ramp-holds; the worst where a cell has several)")
 
 
-def _relaxation_curves(rec, force, max_s=None):
-    """Per amplitude (same rise time): (d, t from hold start, F / F(hold start))."""
-    rh = _ramp_holds(rec)
-    by_rise = {}
-    for tid, m in rh:
-        by_rise.setdefault(round(m["rise_time_s"], 3), {}).setdefault(
-            round(m["amplitude_m"], 6), tid)
-    if not by_rise:
-        return None, []
-    rise = max(by_rise, key=lambda r: (len(by_rise[r]), r))
-    curves = []
-    for a, tid in sorted(by_rise[rise].items()):
-        w = rec.windows[tid]
-        d, f, t = rec.d[w], force[w], rec.t[w]
-        held = np.flatnonzero(np.abs(d - a) <= 1e-9 + 1e-6 * abs(a))
-        if len(held) < 3:
-            continue
-        i0 = int(held[0])
-        i1 = int(held[-1]) + 1
-        f0 = f[i0]
-        if f0 == 0:
-            continue
-        curves.append((a, t[i0:i1] - t[i0], f[i0:i1] / f0))
-    return rise, curves
-
-
 def _separability(out, rec, base):
-    rise, meas = _relaxation_curves(rec, rec.f)
+    rise, meas = relaxation_curves(rec, rec.f)
     if len(meas) < 2:
         return None
-    _, model = _relaxation_curves(rec, base)
+    _, model = relaxation_curves(rec, base)
     title = (f"Separability check: force relaxation during the hold, normalised,\n"
              f"ramp-holds with rise time {rise:g} s (T*)")
     figures.relaxation_overlay(out / "separability.png", title, meas, model, "paper model")
@@ -158,28 +127,12 @@ def _overlay_tests(out, rec, base, ext, ids, name, title):
     return name
 
 
-class _FigureContext:
-    """What a member's `figure(ctx)` draws with: the record, the paper (`base`) and extended
-    (`ext`) predictions, the file to write (`out / fname`), the figure helpers (`figures`),
-    the evidence's record analyses (`ev`) and this report's ramp-hold helpers."""
-
-    def __init__(self, out, name, step, rec, base, ext, ho_ids):
-        self.out, self.name, self.step, self.rec = out, name, step, rec
-        self.base, self.ext, self.ho_ids = base, ext, ho_ids
-        self.fname = f"cause_{name}.png"
-        self.figures, self.ev = figures, evidence
-        self.ramp_holds = _ramp_holds
-        self.relaxation_curves = _relaxation_curves
-
-
 def _cause_figure(out, name, step, rec, base, ext, ho_ids):
     """One plot per named cause, showing where design.md says it shows (the member's own
-    figure, model/members/), else the held-out tests it helps most."""
-    ctx = _FigureContext(out, name, step, rec, base, ext, ho_ids)
-    member = family.get(name) if name in family.names() else None
-    if member is not None and member.figure is not None:
-        return member.figure(ctx)
-    fname = ctx.fname
+    figure, report/member_figures/), else the held-out tests it helps most."""
+    fname = f"cause_{name}.png"
+    if name in FIGURES:
+        return FIGURES[name](out, fname, step, rec, base, ext)
     # a member without a figure of its own: the held-out tests it helps most
     gains = sorted(ho_ids, key=lambda t: -(
         evidence.relative_error_pct(base[rec.windows[t]], rec.f[rec.windows[t]])

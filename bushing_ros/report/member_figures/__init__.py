@@ -1,0 +1,33 @@
+"""One figure per member of the model family for the diagnosis report, listed by name.
+
+`figure(out, fname, step, rec, base, ext)` draws where the record shows the named cause: out
+the report's folder, fname the file to write, step the named selection step, rec the
+diagnosis record, base and ext the paper and extended models' force (N per sample); it returns
+(fname, caption) or None. A member without one gets the report's generic figure (the held-out
+tests it helps most).
+"""
+
+from . import (
+    _structure,
+    amplitude_dependent_relaxation,
+    channel_delay,
+    friction,
+    mullins,
+    sensor_drift,
+    specimen,
+    tare,
+    unrecovered_start,
+)
+
+FIGURES = {
+    "elastic_nonlinearity": _structure.hold_end_figure,
+    "asymmetry": _structure.hold_end_figure,
+    "amplitude_dependent_relaxation": amplitude_dependent_relaxation.figure,
+    "friction": friction.figure,
+    "mullins": mullins.figure,
+    "sensor_drift": sensor_drift.figure,
+    "tare": tare.figure,
+    "unrecovered_start": unrecovered_start.figure,
+    "channel_delay": channel_delay.figure,
+    "specimen": specimen.figure,
+}
