@@ -1,0 +1,31 @@
+"""asymmetry's diagnosis: a d^2 term offered; its evidence the residual's sign on negative- and
+positive-displacement tests, checked on the negative-displacement samples."""
+
+import numpy as np
+
+from ...model.members import asymmetry as member
+from ..candidate import Adapter
+from ._structure import (
+    ExtraElastic,
+    negative_check,
+)
+
+NAME = member.MEMBER.name
+def describe(ctx):
+    rec, r, who = ctx.rec, ctx.r, ctx.who
+    neg = [rec.windows[t] for t, _k, _s, _m in rec.segments
+           if len(rec.d[rec.windows[t]]) and rec.d[rec.windows[t]].min() < 0]
+    pos = [rec.windows[t] for t, _k, _s, _m in rec.segments
+           if len(rec.d[rec.windows[t]]) and rec.d[rec.windows[t]].min() >= 0]
+    ctx.add("fitted even term g_inf_d2", ctx.p["g_inf_d2_SI"], "N/m^2", "fitted model",
+            "fitted d^2 term {}")
+    if neg and pos:
+        rn = np.concatenate([r[s] for s in neg])
+        rp = np.concatenate([r[s] for s in pos])
+        ctx.add("residual on negative-displacement tests, mean", np.mean(rn), "N", who,
+                f"{who} on negative-displacement tests: mean {{}}")
+        ctx.add("residual on positive-displacement tests, mean", np.mean(rp), "N", who,
+                "on positive ones {} (opposite signs: an even term)")
+
+
+ADAPTER = Adapter(ExtraElastic("d2"), describe=describe, check=negative_check)
