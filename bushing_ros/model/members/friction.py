@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..member import NO_PLACE, Bound, Candidate, Member, Parameter
+from ..member import Bound, Member, Parameter
 
 NAME = "friction"
 MM = 1e-3
@@ -29,6 +29,8 @@ class DahlFriction:
     slip_m: float
 
     name = NAME
+    stage = "parallel"
+    memory_name = "friction_force"
 
     def advance(self, f0: float, d0: float, d1: float) -> float:
         """Friction force (N) after a linear step from d0 to d1 with force f0 before it."""
@@ -84,94 +86,11 @@ def friction_column(d, slip_m: float, from_rest=(0,)):
     return out
 
 
-class FrictionCandidate(Candidate):
-    shapes = (("friction_slip_m", True),)
-
-    def starts(self, s, sc):
-        return [{"friction_slip_m": y * MM * sc.d_factor} for y in (0.03, 0.1, 0.3)]
-
-    def bounds(self, s, sc):
-        return {"friction_slip_m": (0.003 * MM * sc.d_factor, 2.0 * MM * sc.d_factor)}
-
-    def columns(self, rec, shapes):
-        y = shapes["friction_slip_m"]
-        return [("friction.force_N", rec.cached(("fr", y), lambda: friction_column(
-            rec.d, y, rec.from_rest)))]
-
-    def kernel_from_fit(self, amplitudes, shapes):
-        return DahlFriction(amplitudes["friction.force_N"], shapes["friction_slip_m"])
-
-    def report(self, fit, before):
-        return {"force_N": fit.amplitudes["friction.force_N"],
-                "slip_m": fit.shapes["friction_slip_m"]}
-
-    def admissible(self, params):
-        return params["force_N"] > 0.0   # a slider dissipates
-
-
-def describe(ctx):
-    p, rec, base_label = ctx.p, ctx.rec, ctx.base_label
-    ctx.add("fitted friction force", p["force_N"], "N", "fitted model", "fitted friction {}")
-    rows = ctx.ev.loop_widths(rec, (ctx.baseline_pred, ctx.step.fit.prediction))
-    if len(rows) >= 2:
-        (t0, v0, w0, (b0, _e0)), (t1, v1, w1, _pair1) = rows[0], rows[-1]
-        ctx.add(f"measured loop width at {v0 * 1e3:.3g} mm/s ({t0})", w0, "N", "measured",
-                f"loop width at {v0 * 1e3:.3g} mm/s {{}}")
-        ctx.add(f"measured loop width at {v1 * 1e3:.3g} mm/s ({t1})", w1, "N", "measured",
-                f"at {v1 * 1e3:.3g} mm/s {{}}")
-        ctx.add(f"{base_label} loop width at {v0 * 1e3:.3g} mm/s ({t0})", b0, "N",
-                base_label, f"the {base_label} gives {{}} at the slow rate")
-
-
-DECIDE = ("load-unload triangles at rates 10x apart would show whether the loop width is kept "
-          "at slow rates (friction)")
-
-
-def check(ctx):
-    """The loop width at half amplitude of the slowest load-unload test: measured minus the
-    model it extends, against the extended model's minus the same (the width friction adds
-    where a viscous loop has closed). One measured width is two samples: se sqrt(2) sigma."""
-    rows = ctx.ev.loop_widths(ctx.rec, (ctx.current, ctx.step.fit.prediction))
-    if not rows:
-        ctx.parts.append("no load-unload loops in this record")
-        return ctx.result(NO_PLACE, DECIDE)
-    tid, v, w_meas, (w_cur, w_ext) = rows[0]
-    se = math.sqrt(2.0) * ctx.sigma
-    at = f"{v * 1e3:.3g} mm/s ({tid})"
-    ctx.add(f"measured loop width minus the {ctx.label}'s at {at}", w_meas - w_cur, "N",
-            "measured", f"the slowest loop, at {at}, is {{}} wider than the {ctx.label} "
-            "gives")
-    ctx.add(f"standard error of a measured loop width at {at}", se, "N", "noise",
-            "(+- {})", same_clause=True)
-    ctx.add(f"extended minus {ctx.label} loop width at {at}", w_ext - w_cur, "N",
-            "fitted model", "where the fit claims {}", same_clause=True)
-    return ctx.result(ctx.ev.judge(w_meas - w_cur, w_ext - w_cur, se))
-
-
-def figure(ctx):
-    figures = ctx.figures
-    rows = ctx.ev.loop_widths(ctx.rec, (ctx.base, ctx.ext))
-    if not rows:
-        return None
-    rate = [r[1] / MM for r in rows]
-    fig, ax = figures.new_figure("Load-unload loop width at half the amplitude vs "
-                                 "displacement rate", "displacement rate (mm/s)",
-                                 "loading − unloading force at half amplitude (N)")
-    ax.plot(rate, [r[2] for r in rows], "ko-", label="measured")
-    ax.plot(rate, [r[3][0] for r in rows], "s--", label="paper model")
-    ax.plot(rate, [r[3][1] for r in rows], "^--", label="extended model")
-    ax.set_xscale("log")
-    ax.set_ylim(bottom=0)
-    ax.legend()
-    figures.save(fig, ctx.out / ctx.fname)
-    return ctx.fname, "loop width vs rate: a friction loop does not close at slow rates"
-
-
 MEMBER = Member(
-    name=NAME, kind="material", kernel=DahlFriction, stage="parallel",
-    memory_name="friction_force",
+    name=NAME, kind="material", kernel=DahlFriction,
     where="load-unload loops whose width does not shrink at slow rates",
     adds="a rate-independent friction element (Dahl) in parallel",
-    parameters=(Parameter("force", "force_N", "force", Bound(lo=0.0, lo_open=True)),
-                Parameter("slip", "slip_m", "displacement", Bound(lo=0.0, lo_open=True))),
-    candidate=FrictionCandidate(), describe=describe, figure=figure, check=check)
+    parameters=(Parameter("force", "force_N", "force", Bound(lo=0.0, lo_open=True),
+                          meaning="Dahl sliding force"),
+                Parameter("slip", "slip_m", "displacement", Bound(lo=0.0, lo_open=True),
+                          meaning="Dahl slip (force builds up over it)")))
