@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..member import Bound, Candidate, Member, Parameter
+from ..member import Bound, Member, Parameter
 
 NAME = "mullins"
 MM = 1e-3
@@ -27,6 +27,8 @@ class MullinsSoftening:
     width_m: float
 
     name = NAME
+    stage = "scale"
+    memory_name = "d_max"
 
     def eta_scalar(self, d: float, d_max: float) -> float:
         return 1.0 - self.softening * math.erf((d_max - abs(d)) / self.width_m)
@@ -65,86 +67,11 @@ def mullins_softness(d, width_m: float, from_rest=(0,)):
     return erf((d_max - ad) / width_m)
 
 
-class MullinsCandidate(Candidate):
-    shapes = (("mullins_softening", False), ("mullins_width_m", True))
-
-    def starts(self, s, sc):
-        return [{"mullins_softening": e, "mullins_width_m": w * MM * sc.d_factor}
-                for e in (0.05, 0.15) for w in (0.5, 2.0)]
-
-    def bounds(self, s, sc):
-        # the search reaches below 0 so that a stiffening fit is seen, and refused (admissible)
-        k = sc.d_factor
-        return {"mullins_softening": (-0.5, 0.95),
-                "mullins_width_m": (0.02 * MM * k, 20 * MM * k)}
-
-    def factor(self, rec, shapes):
-        w = shapes["mullins_width_m"]
-        return 1.0 - shapes["mullins_softening"] * rec.cached(
-            ("m", w), lambda: mullins_softness(rec.d, w, rec.from_rest))
-
-    def kernel_from_fit(self, amplitudes, shapes):
-        return MullinsSoftening(shapes["mullins_softening"], shapes["mullins_width_m"])
-
-    def report(self, fit, before):
-        return {"softening": fit.shapes["mullins_softening"],
-                "width_m": fit.shapes["mullins_width_m"]}
-
-    def admissible(self, params):
-        return params["softening"] > 0.0   # Mullins softens, it never stiffens
-
-
-def describe(ctx):
-    rec = ctx.rec
-    ctx.add("fitted softening", 100.0 * ctx.p["softening"], "%", "fitted model",
-            "fitted softening {}")
-    pairs = ctx.ev.repeats(rec)
-    if pairs:
-        first, again = pairs[0]
-        rf = np.mean(ctx.r[rec.windows[again]])
-        ctx.add(f"residual on {again} (repeat of {first}), mean", rf, "N", ctx.who,
-                f"{ctx.who} on the repeat {again}: mean {{}}")
-
-
-DECIDE = ("a repeat of an earlier test after a larger one (same amplitude) would show whether "
-          "the specimen softens (mullins)")
-
-
-def check(ctx):
-    """The tests repeated after a larger one read lower than the model it extends by the
-    softening the fit claims there (`claimed_share` over the repeats)."""
-    rec = ctx.rec
-    pairs = ctx.ev.repeats(rec)
-    place = np.zeros(len(rec.t), dtype=bool)
-    for _first, again in pairs:
-        place[rec.windows[again]] = True
-    return ctx.ev.share_check(ctx, place, "tests repeated after a larger one", DECIDE)
-
-
-def figure(ctx):
-    figures, rec = ctx.figures, ctx.rec
-    pairs = ctx.ev.repeats(rec)
-    if not pairs:
-        return None
-    first, again = pairs[0]
-    fig, ax = figures.new_figure(f"A test repeated after larger ones ({again}) against "
-                                 f"its first run ({first})", "time since test start (s)",
-                                 "axial force (N)")
-    for tid, style in ((first, "-"), (again, "--")):
-        w = rec.windows[tid]
-        t = rec.t[w] - rec.t[w][0]
-        ax.plot(t, rec.f[w], style, color="k", lw=1, label=f"measured {tid}")
-        ax.plot(t, ctx.base[w], style, color="C0", lw=0.8, label=f"paper model {tid}")
-        ax.plot(t, ctx.ext[w], style, color="C1", lw=0.8, label=f"extended model {tid}")
-    ax.legend(fontsize=7)
-    figures.save(fig, ctx.out / ctx.fname)
-    return ctx.fname, "the repeated test reads lower than the first one; the paper model cannot"
-
-
 MEMBER = Member(
-    name=NAME, kind="material", kernel=MullinsSoftening, stage="scale", memory_name="d_max",
+    name=NAME, kind="material", kernel=MullinsSoftening,
     where="tests repeated after larger ones, which read lower",
     adds="softening below the largest past displacement: 1 - s erf((d_max - |d|) / width)",
-    parameters=(Parameter("softening", "softening", "", Bound(lo=0.0, hi=1.0, hi_open=True)),
-                Parameter("width", "width_m", "displacement", Bound(lo=0.0, lo_open=True))),
-    candidate=MullinsCandidate(), describe=describe, figure=figure, check=check)
+    parameters=(Parameter("softening", "softening", "", Bound(lo=0.0, hi=1.0, hi_open=True),
+                          meaning="softening below the largest |d| seen so far"),
+                Parameter("width", "width_m", "displacement", Bound(lo=0.0, lo_open=True),
+                          meaning="width of the softening's transition")))

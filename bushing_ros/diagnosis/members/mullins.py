@@ -1,0 +1,70 @@
+"""mullins's diagnosis: softening and width searched, the factor on the material columns; checked
+on the tests repeated after a larger one."""
+
+import numpy as np
+
+from ...model.members import mullins as member
+from .. import evidence
+from ..candidate import Adapter, Candidate
+
+NAME = member.MEMBER.name
+MM = 1e-3
+
+
+class MullinsCandidate(Candidate):
+    shapes = (("mullins_softening", False), ("mullins_width_m", True))
+
+    def starts(self, s, sc):
+        return [{"mullins_softening": e, "mullins_width_m": w * MM * sc.d_factor}
+                for e in (0.05, 0.15) for w in (0.5, 2.0)]
+
+    def bounds(self, s, sc):
+        # the search reaches below 0 so that a stiffening fit is seen, and refused (admissible)
+        k = sc.d_factor
+        return {"mullins_softening": (-0.5, 0.95),
+                "mullins_width_m": (0.02 * MM * k, 20 * MM * k)}
+
+    def factor(self, rec, shapes):
+        w = shapes["mullins_width_m"]
+        return 1.0 - shapes["mullins_softening"] * rec.cached(
+            ("m", w), lambda: member.mullins_softness(rec.d, w, rec.from_rest))
+
+    def kernel_from_fit(self, amplitudes, shapes):
+        return member.MullinsSoftening(shapes["mullins_softening"], shapes["mullins_width_m"])
+
+    def report(self, fit, before):
+        return {"softening": fit.shapes["mullins_softening"],
+                "width_m": fit.shapes["mullins_width_m"]}
+
+    def admissible(self, params):
+        return params["softening"] > 0.0   # Mullins softens, it never stiffens
+
+
+def describe(ctx):
+    rec = ctx.rec
+    ctx.add("fitted softening", 100.0 * ctx.p["softening"], "%", "fitted model",
+            "fitted softening {}")
+    pairs = evidence.repeats(rec)
+    if pairs:
+        first, again = pairs[0]
+        rf = np.mean(ctx.r[rec.windows[again]])
+        ctx.add(f"residual on {again} (repeat of {first}), mean", rf, "N", ctx.who,
+                f"{ctx.who} on the repeat {again}: mean {{}}")
+
+
+DECIDE = ("a repeat of an earlier test after a larger one (same amplitude) would show whether "
+          "the specimen softens (mullins)")
+
+
+def check(ctx):
+    """The tests repeated after a larger one read lower than the model it extends by the
+    softening the fit claims there (`claimed_share` over the repeats)."""
+    rec = ctx.rec
+    pairs = evidence.repeats(rec)
+    place = np.zeros(len(rec.t), dtype=bool)
+    for _first, again in pairs:
+        place[rec.windows[again]] = True
+    return evidence.share_check(ctx, place, "tests repeated after a larger one", DECIDE)
+
+
+ADAPTER = Adapter(MullinsCandidate(), describe=describe, check=check, decide_with=DECIDE)
