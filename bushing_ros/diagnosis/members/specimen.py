@@ -1,0 +1,171 @@
+"""specimen's diagnosis: a stiffness factor per declared specimen searched; the signature and check
+from like tests on two specimens."""
+
+import numpy as np
+
+from ...model.members import specimen as member
+from .. import evidence
+from ..candidate import NO_PLACE, Adapter, Candidate
+from ..record_rows import spans_of
+
+NAME = member.MEMBER.name
+MAX_SPECIMENS = 8           # factors searched (the reference's is 1)
+
+
+def label_of(meta):
+    v = meta.get("specimen")
+    if v is None or (isinstance(v, str) and not v.strip()):
+        return None
+    return str(v).strip()
+
+
+def specimens_of(rec) -> list:
+    """The specimens the record's tests declare, in order of first use."""
+    def make():
+        out = []
+        for _tid, _kind, _sl, meta in sorted(rec.segments, key=lambda s: s[2].start):
+            lab = label_of(meta)
+            if lab is not None and lab not in out:
+                out.append(lab)
+        return out
+    return rec.cached(("specimens",), make)
+
+
+def _span_labels(rec):
+    meta = {tid: m for tid, _k, _sl, m in rec.segments}
+    return [(label_of(meta.get(tid, {})), i0, i1) for tid, i0, i1 in spans_of(rec)]
+
+
+def shape_name(i: int) -> str:
+    return f"specimen_factor[{i}]"
+
+
+class SpecimenCandidate(Candidate):
+    shapes = tuple((shape_name(i), True) for i in range(1, MAX_SPECIMENS))
+    # the baseline's modes took up the specimens' differences: from its time constants alone
+    # the fit can stop at a poor optimum of the modes (seen at a 6 % spread)
+    restart_modes = True
+
+    def offered(self, rec) -> bool:
+        return 2 <= len(specimens_of(rec)) <= MAX_SPECIMENS
+
+    def starts(self, s, sc):
+        return [{n: 1.0 for n, _log in self.shapes}]
+
+    def bounds(self, s, sc):
+        return {n: (0.2, 5.0) for n, _log in self.shapes}
+
+    def record_factor(self, rec, shapes):
+        """Per sample the stiffness factor of its test's specimen (1 for the reference and
+        for samples of no declared specimen)."""
+        index = {lab: i for i, lab in enumerate(specimens_of(rec))}
+        out = np.ones(len(rec.t))
+        for lab, i0, i1 in _span_labels(rec):
+            i = index.get(lab, 0)
+            if 0 < i < MAX_SPECIMENS:
+                out[i0:i1] = shapes[shape_name(i)]
+        return out
+
+    def columns(self, rec, shapes):
+        return []
+
+    def report(self, fit, before):
+        labs = specimens_of_fit(fit)
+        ks = [1.0] + [fit.shapes[shape_name(i)] for i in range(1, len(labs))]
+        out = {"specimens": float(len(labs)), "spread": float(np.std(ks))}
+        out.update({f"factor[{lab}]": float(k) for lab, k in zip(labs, ks)})
+        return out
+
+    def admissible(self, params):
+        return params["specimens"] >= 2
+
+
+def specimens_of_fit(fit):
+    rec = getattr(fit, "record", None)
+    return specimens_of(rec)[:MAX_SPECIMENS] if rec is not None else []
+
+
+def signature(rec, ids=None):
+    """A test repeated across specimens: [(kind, amplitude m, specimen, reference specimen,
+    ratio of their RMS forces, its standard error)] for like tests (same kind, amplitude and
+    rate or frequency) run on a specimen and on the reference; the standard error from the
+    force noise (second differences) of both. None when no test is repeated across
+    specimens (the record cannot show a difference between them)."""
+    specs = specimens_of(rec)
+    if len(specs) < 2:
+        return None
+    groups = {}
+    for tid, kind, _sl, meta in rec.segments:
+        if ids is not None and tid not in ids:
+            continue
+        lab = label_of(meta)
+        if lab is None:
+            continue
+        key = (kind, meta.get("amplitude_m"), meta.get("rate_m_per_s"),
+               meta.get("frequency_hz"), meta.get("rise_time_s"))
+        groups.setdefault(key, {}).setdefault(lab, tid)
+    out = []
+    for key, by in groups.items():
+        ref = next((lab for lab in specs if lab in by), None)
+        for lab, tid in by.items():
+            if lab == ref:
+                continue
+            fa, fb = rec.f[rec.windows[tid]], rec.f[rec.windows[by[ref]]]
+            ra, rb = float(np.sqrt(np.mean(fa ** 2))), float(np.sqrt(np.mean(fb ** 2)))
+            if rb <= 0:
+                continue
+            sa = float(np.std(np.diff(fa, 2)) / np.sqrt(6.0)) if fa.size > 3 else 0.0
+            sb = float(np.std(np.diff(fb, 2)) / np.sqrt(6.0)) if fb.size > 3 else 0.0
+            se = (ra / rb) * float(np.hypot(sa / max(ra, 1e-300) / np.sqrt(fa.size),
+                                            sb / rb / np.sqrt(fb.size)))
+            out.append((key[0], key[1], lab, ref, ra / rb, se))
+    return out or None
+
+
+def describe(ctx):
+    p = ctx.p
+    labs = [k[len("factor["):-1] for k in p if k.startswith("factor[")]
+    ctx.add("specimens declared", p["specimens"], "specimens", "fitted model",
+            "{} declared")
+    for lab in labs[1:]:
+        ctx.add(f"fitted stiffness factor of {lab}", p[f"factor[{lab}]"], "x",
+                "fitted model", f"{lab} {{}} of {labs[0]}", same_clause=True)
+    sig = signature(ctx.rec)
+    if sig is None:
+        ctx.parts.append("no test repeated across specimens in this record: the factors "
+                         "cannot be shown by a like test")
+        return
+    kind, _a, lab, ref, ratio, se = max(sig, key=lambda s: abs(s[4] - 1.0) / max(s[5], 1e-12))
+    src = "measured, RMS force of a like test on each specimen"
+    ctx.add(f"measured force ratio {lab}/{ref} on a like {kind}", ratio, "x", src,
+            f"a like {kind} on {lab} and {ref} reads {{}}")
+    ctx.add(f"its standard error ({lab}/{ref})", se, "x", src, "(s.e. {})", same_clause=True)
+    fitted = p.get(f"factor[{lab}]", 1.0) / p.get(f"factor[{ref}]", 1.0)
+    ctx.add(f"fitted factor ratio {lab}/{ref}", fitted, "x", "fitted model",
+            "the fitted factors {}", same_clause=True)
+
+
+DECIDE = ("a like test (same kind, amplitude and rate) on each declared specimen would show "
+          "whether their stiffness differs (specimen)")
+
+
+def check(ctx):
+    """The force ratio of a like test on two specimens (`signature`) against the fitted factor
+    ratio, the clearest pair: shown where the measured departure from 1 has the fitted one's
+    sign and size (`evidence.judge`: the histories differ, so the size is the looser rule);
+    without a test repeated across specimens, no place."""
+    p = ctx.p
+    sig = signature(ctx.rec)
+    if sig is None:
+        ctx.parts.append("no test repeated across specimens in this record: the factors "
+                         "cannot be shown by a like test")
+        return ctx.result(NO_PLACE, DECIDE)
+    kind, _a, lab, ref, ratio, se = max(sig, key=lambda s: abs(s[4] - 1.0) / max(s[5], 1e-12))
+    fitted = p.get(f"factor[{lab}]", 1.0) / p.get(f"factor[{ref}]", 1.0)
+    ctx.parts.append(f"a like {kind} on {lab} and {ref} reads {ratio:.4g} +- {se:.2g} where "
+                     f"the fitted factors give {fitted:.4g}")
+    return ctx.result(evidence.judge(ratio - 1.0, fitted - 1.0, se))
+
+
+ADAPTER = Adapter(SpecimenCandidate(), describe=describe, check=check, signature=signature,
+                  decide_with=DECIDE)
