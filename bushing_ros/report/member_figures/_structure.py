@@ -1,0 +1,35 @@
+"""The structural members' figure: the force at the end of each hold against d."""
+
+import numpy as np
+
+from .. import figures
+from ..record_curves import ramp_holds
+
+MM = 1e-3
+
+
+def hold_end_figure(out, fname, step, rec, base, ext):
+    """Force at the end of each hold against d, relative to the paper model."""
+    rh = ramp_holds(rec)
+    if not rh:
+        return None
+    pts = []
+    for tid, m in rh:
+        w = rec.windows[tid]
+        held = np.flatnonzero(np.abs(rec.d[w] - m["amplitude_m"]) <= 1e-9)
+        if not len(held):
+            continue
+        i = w.start + int(held[-1])     # the last sample of the hold
+        pts.append((m["amplitude_m"] / MM, rec.f[i], base[i], ext[i]))
+    pts.sort()
+    x = [p[0] for p in pts]
+    fig, ax = figures.new_figure("Force at the end of each hold, relative to the paper "
+                                 "model,\nvs step displacement", "step displacement (mm)",
+                                 "force minus the paper model's (N)")
+    ax.plot(x, [p[1] - p[2] for p in pts], "ko", label="measured − paper model")
+    ax.plot(x, [p[3] - p[2] for p in pts], "s--", label="extended − paper model")
+    ax.axhline(0.0, color="grey", lw=0.5)
+    ax.legend()
+    figures.save(fig, out / fname)
+    return fname, ("long-time force vs d, relative to the paper model: the missing term's "
+                       "shape (odd and growing at the ends: d^5; even: d^2)")
