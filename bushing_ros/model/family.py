@@ -1,10 +1,12 @@
 """The model family's registry: the one place that lists its members (docs/model_family.md).
 
 Members are declared in `members/<name>.py` (a `Member`, see member.py); loading, validation,
-simulation, fitting, diagnosis, reports and the dynamic analysis ask this module and never name
-a member themselves. The order below is the catalogue's (design.md): candidates are offered and
-fitted in it. A member from outside the package is added with `register(member)` and taken out
-with `unregister(name)` (tests do both).
+fitting, diagnosis, reports and the dynamic analysis ask this module and never name a member
+themselves. The core (pipkin_rogers.py) does not import it: it runs the kernels a model holds
+by the stage each kernel declares. The order below is the catalogue's (design.md): candidates
+are offered and fitted in it, and `with_member` keeps a model's members in it. A member from
+outside the package is added with `register(member)` and taken out with `unregister(name)`
+(tests do both); its diagnosis adapter is registered with `diagnosis.adapters.register`.
 """
 
 from dataclasses import replace
@@ -77,7 +79,10 @@ def with_member(model, name: str, kernel):
     if name not in _MEMBERS or _MEMBERS[name].kernel is None:
         known = ", ".join(m.name for m in with_kernel())
         raise KeyError(f"unknown member {name!r} (known: {known})")
-    return replace(model, extensions={**model.extensions, name: kernel})
+    have = {**model.extensions, name: kernel}
+    # in the catalogue's order: the core composes the members of a stage in the model's order
+    return replace(model, extensions={n: have[n] for n in _MEMBERS if n in have}
+                   | {n: k for n, k in have.items() if n not in _MEMBERS})
 
 
 def without_member(model, name: str):

@@ -20,7 +20,6 @@ from math import exp
 import numpy as np
 from scipy.signal import lfilter
 
-from . import family
 from .basis import PAPER_BASIS, get_basis
 from .exact_kernels import decay
 from .sample_guard import NonFiniteForce, SampleRejected, displacement_limit
@@ -187,6 +186,12 @@ def _guarded_record(method):
     return run
 
 
+def _on(model, stage: str) -> list:
+    """(name, kernel) of the model's members whose kernel acts at `stage`, in the order of
+    `model.extensions` (the catalogue's, as the registry builds it)."""
+    return [(name, k) for name, k in model.extensions.items() if k.stage == stage]
+
+
 class BushingState:
     """The recursive integrator: a specimen with a memory.
 
@@ -207,18 +212,18 @@ class BushingState:
         self._coeffs = _ModeCoefficients(model)
         self.d_limit_m = displacement_limit(model)
         self._plan = _output_plan(model)
-        # members of the family by the stage they act at (member.py); none: the paper's path
-        clocks = family.on(model, "clock")
+        # members of the family by the stage their kernels declare (member.py), in the
+        # model's order; none: the paper's path
+        clocks = _on(model, "clock")
         self._clock = clocks[0][1] if clocks else None
         if len(clocks) > 1:
             raise ValueError(f"at most one member may set the material clock, got "
                              f"{[n for n, _ in clocks]}")
-        self._material = [k for stage in ("scale", "parallel") for _, k in family.on(model, stage)]
-        self._reading = [k for _, k in family.on(model, "reading")]
+        self._material = [k for stage in ("scale", "parallel") for _, k in _on(model, stage)]
+        self._reading = [k for _, k in _on(model, "reading")]
         self._acts = list(enumerate(k.act for k in self._material))  # the per-sample path
         self._post = bool(self._material or self._reading)
-        self._memory_names = [family.get(n).memory_name for stage in ("scale", "parallel")
-                              for n, _ in family.on(model, stage)]
+        self._memory_names = [k.memory_name for k in self._material]
         self._clock_modes = [(term.basis, tuple(term.relaxation.tau))
                              for term in model.terms] if self._clock else None
         self.reset()
@@ -233,15 +238,13 @@ class BushingState:
         self.material_force = 0.0   # last force without the instrument members (N)
 
     def memory_of(self, name: str) -> float:
-        """A material member's state by its `memory_name` (e.g. "d_max", "friction_force"):
-        0.0 while the member is off. (A method, not `__getattr__`: a class with that hook
-        pays for it on every attribute access, ~10 % of the paper model's step.)"""
+        """A material member's state by its kernel's `memory_name` (e.g. "d_max",
+        "friction_force"): 0.0 while no member of the model keeps it (the member is off).
+        (A method, not `__getattr__`: a class with that hook pays for it on every attribute
+        access, ~10 % of the paper model's step.)"""
         if name in self._memory_names:
             return self.memory[self._memory_names.index(name)]
-        for member in family.with_kernel():
-            if member.memory_name == name:
-                return 0.0
-        raise AttributeError(f"no member keeps a state named {name!r}")
+        return 0.0
 
     @property
     def started(self) -> bool:
