@@ -106,12 +106,13 @@ def list_effects() -> dict:
         print(f"{name}  [{where}]  drawn: {DRAWN[name]}")
         for p in params:
             lo = "" if p.lo is None else f"{p.lo:g} {'<' if p.lo_open else '<='} "
-            hi = "" if p.hi is None else f" <= {p.hi:g}"
+            hi = "" if p.hi is None else f" {'<' if p.hi_open else '<='} {p.hi:g}"
             print(f"    {p.name:<14} {p.unit:<6} {lo}{p.name}{hi}: {p.meaning}")
         out[name] = {"catalogue": name in CATALOGUE or name in RECORD,
                      "record_level": name in RECORD, "drawn": DRAWN[name],
                      "parameters": [{"name": p.name, "unit": p.unit, "min": p.lo,
-                                     "min_open": p.lo_open, "max": p.hi, "meaning": p.meaning}
+                                     "min_open": p.lo_open, "max": p.hi,
+                                     "max_open": p.hi_open, "meaning": p.meaning}
                                     for p in params]}
     print("size:X scales an effect's size parameters together (drawn or given).")
     return {"effects": out}

@@ -6,9 +6,11 @@ from a realistic range with a seed. The truth runs through the core model family
 (`BushingState` with the members switched on), not through the vectorised columns the
 diagnosis fits with, so a diagnosis test compares two codes.
 
-This module is the one place that maps an effect name to its parameters (SI, with units and
-bounds), its drawn range and its place in the model (`truth_model`); point it at the model
-family's registry when there is one.
+The effects are the family's members (model/family.py) and backlash. An effect whose truth is
+the member's own parameters (`REGISTRY_DRAWN`: the kernel's fields) takes their units, bounds
+and meaning from the registry; the others' truths are made from generator parameters declared
+here (an extra mode's or basis's coefficients, per-test sizes drawn from a seed). This module
+maps each effect to its drawn range and its place in the model (`truth_model`, `true_force`).
 """
 
 from dataclasses import dataclass, field
@@ -16,13 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import BadInput
-from ..model.extensions import (
-    DahlFriction,
-    MullinsSoftening,
-    SensorDrift,
-    ShiftFactor,
-    with_member,
-)
+from ..model import family
+from ..model.member import record_spans
 from ..model.members.amplitude_dependent_relaxation import D_REF_M
 from ..model.pipkin_rogers import (
     BushingModel,
@@ -33,12 +30,14 @@ from ..model.pipkin_rogers import (
 )
 
 MM = 1e-3
-CATALOGUE = ("fast_relaxation", "slow_relaxation", "elastic_nonlinearity", "asymmetry",
-             "amplitude_dependent_relaxation", "friction", "mullins", "sensor_drift")
+CATALOGUE = tuple(m.name for m in family.members() if m.stage != "record")
 # members of the family that act on the record, not on the specimen (stage `record`): in the
 # log, not in the truth's parameter file (the node runs the material without them)
-RECORD = ("tare", "unrecovered_start", "channel_delay", "specimen")
+RECORD = tuple(m.name for m in family.record_level())
 OUTSIDE = ("backlash",)
+# the effects whose truth is their member's own parameters (kernel fields, SI)
+REGISTRY_DRAWN = ("amplitude_dependent_relaxation", "friction", "mullins", "sensor_drift",
+                  "channel_delay")
 EFFECTS = CATALOGUE + RECORD + OUTSIDE
 
 
@@ -50,10 +49,24 @@ class Param:
     hi: float | None
     lo_open: bool
     meaning: str
+    hi_open: bool = False
 
 
 def _p(name, unit, lo, hi, meaning, lo_open=False):
     return Param(name, unit, lo, hi, lo_open, meaning)
+
+
+# the unit of a member's parameter in SI, by its quantity (model/member.py)
+_SI_UNIT = {"displacement": "m", "force": "N", "force_rate": "N/s", "stiffness": "N/m",
+            "time": "s", "": "-"}
+
+
+def _from_registry(name: str) -> tuple:
+    """A member's parameters as the registry declares them: kernel field, SI unit, bounds,
+    meaning."""
+    return tuple(Param(p.field, _SI_UNIT[p.quantity], p.bound.lo, p.bound.hi, p.bound.lo_open,
+                       p.meaning, p.bound.hi_open)
+                 for p in family.get(name).parameters)
 
 
 _MODE = "an extra Prony mode on d and d^3"
@@ -70,19 +83,7 @@ PARAMS = {
         _p("g_inf_d5", "N/m^5", -1e20, 1e20, "long-time coefficient of a d^5 basis"),),
     "asymmetry": (
         _p("g_inf_d2", "N/m^2", -1e12, 1e12, "long-time coefficient of a d^2 (even) basis"),),
-    "amplitude_dependent_relaxation": (
-        _p("c", "-", -4.0, 4.0, "shift factor log10 a(d) = -c (d/d_ref)^2"),
-        _p("d_ref_m", "m", 0.0, 1.0, "reference displacement of the shift factor",
-           lo_open=True)),
-    "friction": (
-        _p("force_N", "N", 0.0, 1e6, "Dahl sliding force", lo_open=True),
-        _p("slip_m", "m", 0.0, 1.0, "Dahl slip (force builds up over it)", lo_open=True)),
-    "mullins": (
-        _p("softening", "-", 0.0, 1.0, "softening below the largest |d| seen so far"),
-        _p("width_m", "m", 0.0, 1.0, "width of the softening's transition", lo_open=True)),
-    "sensor_drift": (
-        _p("offset_N", "N", -1e6, 1e6, "load-cell zero offset"),
-        _p("rate_N_per_s", "N/s", -1e4, 1e4, "load-cell zero drift")),
+    **{name: _from_registry(name) for name in REGISTRY_DRAWN[:4]},
     "tare": (
         _p("spread_N", "N", 0.0, 1e6, "size of the per-test load-cell offsets: test j reads "
            "+-spread x u_j more, u_j in [0.5, 1.5] and the sign drawn from `seed`",
@@ -95,10 +96,7 @@ PARAMS = {
         _p("tau_s", "s", 0.0, 1e6, "its decay time (drawn: Table 2's longest time "
            "constant)", lo_open=True),
         _p("seed", "-", 0.0, 2.0 ** 31, "seed of the per-test amplitudes (an integer)")),
-    "channel_delay": (
-        _p("delay_s", "s", -1.0, 1.0, "the displacement channel stamped this much after "
-           "the force (< 0: the force is the late one); adds omega delay_s to the loss "
-           "angle"),),
+    "channel_delay": _from_registry("channel_delay"),
     "specimen": (
         _p("spread", "-", 0.0, 0.6, "specimens' stiffness factors: the first 1, specimen i "
            "1 +- spread x u_i, u_i in [0.5, 1.5] and the sign drawn from `seed`",
@@ -226,9 +224,9 @@ def check_value(effect: str, param: str, value: float, where: str) -> float:
     if p.lo is not None and (value < p.lo or (p.lo_open and value == p.lo)):
         raise BadInput(f"{where}: {effect}.{param} must be {'>' if p.lo_open else '>='} "
                        f"{p.lo:g} {p.unit}, got {value!r}")
-    if p.hi is not None and value > p.hi:
-        raise BadInput(f"{where}: {effect}.{param} must be <= {p.hi:g} {p.unit}, "
-                       f"got {value!r}")
+    if p.hi is not None and (value > p.hi or (p.hi_open and value == p.hi)):
+        raise BadInput(f"{where}: {effect}.{param} must be {'<' if p.hi_open else '<='} "
+                       f"{p.hi:g} {p.unit}, got {value!r}")
     return float(value)
 
 
@@ -272,13 +270,9 @@ def truth_model(truth: Truth) -> BushingModel:
     model = BushingModel(terms=tuple(
         ViscoelasticTerm(b, PronySeries(v[0], tuple(v[1]), tuple(v[2])))
         for b, v in terms.items()))
-    members = {"amplitude_dependent_relaxation": lambda p: ShiftFactor(p["c"], p["d_ref_m"]),
-               "friction": lambda p: DahlFriction(p["force_N"], p["slip_m"]),
-               "mullins": lambda p: MullinsSoftening(p["softening"], p["width_m"]),
-               "sensor_drift": lambda p: SensorDrift(p["offset_N"], p["rate_N_per_s"])}
-    for name, make in members.items():
-        if name in eff:
-            model = with_member(model, name, make(eff[name]))
+    for member in family.with_kernel():     # a truth's parameters are its kernel's fields
+        if member.name in eff:
+            model = family.with_member(model, member.name, member.kernel(**eff[member.name]))
     return model
 
 
@@ -332,14 +326,11 @@ def true_force(truth: Truth, t_ns, d_actuator, windows=None):
     saw. windows: [(test_id, start, stop)] sample indices of the tests (needed by a tare).
     The record-level effects act on the material's force through their record kernels
     (model/members/): a channel delay reads it at t + delay, a tare adds each test's offset."""
-    from ..model import family
-    from ..model.member import record_spans
-
     eff = truth.effects
     d = _play(d_actuator, eff["backlash"]["gap_m"]) if "backlash" in eff else d_actuator
     model = truth_model(truth)
     if "channel_delay" in eff:
-        kernel = family.get("channel_delay").record_kernel(eff["channel_delay"]["delay_s"])
+        kernel = family.get("channel_delay").record_kernel(**eff["channel_delay"])
         f = kernel.apply(lambda t, x: BushingState(model).simulate_ns(t, x), t_ns, d)
     else:
         f = BushingState(model).simulate_ns(t_ns, d)
