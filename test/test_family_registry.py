@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from bushing_ros.calibration.member_fit import fit_members
-from bushing_ros.diagnosis import candidates, diagnose
+from bushing_ros.diagnosis import adapters, candidates, diagnose
+from bushing_ros.diagnosis.candidate import Adapter, Candidate
 from bushing_ros.errors import BadInput
 from bushing_ros.model import family
-from bushing_ros.model.member import Bound, Candidate, Member, Parameter
+from bushing_ros.model.member import Bound, Member, Parameter
 from bushing_ros.model.params import (
     load_model,
     model_from_flat,
@@ -42,6 +43,8 @@ def engaged(d, gap_m):
 class BumpStop:
     stiffness_N_per_m: float
     gap_m: float
+
+    stage = "parallel"
 
     def act(self, memory, d0, d1, f, elapsed):
         return f + self.stiffness_N_per_m * math.copysign(max(abs(d1) - self.gap_m, 0.0), d1), \
@@ -82,21 +85,23 @@ def describe(ctx):
 
 
 BUMP_STOP = Member(
-    name=NAME, kind="material", kernel=BumpStop, stage="parallel",
+    name=NAME, kind="material", kernel=BumpStop,
     where="the force at the largest displacements, which rises beyond a clearance",
     adds="a spring in parallel that engages beyond a clearance (a bump stop)",
     parameters=(Parameter("stiffness", "stiffness_N_per_m", "stiffness",
                           Bound(lo=0.0, lo_open=True)),
-                Parameter("gap", "gap_m", "displacement", Bound(lo=0.0, lo_open=True))),
-    candidate=BumpStopCandidate(), describe=describe)
+                Parameter("gap", "gap_m", "displacement", Bound(lo=0.0, lo_open=True))))
+BUMP_STOP_ADAPTER = Adapter(BumpStopCandidate(), describe=describe)
 
 
 @pytest.fixture
 def bump_stop():
     family.register(BUMP_STOP)
+    adapters.register(NAME, BUMP_STOP_ADAPTER)
     try:
         yield BUMP_STOP
     finally:
+        adapters.unregister(NAME)
         family.unregister(NAME)
 
 
@@ -146,7 +151,8 @@ def test_registration_is_explicit_and_undone(bump_stop):
     with pytest.raises(ValueError, match="registered already"):
         family.register(BUMP_STOP)
     assert candidates.CANDIDATES[-1].name == NAME and len(candidates.CANDIDATES) == 13
-    assert candidates.by_name(NAME) is BUMP_STOP.candidate and BUMP_STOP.candidate.adds
+    assert candidates.by_name(NAME) is BUMP_STOP_ADAPTER.candidate
+    assert BUMP_STOP_ADAPTER.candidate.adds == BUMP_STOP.adds
     family.unregister(NAME)
     assert NAME not in family.names() and NAME not in [c.name for c in candidates.CANDIDATES]
     family.register(BUMP_STOP)      # for the fixture to take out

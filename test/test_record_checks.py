@@ -1,4 +1,4 @@
-"""A cause is named only where the record shows its own signature (member.Check).
+"""A cause is named only where the record shows its own signature (candidate.Check).
 
 Blind, on generated records: a campaign laid out like the VHB 4910 files (each test its own
 file from rest, no rests, every test starting at 0 N) with an elastic law of higher order than
@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 from bushing_ros import synth
-from bushing_ros.diagnosis import dataset, diagnose, evidence, selection
+from bushing_ros.diagnosis import adapters, dataset, diagnose, evidence, selection
 from bushing_ros.logs.records import Campaign, TestRecord
 from bushing_ros.model import family
-from bushing_ros.model.member import CONTRADICTED, NO_PLACE, SHOWN
-from bushing_ros.model.members import sensor_drift
+from bushing_ros.diagnosis.candidate import CONTRADICTED, NO_PLACE, SHOWN
+from bushing_ros.diagnosis.members import sensor_drift
 from bushing_ros.model.members.sensor_drift import SensorDrift
 from bushing_ros.model.pipkin_rogers import (
     BushingModel,
@@ -73,7 +73,7 @@ def _vhb_like_specs():
 
 def _drift_step(rec, fit_mask, ho_mask):
     """sensor_drift offered alone on the record: (selection, its scored step)."""
-    only = [family.get("sensor_drift").candidate]
+    only = [adapters.candidate("sensor_drift")]
     sel = selection.select(rec, fit_mask, ho_mask, candidate_list=only)
     steps = [s for s in sel.tried if s.name == "sensor_drift"]
     return sel, steps[0] if steps else None
@@ -94,7 +94,7 @@ def test_no_offset_named_where_every_test_starts_at_zero_force():
     rec = dataset.to_record(camp, RATE_HZ)
     fm, hm = rec.mask_of(fit_ids), rec.mask_of(ho_ids)
     sel, step = _drift_step(rec, fm, hm)
-    found = evidence.check("sensor_drift", step, rec, sel.baseline.prediction, sel.sigma_n,
+    found = adapters.check("sensor_drift", step, rec, sel.baseline.prediction, sel.sigma_n,
                            fm, hm)
     figs = {f["what"]: f["value"] for f in found.figures}
     # independently: the first sample of each file is at d = 0, the specimen fresh (the

@@ -12,8 +12,11 @@ import pytest
 from test_diagnosis import NOISE_N, SEED, _check_evidence_agrees, _diagnose_log, _generated_log
 
 from bushing_ros import synth
-from bushing_ros.diagnosis import dataset, fit, verdicts
-from bushing_ros.diagnosis.evidence import prediction_with
+from bushing_ros.diagnosis import adapters, dataset, fit, verdicts
+from bushing_ros.diagnosis.members import channel_delay as channel_delay_dx
+from bushing_ros.diagnosis.members import specimen as specimen_dx
+from bushing_ros.diagnosis.members import tare as tare_dx
+from bushing_ros.diagnosis.members import unrecovered_start as unrecovered_start_dx
 from bushing_ros.errors import BadInput
 from bushing_ros.model import family
 from bushing_ros.model.member import record_spans
@@ -141,19 +144,19 @@ def test_columns_match_the_record_kernels(effect):
     if effect == "specimen":
         per_test = specimen_factors(truth.effects[effect], len(camp.tests))
         n = int(truth.effects[effect]["specimens"])
-        assert per_test[0] == 1.0 and specimen.specimens_of(rec) == ["S1", "S2", "S3"]
-        shapes.update({specimen.shape_name(i): (per_test[i] if i < n else 1.0)
-                       for i in range(1, specimen.MAX_SPECIMENS)})
+        assert per_test[0] == 1.0 and specimen_dx.specimens_of(rec) == ["S1", "S2", "S3"]
+        shapes.update({specimen_dx.shape_name(i): (per_test[i] if i < n else 1.0)
+                       for i in range(1, specimen_dx.MAX_SPECIMENS)})
     pred, amps = fit.evaluate(st, shapes, rec, np.ones(len(rec.t), bool))
     assert np.max(np.abs(pred - rec.f)) < 1e-9 * np.max(np.abs(rec.f))
     if effect == "tare":
         want = tare_offsets(truth.effects["tare"], len(camp.tests))
-        got = [amps[tare.column_name(tid)] for tid, _i0, _i1 in tare.spans_of(rec)]
+        got = [amps[tare_dx.column_name(tid)] for tid, _i0, _i1 in tare_dx.spans_of(rec)]
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
     if effect == "unrecovered_start":
         want = unrecovered_amplitudes(truth.effects[effect], len(camp.tests))
-        got = [amps[unrecovered_start.column_name(tid)] for tid, _i0, _i1
-               in tare.spans_of(rec)]
+        got = [amps[unrecovered_start_dx.column_name(tid)] for tid, _i0, _i1
+               in tare_dx.spans_of(rec)]
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-8)
 
 
@@ -163,13 +166,13 @@ def test_specimen_scales_its_spans_and_is_offered_with_two_specimens():
     assert np.array_equal(got, [1.0, 1.0, 1.2, 1.2, 1.2, 1.2])
     camp, _ = synth.generate([], seed=3, noise_n=0.5, tests=synth.small_program(20.0))
     rec = dataset.to_record(camp)
-    assert not family.get("specimen").candidate.offered(rec)   # none declared
+    assert not adapters.candidate("specimen").offered(rec)   # none declared
     camp2, _ = synth.generate(["specimen"], seed=3, noise_n=0.5,
                               tests=synth.small_program(20.0))
     rec2 = dataset.to_record(camp2)
-    assert specimen.specimens_of(rec2) == ["S1", "S2", "S3"]
-    assert family.get("specimen").candidate.offered(rec2)
-    sig = specimen.signature(rec2)
+    assert specimen_dx.specimens_of(rec2) == ["S1", "S2", "S3"]
+    assert adapters.candidate("specimen").offered(rec2)
+    sig = specimen_dx.signature(rec2)
     assert sig is None     # no test of the small program is run on two specimens
 
 
@@ -210,7 +213,7 @@ def test_a_held_out_test_reads_its_tare_from_its_own_zero_samples():
     zero-displacement samples (measured minus the material there), exactly on clean data."""
     camp, truth = synth.generate(["tare"], seed=SEED + 1, noise_n=0.0)
     rec = dataset.to_record(camp)
-    spans = tare.spans_of(rec)
+    spans = tare_dx.spans_of(rec)
     mask = np.ones(len(rec.t), bool)
     mask[spans[-2][1]:] = False
     m = synth.truth_model(truth)
@@ -221,7 +224,7 @@ def test_a_held_out_test_reads_its_tare_from_its_own_zero_samples():
     pred, amps = fit.evaluate(st, shapes, rec, mask)
     want = tare_offsets(truth.effects["tare"], len(spans))
     for (tid, _i0, _i1), w in zip(spans[-2:], want[-2:]):
-        assert amps[tare.column_name(tid)] == pytest.approx(w, abs=1e-6)
+        assert amps[tare_dx.column_name(tid)] == pytest.approx(w, abs=1e-6)
     assert np.max(np.abs(pred - rec.f)) < 1e-6 * np.max(np.abs(rec.f))
 
 
@@ -232,12 +235,12 @@ def test_signatures_say_cannot_be_shown_without_their_samples():
     rec = dataset.to_record(camp)
     # the record without its rests: every sample moves or holds away from zero
     moving = np.abs(rec.d) > 1e-6
-    assert tare.signature(rec, rec.f, ids=["tri", "rh"]) is not None     # rests present
+    assert tare_dx.signature(rec, rec.f, ids=["tri", "rh"]) is not None     # rests present
     rec_no_rest = fit.Record.from_stamps(rec.t_ns[moving], rec.d[moving], rec.f[moving],
                                          [("tri", "triangle", slice(0, 50), {})],
                                          {"tri": slice(0, int(moving.sum()))})
-    assert tare.signature(rec_no_rest, rec_no_rest.f) is None
-    assert channel_delay.signature(rec, rec.f) is None
+    assert tare_dx.signature(rec_no_rest, rec_no_rest.f) is None
+    assert channel_delay_dx.signature(rec, rec.f) is None
     facts = {"sine_hz": [], "zero_starts": []}
     assert "zero-displacement samples" in verdicts.missing_excitation("tare", {}, facts, facts)
     assert "sine test" in verdicts.missing_excitation("channel_delay", {}, facts, facts)
@@ -253,7 +256,8 @@ def test_record_members_have_no_parameter_file_block():
                                           "runs the material without it"):
         model_from_flat(flat, source="x.yaml")
     for m in family.record_level():
-        assert m.kernel is None and m.record_kernel is not None and m.signature is not None
+        assert m.kernel is None and m.record_kernel is not None
+        assert adapters.get(m.name).signature is not None
         assert "record level: the node runs the" in m.adds
         # every parameter declares its unit kind and its bounds (a per-test offset or
         # initial force takes either sign, unbounded)
@@ -361,5 +365,5 @@ def test_hidden_record_effect_is_named(effect, tmp_path):
         se = next(v for k, v in figs.items() if k.startswith("its standard error"))
         # the lag the sine test shows is the fitted delay, within its uncertainty
         assert abs(lag - 1e3 * s["effects"][0]["parameters"]["delay_s"]) < 3 * se + 1.0
-        und = prediction_with(diag.selection.final, diag.record, delay_s=0.0)
+        und = diag.selection.final.prediction_with(diag.record, delay_s=0.0)
         assert np.max(np.abs(und - diag.selection.final.prediction)) > 1.0
