@@ -174,3 +174,144 @@ def test_the_scan_names_the_offending_module_and_import(tmp_path, rules):
     assert any(f.startswith("newpkg/__init__.py: package 'newpkg' has no row") for f in found)
     assert not [f for f in found if f.startswith("logs/ok.py")]
     assert len(found) == 5, found
+
+
+# --- members are physics: what the table alone does not see -----------------------------------
+
+# the core: the recursive update and its fast paths; it runs the kernels a model holds and does
+# not load the registry (model/family.py) or the members it lists
+CORE = ("model/pipkin_rogers.py", "model/basis.py", "model/exact_kernels.py",
+        "model/step_runs.py", "model/mode_columns.py", "model/joint_bank.py",
+        "model/bank_kernels.py", "model/compiled.py", "model/sample_guard.py")
+REGISTRY = ("model.family", "model.members")
+# matplotlib's drawing calls (Axes, Figure, pyplot) and the report's figure helpers
+DRAWING = {"plot", "errorbar", "axhline", "axvline", "legend", "set_xscale", "set_yscale",
+           "set_ylim", "set_xlim", "set_xticks", "scatter", "bar", "savefig", "subplots",
+           "new_figure", "heat_map", "relaxation_overlay"}
+
+
+def _module_of(rel: str, root: Path) -> str:
+    return module_name(root / rel, root)
+
+
+def physics_violations(root: Path) -> list:
+    """What a module under model/ must not do: draw (matplotlib, or drawing calls on axes handed
+    in), read a diagnosis record's tests (`.segments`) or take a diagnosis context (`ctx`)."""
+    out = []
+    for path in sorted((root / "model").rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        for line, target in imports_of(path, root):
+            if target.split(".")[0] == "matplotlib":
+                out.append(f"{rel}:{line}: imports {target}: figures belong in report/")
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+            if isinstance(node, ast.Attribute):
+                if node.attr in DRAWING and isinstance(node.ctx, ast.Load):
+                    out.append(f"{rel}:{node.lineno}: draws (.{node.attr}): figures belong in "
+                               "report/member_figures/")
+                elif node.attr == "segments":
+                    out.append(f"{rel}:{node.lineno}: reads .segments (a diagnosis record's "
+                               "tests): the physics does not know diagnosis records")
+            elif isinstance(node, ast.arg) and node.arg == "ctx":
+                out.append(f"{rel}:{node.lineno}: takes a context `ctx`: a member's evidence "
+                           "and figure belong in diagnosis/members/ and report/member_figures/")
+    return out
+
+
+# where sys.modules is the subject: the engine pickles a script's module by value for workers
+SYS_MODULES_OK = {"fleet/engine.py"}
+
+
+def module_trick_violations(root: Path) -> list:
+    """No module handed around as a value (e.g. `self.ev = sys.modules[__name__]` for members
+    to call back): `sys.modules` anywhere in the package but SYS_MODULES_OK."""
+    out = []
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        if rel in SYS_MODULES_OK:
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+            if (isinstance(node, ast.Attribute) and node.attr == "modules"
+                    and isinstance(node.value, ast.Name) and node.value.id == "sys"):
+                out.append(f"{rel}:{node.lineno}: sys.modules: import what you use, pass "
+                           "plain arguments")
+    return out
+
+
+def core_registry_violations(root: Path, core=CORE) -> list:
+    """The core modules and everything they import, transitively (late imports too), must not
+    reach the registry or the members: [(core module, the chain to the registry)]."""
+    graph = {}
+    for path in root.rglob("*.py"):
+        me = module_name(path, root)
+        graph[me] = {t for _line, t in imports_of(path, root)
+                     if t.split(".")[0] == root.name}
+    def known(t):      # `from . import a` names module a; `from .a import f` names a.f
+        while t and t not in graph:
+            t = t.rpartition(".")[0]
+        return t
+    out = []
+    for rel in core:
+        start = _module_of(rel, root)
+        seen, todo = {start: [start]}, [start]
+        while todo:
+            m = todo.pop()
+            for t in sorted(known(x) for x in graph.get(m, ())):
+                if t and t not in seen:
+                    seen[t] = seen[m] + [t]
+                    todo.append(t)
+        for m, chain in sorted(seen.items()):
+            if any(m == f"{root.name}.{r}" or m.startswith(f"{root.name}.{r}.")
+                   for r in REGISTRY):
+                out.append(f"{rel}: loads {m} (" + " -> ".join(chain) + ")")
+                break
+    return out
+
+
+def test_members_are_physics():
+    found = physics_violations(PACKAGE)
+    assert not found, "model/ does more than physics:\n" + "\n".join(found)
+
+
+def test_no_module_travels_as_a_value():
+    found = module_trick_violations(PACKAGE)
+    assert not found, "\n".join(found)
+
+
+def test_the_core_does_not_load_the_registry():
+    assert all((PACKAGE / rel).is_file() for rel in CORE)
+    found = core_registry_violations(PACKAGE)
+    assert not found, "the core loads the family's registry:\n" + "\n".join(found)
+
+
+def test_the_physics_scans_find_what_they_look_for(tmp_path):
+    """The three scans on a planted tree: each planted breach is reported, the clean modules
+    are not."""
+    root = tmp_path / "bushing_ros"
+    files = {
+        "model/members/drawn.py": "import matplotlib.pyplot as plt\n\n\ndef figure(ax):\n"
+                                  "    ax.plot([0], [1])\n",
+        "model/members/diag.py": "def describe(ctx):\n    return [s for s in ctx.rec.segments]\n",
+        "model/members/clean.py": "import math\n\n\nclass K:\n    stage = 'parallel'\n",
+        "model/family.py": "from .members import clean\n",
+        "model/core.py": "from . import helper\n",
+        "model/helper.py": "def f():\n    from .family import clean\n",
+        "model/pure.py": "import math\n",
+        "diagnosis/evidence.py": "import sys\n\nEV = sys.modules[__name__]\n",
+    }
+    for rel, text in files.items():
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text(text)
+    for d in {p.parent for p in root.rglob("*.py")} | {root}:
+        (d / "__init__.py").touch()
+    physics = physics_violations(root)
+    assert any(f.startswith("model/members/drawn.py:1: imports matplotlib.pyplot")
+               for f in physics)
+    assert any(f.startswith("model/members/drawn.py:5: draws (.plot)") for f in physics)
+    assert any(f.startswith("model/members/diag.py:1: takes a context `ctx`") for f in physics)
+    assert any(f.startswith("model/members/diag.py:2: reads .segments") for f in physics)
+    assert len(physics) == 4, physics
+    tricks = module_trick_violations(root)
+    assert [f.split(":")[:2] for f in tricks] == [["diagnosis/evidence.py", "3"]]
+    core = core_registry_violations(root, core=("model/core.py", "model/pure.py"))
+    assert core == ["model/core.py: loads bushing_ros.model.family (bushing_ros.model.core -> "
+                    "bushing_ros.model.helper -> bushing_ros.model.family)"], core

@@ -223,7 +223,7 @@ class BushingState:
         self._reading = [k for _, k in _on(model, "reading")]
         self._acts = list(enumerate(k.act for k in self._material))  # the per-sample path
         self._post = bool(self._material or self._reading)
-        self._memory_names = [k.memory_name for k in self._material]
+        self._memory_names = [getattr(k, "memory_name", "") for k in self._material]
         self._clock_modes = [(term.basis, tuple(term.relaxation.tau))
                              for term in model.terms] if self._clock else None
         self.reset()
