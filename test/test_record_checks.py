@@ -13,10 +13,10 @@ import pytest
 
 from bushing_ros import synth
 from bushing_ros.diagnosis import adapters, dataset, diagnose, evidence, selection
-from bushing_ros.logs.records import Campaign, TestRecord
-from bushing_ros.model import family
 from bushing_ros.diagnosis.candidate import CONTRADICTED, NO_PLACE, SHOWN
 from bushing_ros.diagnosis.members import sensor_drift
+from bushing_ros.logs.records import Campaign, TestRecord
+from bushing_ros.model import family
 from bushing_ros.model.members.sensor_drift import SensorDrift
 from bushing_ros.model.pipkin_rogers import (
     BushingModel,

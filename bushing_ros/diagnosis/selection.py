@@ -65,7 +65,7 @@ class Step:
     accepted: bool
     parameters: dict = field(default_factory=dict)
     separation: dict = field(default_factory=dict)   # rival name -> z by which this one wins
-    check: object = None        # member.Check: what the record shows of its claim
+    check: object = None        # candidate.Check: what the record shows of its claim
     law: str = ""               # the variant chosen (`Candidate.variants`), e.g. an elastic law
     compared: list = field(default_factory=list)   # every variant: law, held-out error, params
 
@@ -359,7 +359,7 @@ def decide_round(steps, rec, ho_mask, sigma, fit_facts=None, ho_facts=None, chec
     """(the step to accept or None, None or the open question that makes it `inconclusive`).
 
     The best passing candidate is accepted only if the tests excite what it changes, the
-    record shows its own signature (`checker(step)` -> `member.Check` or None, kept in
+    record shows its own signature (`checker(step)` -> `candidate.Check` or None, kept in
     `step.check`: a contradicted candidate is passed over for the next, one the record has no
     place to show makes the round `inconclusive`) and no other passing candidate that the
     record does not contradict explains the held-out data as well (verdicts.py).
