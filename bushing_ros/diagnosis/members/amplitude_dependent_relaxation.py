@@ -1,5 +1,6 @@
-"""amplitude_dependent_relaxation's diagnosis: the shift constant c searched (d_ref the paper's 8
-mm), its 1/a(d) clock on the columns; checked on the holds' relaxation shape between amplitudes."""
+"""amplitude_dependent_relaxation's diagnosis: the shift constant c searched (d_ref the paper's
+8 mm), its 1/a(d) clock on the columns; checked on the holds' relaxation shape between
+amplitudes."""
 
 import numpy as np
 
@@ -8,6 +9,8 @@ from .. import evidence
 from ..candidate import CONTRADICTED, NO_PLACE, Adapter, Candidate
 
 NAME = member.MEMBER.name
+
+
 class ShiftCandidate(Candidate):
     shapes = (("shift_c", False),)
 

@@ -11,6 +11,8 @@ from ._structure import (
 )
 
 NAME = member.MEMBER.name
+
+
 def describe(ctx):
     rec, r, who = ctx.rec, ctx.r, ctx.who
     neg = [rec.windows[t] for t, _k, _s, _m in rec.segments

@@ -1,5 +1,5 @@
-"""channel_delay's diagnosis: the delay searched (the material columns at t + delay); the signature
-and check from the first harmonic of the sine tests."""
+"""channel_delay's diagnosis: the delay searched (the material columns at t + delay); the
+signature and check from the first harmonic of the sine tests."""
 
 import numpy as np
 
@@ -8,6 +8,8 @@ from .. import evidence
 from ..candidate import NO_PLACE, Adapter, Candidate
 
 NAME = member.MEMBER.name
+
+
 class DelayCandidate(Candidate):
     shapes = (("delay_s", False),)
 

@@ -1,5 +1,5 @@
-"""elastic_nonlinearity's diagnosis: the elastic laws offered (`LAWS`, `STRETCH_LAWS` with a gauge
-length), chosen on the held-out tests; checked on the holds."""
+"""elastic_nonlinearity's diagnosis: the elastic laws offered (`LAWS`, `STRETCH_LAWS` with a
+gauge length), chosen on the held-out tests; checked on the holds."""
 
 import numpy as np
 
@@ -11,6 +11,8 @@ from ._structure import (
 )
 
 NAME = member.MEMBER.name
+
+
 # (label, extra elastic bases, relaxing with the d^3 modes, one-sided records only),
 # simplest first
 LAWS = (("d^5", ("d5",), False, False),

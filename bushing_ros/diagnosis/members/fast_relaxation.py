@@ -1,5 +1,5 @@
-"""fast_relaxation's diagnosis: an extra mode's time constant searched between half a sample step
-and the shortest rise time; checked on the samples while d moves."""
+"""fast_relaxation's diagnosis: an extra mode's time constant searched between half a sample
+step and the shortest rise time; checked on the samples while d moves."""
 
 from ...model.members import fast_relaxation as member
 from ..candidate import Adapter
@@ -10,6 +10,8 @@ from ._structure import (
 )
 
 NAME = member.MEMBER.name
+
+
 class FastRelaxation(ExtraMode):
     def starts(self, s, sc):
         top = sc.shortest_rise_s

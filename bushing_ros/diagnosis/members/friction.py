@@ -8,6 +8,8 @@ from .. import evidence
 from ..candidate import NO_PLACE, Adapter, Candidate
 
 NAME = member.MEMBER.name
+
+
 MM = 1e-3
 
 

@@ -1,5 +1,5 @@
-"""mullins's diagnosis: softening and width searched, the factor on the material columns; checked
-on the tests repeated after a larger one."""
+"""mullins's diagnosis: softening and width searched, the factor on the material columns;
+checked on the tests repeated after a larger one."""
 
 import numpy as np
 
@@ -8,6 +8,8 @@ from .. import evidence
 from ..candidate import Adapter, Candidate
 
 NAME = member.MEMBER.name
+
+
 MM = 1e-3
 
 

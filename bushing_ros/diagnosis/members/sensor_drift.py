@@ -1,5 +1,5 @@
-"""sensor_drift's diagnosis: an offset and a drift as columns of the reading; checked at the zero-
-displacement samples."""
+"""sensor_drift's diagnosis: an offset and a drift as columns of the reading; checked at the
+zero-displacement samples."""
 
 import numpy as np
 
@@ -8,6 +8,8 @@ from .. import evidence
 from ..candidate import NO_PLACE, SHOWN, Adapter, Candidate
 
 NAME = member.MEMBER.name
+
+
 class DriftCandidate(Candidate):
     def columns(self, rec, shapes):
         return [("drift.offset_N", np.ones_like(rec.t)), ("drift.rate_N_per_s", rec.t.copy())]

@@ -1,5 +1,5 @@
-"""slow_relaxation's diagnosis: an extra mode's time constant searched from a third of the longest
-hold to 20 record lengths; checked on the holds and rests."""
+"""slow_relaxation's diagnosis: an extra mode's time constant searched from a third of the
+longest hold to 20 record lengths; checked on the holds and rests."""
 
 from ...model.members import slow_relaxation as member
 from ..candidate import Adapter
@@ -10,6 +10,8 @@ from ._structure import (
 )
 
 NAME = member.MEMBER.name
+
+
 class SlowRelaxation(ExtraMode):
     def starts(self, s, sc):
         return [{self._key(s): sc.longest_hold_s * q} for q in (0.7, 1.5, 3.0)]

@@ -1,5 +1,5 @@
-"""specimen's diagnosis: a stiffness factor per declared specimen searched; the signature and check
-from like tests on two specimens."""
+"""specimen's diagnosis: a stiffness factor per declared specimen searched; the signature and
+check from like tests on two specimens."""
 
 import numpy as np
 
@@ -9,6 +9,8 @@ from ..candidate import NO_PLACE, Adapter, Candidate
 from ..record_rows import spans_of
 
 NAME = member.MEMBER.name
+
+
 MAX_SPECIMENS = 8           # factors searched (the reference's is 1)
 
 

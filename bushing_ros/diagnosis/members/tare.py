@@ -8,6 +8,8 @@ from ..candidate import CONTRADICTED, NO_PLACE, SHOWN, Adapter, Candidate
 from ..record_rows import beyond_one_line, spans_of, steps_about_one_line, zero_rows
 
 NAME = member.MEMBER.name
+
+
 MIN_ZERO_SAMPLES = 3     # fewer zero-displacement samples than this read no offset
 
 

@@ -8,6 +8,8 @@ from ..candidate import CONTRADICTED, NO_PLACE, SHOWN, Adapter, Candidate
 from ..record_rows import beyond_one_line, spans_of, zero_rows
 
 NAME = member.MEMBER.name
+
+
 MIN_ZERO_SAMPLES = 3
 
 

@@ -1,5 +1,5 @@
-"""amplitude_dependent_relaxation's figure in the diagnosis report: normalised relaxation curves at
-several d with the extended model."""
+"""amplitude_dependent_relaxation's figure in the diagnosis report: normalised relaxation
+curves at several d with the extended model."""
 
 from .. import figures
 from ..record_curves import relaxation_curves
