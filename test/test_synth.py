@@ -179,7 +179,7 @@ BAD = [
     (["--effect", "friction=force_N"], "'force_N' is not param:value"),
     (["--effect", "friction="], "expected param:value"),
     (["--effect", "friction=size:0"], "size must be > 0"),
-    (["--effect", "mullins=size:10"], "mullins.softening must be <= 1"),
+    (["--effect", "mullins=size:10"], "mullins.softening must be < 1"),
     (["--effect", "friction", "--effect", "friction"], "named twice"),
     (["--effect", "mullins=softening:0.1,softening:0.2"], "softening is given twice"),
     (["--program", "nonesuch"], "neither a named program"),
@@ -204,6 +204,28 @@ def test_bad_values_are_one_line_exit_2(argv, message, tmp_path, capsys):
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], lines
     assert list(tmp_path.iterdir()) == []          # nothing written
+
+
+def test_synth_and_the_parameter_file_share_the_registry_bounds(tmp_path):
+    """A hidden truth is refused where a parameter file with the same value is: Mullins
+    softening open at 1 (the member's bound), the friction slip open at 0, in both readers."""
+    from bushing_ros.errors import BadInput
+
+    for effect, param, key, value, unit_value in (
+            ("mullins", "softening", "softening", 1.0, 1.0),
+            ("friction", "slip_m", "slip", 0.0, 0.0)):
+        with pytest.raises(BadInput, match=f"{effect}.{param} must be"):
+            check_value(effect, param, value, "--effect")
+        other = {"mullins": "width: 2.0", "friction": "force: 10.0"}[effect]
+        path = tmp_path / f"{effect}.yaml"
+        path.write_text("bushing_node:\n  ros__parameters:\n"
+                        "    units: {displacement: mm, force: N, time: s}\n"
+                        "    model:\n      basis: [d]\n"
+                        "      d: {g_inf: 1.6, g: [], tau: []}\n"
+                        f"      {effect}: {{{key}: {unit_value}, {other}}}\n")
+        with pytest.raises(BadInput, match=f"model.{effect}.{key}"):
+            load_model(path)
+    assert check_value("mullins", "softening", 0.999, "--effect") == 0.999
 
 
 def test_bad_value_from_the_shell(tmp_path):
