@@ -238,8 +238,9 @@ def module_trick_violations(root: Path) -> list:
 
 
 def core_registry_violations(root: Path, core=CORE) -> list:
-    """The core modules and everything they import, transitively (late imports too), must not
-    reach the registry or the members: [(core module, the chain to the registry)]."""
+    """The core modules and everything they import, transitively (late imports too, and the
+    packages' __init__ a module's import runs), must not reach the registry or the members:
+    ['core module: loads X (the chain)']."""
     graph = {}
     for path in root.rglob("*.py"):
         me = module_name(path, root)
@@ -255,7 +256,9 @@ def core_registry_violations(root: Path, core=CORE) -> list:
         seen, todo = {start: [start]}, [start]
         while todo:
             m = todo.pop()
-            for t in sorted(known(x) for x in graph.get(m, ())):
+            # importing a module runs its packages' __init__ first
+            parents = {m.rsplit(".", k)[0] for k in range(1, m.count("."))}
+            for t in sorted({known(x) for x in graph.get(m, ())} | parents):
                 if t and t not in seen:
                     seen[t] = seen[m] + [t]
                     todo.append(t)
