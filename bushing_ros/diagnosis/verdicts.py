@@ -21,7 +21,7 @@ candidate against the model it extends.
 
 import numpy as np
 
-from .members import channel_delay, tare
+from . import adapters
 from .record_rows import spans_of, zero_rows
 
 FAST_SINE_HZ = 1.0
@@ -39,9 +39,9 @@ DECIDE = {
                  "elastic nonlinearity",
     "friction": "load-unload triangles at rates 10x apart would separate friction (loop "
                 "width kept at slow rates) from a fast relaxation mode (width shrinks)",
-    # the record members say it once, beside their checks
-    "tare": tare.DECIDE,
-    "channel_delay": channel_delay.DECIDE,
+    # the record members say it once, beside their checks (their adapters' decide_with)
+    "tare": adapters.get("tare").decide_with,
+    "channel_delay": adapters.get("channel_delay").decide_with,
 }
 PAIRS = {
     frozenset(("asymmetry", "elastic_nonlinearity")): DECIDE["asymmetry"],
