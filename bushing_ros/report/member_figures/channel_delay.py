@@ -1,14 +1,13 @@
 """channel_delay's figure in the diagnosis report: the fastest sine's loop with and without the
 delay."""
 
-from ...diagnosis import evidence
 from ...diagnosis.members import channel_delay as adapter
 from .. import figures
 
 
 def figure(out, fname, step, rec, base, ext):
     """(fname, caption) of the figure written to out / fname, or None (`FIGURES`)."""
-    undelayed = evidence.prediction_with(step.fit, rec, delay_s=0.0)
+    undelayed = step.fit.prediction_with(rec, delay_s=0.0)
     sig = adapter.signature(rec, undelayed)
     if sig is None:
         return None
