@@ -4,8 +4,8 @@ Every joint has its own `BushingModel` (any basis set, any number of Prony modes
 stamp and displacement; a message carries any subset of the joints, in any order. The result is
 bit-identical to one `BushingState` per joint driven the way the node drives it
 (`step_dt((t_ns - last_ns) * 1e-9, d)`, the first sample after a reset starting the history),
-because every mode is advanced by the same float expression as `BushingState._advance`, only
-evaluated on arrays, and the per-joint force is summed in the same order as `_output`.
+because every mode is advanced by the same float expression as `recursion.advance_modes`, only
+evaluated on arrays, and the per-joint force is summed in the same order as `recursion.force`.
 
 Layout. The modes of all joints are flattened and grouped by basis function (one group per
 distinct basis object: d, d3, sinh with a given d_ref, ...); each group holds, per mode, its
@@ -25,7 +25,7 @@ Mullins, sensor drift; `model.extensions` not empty) are stepped by their own `B
 a Python loop over those joints only; the `sinh` basis and zero-crossing steps of `d_abs_d` go
 through their bases' `increment_array`, which loops over the affected modes in Python.
 
-Guard (issue 13): a message with a bad sample (non-finite or |d| beyond `d_limit_m`, a stamp
+Guard: a message with a bad sample (non-finite or |d| beyond `d_limit_m`, a stamp
 not after the joint's last one) raises `SampleRejected` with `.rejected` (bool, message order)
 before any state changes; `check()` gives the same mask without raising, to drop the bad joints
 and step the rest. A non-finite force resets those joints and raises `NonFiniteForce` with
@@ -312,7 +312,7 @@ class JointBank:
             coeffs = fz.coefficients(dt, self._cached(dt))
         a, c = coeffs
         f = np.empty(self.n_joints)
-        r = fz.step_synced(d, self._d, self._t_ns, t_ns, limit, speed_limit * dt, calibrated,
+        r = fz.step_synced(d, self._d, self._t_ns, t_ns, limit, speed_limit, calibrated,
                            answered, fz.mode_joint, fz.mode_kind, fz.mode_power, a, c, self._h,
                            fz.crossing, fz.g, fz.slot_start, fz.slot_ref, fz.term_kind,
                            fz.term_power, fz.g_inf, f)
