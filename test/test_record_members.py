@@ -331,6 +331,13 @@ def test_hidden_record_effect_is_named(effect, tmp_path):
     assert s["verdict"] == [effect] and [e["name"] for e in s["effects"]] == [effect]
     _check_evidence_agrees(s)
     assert s["extended_error_pct"] <= 0.5 * s["baseline_error_pct"]
+    # the report draws the named cause with the member's own figure (report/member_figures/)
+    from bushing_ros.report.diagnosis_report import write_report
+    from bushing_ros.report.member_figures import FIGURES
+    md = write_report(diag, tmp_path / "report").read_text()
+    png = tmp_path / "report" / f"cause_{effect}.png"
+    assert effect in FIGURES and f"cause_{effect}.png" in md
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     if effect == "tare":
         got = s["effects"][0]["parameters"]
         want = tare_offsets(p, len(camp.tests))
