@@ -4,8 +4,9 @@ Every member of the family the diagnosis fits is linear in its amplitudes once i
 "shape" parameters are fixed (time constants, and each member's own: `candidate.Candidate.shapes`):
 force = X(shape) @ amplitudes. The columns of the Prony modes come from the core's one column
 builder (`model/mode_columns.py`, the direct calibration's too), on the material clock of a
-member too; each member builds its own (its kernel in model/members/, its candidate in diagnosis/members/); `fit.py` solves for the amplitudes
-(variable projection) and searches the shapes.
+member too; each member builds its own (its kernel in model/members/, its candidate in
+diagnosis/members/); `fit.py` solves for the amplitudes (variable projection) and searches
+the shapes.
 
 The forms are those of the model family (docs/model_family.md), so a fitted member is written
 to a params file that `bushing_node` runs as it was fitted; the code is vectorised, and the
