@@ -1,13 +1,12 @@
-"""What the structural members share: an extra Prony mode, or an extra elastic basis term.
-
-Neither has a block of its own in a parameter file: a model holds them as its bases and Prony
-terms (`model.basis`, `model.<basis>.{g_inf, g, tau}`), which `params.py` reads for every basis.
-"""
+"""What the structural members' adapters share: the candidate of an extra Prony mode or an
+extra elastic basis term, and their checks at the record's phases (moving, still, holds,
+negative displacement)."""
 
 import numpy as np
 
 from ...units import MM
-from ..member import Candidate
+from .. import evidence
+from ..candidate import Candidate
 
 
 class ExtraMode(Candidate):
@@ -56,39 +55,11 @@ class ExtraElastic(Candidate):
         return {f"g_inf_{self.basis}_SI": fit.amplitudes[f"{self.basis}.g_inf"]}
 
 
-def hold_end_figure(ctx):
-    """Force at the end of each hold against d, relative to the paper model."""
-    figures, rec, base, ext = ctx.figures, ctx.rec, ctx.base, ctx.ext
-    rh = ctx.ramp_holds(rec)
-    if not rh:
-        return None
-    pts = []
-    for tid, m in rh:
-        w = rec.windows[tid]
-        held = np.flatnonzero(np.abs(rec.d[w] - m["amplitude_m"]) <= 1e-9)
-        if not len(held):
-            continue
-        i = w.start + int(held[-1])     # the last sample of the hold
-        pts.append((m["amplitude_m"] / MM, rec.f[i], base[i], ext[i]))
-    pts.sort()
-    x = [p[0] for p in pts]
-    fig, ax = figures.new_figure("Force at the end of each hold, relative to the paper "
-                                 "model,\nvs step displacement", "step displacement (mm)",
-                                 "force minus the paper model's (N)")
-    ax.plot(x, [p[1] - p[2] for p in pts], "ko", label="measured − paper model")
-    ax.plot(x, [p[3] - p[2] for p in pts], "s--", label="extended − paper model")
-    ax.axhline(0.0, color="grey", lw=0.5)
-    ax.legend()
-    figures.save(fig, ctx.out / ctx.fname)
-    return ctx.fname, ("long-time force vs d, relative to the paper model: the missing term's "
-                       "shape (odd and growing at the ends: d^5; even: d^2)")
-
-
 def moving_check(ctx):
     """fast_relaxation: the record's samples while d moves (ramps, loops, sines) show the
     force the extra fast mode adds there."""
-    place = np.isin(ctx.ev.phases(ctx.rec.d, ctx.rec.t), ("ramp", "unload"))
-    return ctx.ev.share_check(ctx, place, "samples while d moves",
+    place = np.isin(evidence.phases(ctx.rec.d, ctx.rec.t), ("ramp", "unload"))
+    return evidence.share_check(ctx, place, "samples while d moves",
                               "ramps or sines faster than the tested ones would show a fast "
                               "mode")
 
@@ -96,25 +67,24 @@ def moving_check(ctx):
 def still_check(ctx):
     """slow_relaxation: the holds and rests (d still) show the slow decay the mode adds, each
     still stretch's own level removed (a slope within holds, not the hold's level)."""
-    ph = ctx.ev.phases(ctx.rec.d, ctx.rec.t)
+    ph = evidence.phases(ctx.rec.d, ctx.rec.t)
     place = np.isin(ph, ("hold", "rest"))
-    return ctx.ev.share_check(ctx, place, "holds and rests",
+    return evidence.share_check(ctx, place, "holds and rests",
                               "ramp-holds held longer than the slowest time constant fitted "
-                              "would show a slow mode", group_of=ctx.ev.run_labels(place))
+                              "would show a slow mode", group_of=evidence.run_labels(place))
 
 
 def hold_check(ctx):
     """elastic_nonlinearity: the hold samples (the long-time force vs d) show the force the
     elastic law adds there."""
-    ph = ctx.ev.phases(ctx.rec.d, ctx.rec.t)
-    return ctx.ev.share_check(ctx, ph == "hold", "holds (force at constant d)",
+    ph = evidence.phases(ctx.rec.d, ctx.rec.t)
+    return evidence.share_check(ctx, ph == "hold", "holds (force at constant d)",
                               "ramp-holds held at several amplitudes would show the long-time "
                               "force against d")
 
 
 def negative_check(ctx):
     """asymmetry: the negative-displacement samples show the even term's force."""
-    return ctx.ev.share_check(ctx, ctx.rec.d < 0.0, "negative-displacement samples",
+    return evidence.share_check(ctx, ctx.rec.d < 0.0, "negative-displacement samples",
                               "a held-out negative-displacement ramp-hold would show an even "
                               "term")
-
