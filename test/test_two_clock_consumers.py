@@ -368,3 +368,25 @@ def test_diagnose_command_reads_two_clock_bags(records, case, tmp_path):
     assert "two clocks" in err and (tmp_path / "rep" / "report.md").is_file()
     assert s["verdict"] == ["none"], (case, s["effects"])
     assert s["samples_analysed"] <= int(np.count_nonzero(two.f_measured))
+
+
+def test_diagnose_leaves_out_a_test_the_force_channel_never_sampled():
+    """A test without one force sample of its own has nothing to compare: the record leaves it
+    out and says which (`without_force`, the summary's `tests_without_force`); the others
+    keep their rows."""
+    from bushing_ros import synth
+    from bushing_ros.diagnosis import dataset
+
+    camp, truth = synth.generate([], seed=DIAG_SEED, rate_hz=10.0, noise_n=0.5)
+    two = _diag_two_clock(camp, truth, "half_rate_13.7ms", 9)
+    gone = two.tests[3]
+    sl = two.slice_of(gone)
+    two.f_measured[sl] = False
+    two.f[sl] = np.nan
+    two.mark_tests()
+    rec = dataset.to_record(two)
+    assert rec.without_force == [gone.id]
+    assert gone.id not in rec.windows
+    assert sorted(rec.windows) == sorted(t.id for t in two.tests if t.id != gone.id)
+    assert dataset.to_record(_diag_two_clock(camp, truth, "half_rate_13.7ms", 9)) \
+        .without_force == []

@@ -83,6 +83,9 @@ def run(args) -> dict:
         from ..report.diagnosis_report import write_report
         s["report"] = str(write_report(diag, args.report))
     s["wall_time_s"] = time.perf_counter() - t0
+    if s.get("tests_without_force"):
+        print(f"note: {len(s['tests_without_force'])} test(s) without a force sample left out: "
+              + ", ".join(s["tests_without_force"]), file=sys.stderr)
     print(f"verdict: {', '.join(s['verdict'])}")
     print(f"split: {s['split']}")
     print(f"method: {s['method']}")

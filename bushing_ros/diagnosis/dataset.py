@@ -114,7 +114,7 @@ def _two_clocks(campaign, max_rate_hz) -> Record:
     # a fresh start at union sample i applies to the first force sample at or after it
     fresh_f = sorted({int(np.searchsorted(at_f, i)) for i in
                       fresh_starts(getattr(campaign, "from_rest", [0]), n)} - {len(at_f)})
-    tests = []
+    tests, without_force = [], []
     for test in campaign.tests:
         sl = campaign.slice_of(test)
         j0, j1 = np.searchsorted(at_f, [sl.start, sl.stop])
@@ -122,6 +122,8 @@ def _two_clocks(campaign, max_rate_hz) -> Record:
             tests.append(type(test)(test.id, test.kind, t_all[at_f[j0:j1]],
                                     campaign.d[at_f[j0:j1]], campaign.f[at_f[j0:j1]],
                                     dict(test.meta)))
+        else:
+            without_force.append(test.id)
     rows = to_record(Campaign(t_all[at_f], np.asarray(campaign.d, float)[at_f],
                               np.asarray(campaign.f, float)[at_f], tests,
                               source=campaign.source, from_rest=fresh_f or [0]), max_rate_hz)
@@ -144,6 +146,7 @@ def _two_clocks(campaign, max_rate_hz) -> Record:
                                    fresh_starts([int(index[i]) for i in starts], len(g)))
     # one time origin for both: members' columns in t (a drift) mean the same on each
     rows.t = rows.grid.t[rows.grid_rows]
+    rows.without_force = without_force
     return rows
 
 

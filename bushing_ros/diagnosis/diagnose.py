@@ -216,6 +216,8 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
         "decimation": rec.decimation,
         "samples_analysed": len(rec.t),
     }
+    if rec.without_force:     # two clocks: tests the force channel never sampled
+        summary["tests_without_force"] = list(rec.without_force)
     summary["paper_method"] = paper
     summary["direct_baseline_error_pct"] = evidence.pooled_error_pct(
         rec, sel.direct.prediction, scored)

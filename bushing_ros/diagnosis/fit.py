@@ -89,6 +89,7 @@ class Record:
     # kept), on which the columns are computed, and `grid_rows` the samples' indices in it.
     grid: "Record | None" = None
     grid_rows: np.ndarray | None = None
+    without_force: list = field(default_factory=list)  # two clocks: test ids, no force sample
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
