@@ -100,7 +100,7 @@ def test_gauge_length_chooses_the_law_with_both_invariants_where_the_record_has_
     """A Mooney (C01) term beside Yeoh's I1 terms: Yeoh alone cannot take its shape (it
     saturates, the I1 terms do not), and the law with both invariants is chosen on the
     held-out cycles, its C01 coefficient near the truth; the written model runs as fitted."""
-    from test_record_checks import RATE_HZ, _files_campaign, _vhb_like_specs
+    from test_evidence import RATE_HZ, _files_campaign, _vhb_like_specs
 
     from bushing_ros.model.pipkin_rogers import paper_model
 

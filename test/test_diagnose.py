@@ -385,14 +385,14 @@ def test_a_record_holds_its_tests_as_named_segments():
 def test_a_scored_step_carries_the_bounds_its_fit_was_searched_in():
     """selection.Step declares `bounds` (nothing bolted on): every shape of a scored fit lies
     inside the bounds the step carries, the candidate's own among them."""
-    from bushing_ros.diagnosis import selection
+    from bushing_ros.diagnosis import adapters, selection
 
     tests = [synth.ramp_hold("rh4", 4e-3, 1.0, 20.0), synth.triangle("tri", 6e-3, 3e-3),
              synth.ramp_hold("rh8", 8e-3, 1.0, 20.0), synth.triangle("tri2", 6e-3, 1.5e-3)]
     camp, _ = synth.generate(["friction"], seed=SEED + 24, rate_hz=RATE_HZ, tests=tests)
     rec = dataset.to_record(camp)
     fm, hm = rec.mask_of(["rh4", "tri"]), rec.mask_of(["rh8", "tri2"])
-    sel = selection.select(rec, fm, hm, candidate_list=[family.get("friction").candidate])
+    sel = selection.select(rec, fm, hm, candidate_list=[adapters.candidate("friction")])
     assert "bounds" in {f.name for f in dataclasses.fields(selection.Step)}
     (step,) = [s for s in sel.tried if s.name == "friction"]
     assert "friction_slip_m" in step.bounds
