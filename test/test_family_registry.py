@@ -256,3 +256,11 @@ def test_diagnosis_names_it_and_the_report_says_so(bump_stop, tmp_path):
     report = write_report(diag, tmp_path / "report").read_text()
     assert f"- **{NAME}**: " in report and BUMP_STOP.where in report
     assert (tmp_path / "report" / f"cause_{NAME}.png").is_file()
+
+
+def test_every_member_of_the_registry_has_its_diagnosis_adapter():
+    """The registry lists the members, `diagnosis/adapters.py` their adapters: a member the
+    diagnosis cannot offer, or an adapter of no member, is a member added in one place only."""
+    names = [m.name for m in family.members()]
+    assert [n for n in names if adapters.get(n) is None] == []
+    assert [c.name for c in adapters.candidates()] == names

@@ -63,15 +63,7 @@ def run(args) -> dict:
     campaign = read_input_logs(args, [args.log])
     if campaign.f_measured is not None:
         return _two_clocks(args, model, params, campaign)
-    if args.live:
-        try:
-            live = importlib.import_module("bushing_ros.nodes.live_replay")
-        except ModuleNotFoundError:
-            raise BadInput("--live: the DDS replay (bushing_ros.nodes.live_replay) is not "
-                           "available in this install") from None
-        forces = np.asarray(live.replay_forces(campaign, args), dtype=float)
-    else:
-        forces = offline_forces(model, campaign.t_ns, campaign.d, campaign.from_rest)
+    forces = _new_forces(args, model, campaign)
     recorded = campaign.f
     diff = np.abs(forces - recorded)
     max_diff = float(np.nanmax(diff)) if np.isfinite(diff).any() else float("nan")
@@ -87,6 +79,19 @@ def run(args) -> dict:
           f"max |F_new - F_recorded| = {max_diff:.6g} N; wrote {args.output}")
     return {"output": str(args.output), "samples": len(out.t_ns), "tests": len(out.tests),
             "max_abs_diff_N": max_diff, "params": str(params), "live": bool(args.live)}
+
+
+def _new_forces(args, model, campaign) -> np.ndarray:
+    """The model's force (N) at each sample of `campaign`: through a running bushing_node
+    over DDS with --live, else the offline core."""
+    if not args.live:
+        return offline_forces(model, campaign.t_ns, campaign.d, campaign.from_rest)
+    try:
+        live = importlib.import_module("bushing_ros.nodes.live_replay")
+    except ModuleNotFoundError:
+        raise BadInput("--live: the DDS replay (bushing_ros.nodes.live_replay) is not "
+                       "available in this install") from None
+    return np.asarray(live.replay_forces(campaign, args), dtype=float)
 
 
 def _two_clocks(args, model, params, campaign) -> dict:
@@ -106,15 +111,7 @@ def _two_clocks(args, model, params, campaign) -> dict:
     inputs = Campaign(t_ns=campaign.t_ns[own], d=campaign.d[own],
                       f=np.full(len(own), np.nan), tests=campaign.tests, meta=campaign.meta,
                       source=campaign.source, from_rest=rest or [0], d_command=d_command)
-    if args.live:
-        try:
-            live = importlib.import_module("bushing_ros.nodes.live_replay")
-        except ModuleNotFoundError:
-            raise BadInput("--live: the DDS replay (bushing_ros.nodes.live_replay) is not "
-                           "available in this install") from None
-        forces = np.asarray(live.replay_forces(inputs, args), dtype=float)
-    else:
-        forces = offline_forces(model, inputs.t_ns, inputs.d, inputs.from_rest)
+    forces = _new_forces(args, model, inputs)
     at = np.flatnonzero(campaign.f_measured)
     t_rec, recorded = campaign.t_ns[at], campaign.f[at]
     diff = np.abs(model_forces(model, campaign)[at] - recorded)

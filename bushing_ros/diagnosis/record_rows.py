@@ -31,6 +31,21 @@ def zero_rows(rec) -> np.ndarray:
     return rec.cached(("zero_rows",), make)
 
 
+def zero_rows_of_spans(rec, min_samples: int = 1, ids=None) -> list:
+    """[(test_id, span start index, rows)] for each test span (`spans_of`; the tests `ids`, or
+    all) with at least `min_samples` zero-displacement samples (`zero_rows`); rows: their
+    indices in the record, in order."""
+    zero = zero_rows(rec)
+    out = []
+    for tid, i0, i1 in spans_of(rec):
+        if ids is not None and tid not in ids:
+            continue
+        rows = np.flatnonzero(zero[i0:i1]) + i0
+        if rows.size >= min_samples:
+            out.append((tid, i0, rows))
+    return out
+
+
 def beyond_one_line(rec, residual, base_per_span: bool, extra, min_samples: int = 3):
     """How far per-test terms fitted to a record's zero-displacement samples go beyond what
     one line in time (one offset and one drift for the whole campaign) explains, in noise
@@ -39,12 +54,7 @@ def beyond_one_line(rec, residual, base_per_span: bool, extra, min_samples: int 
     model's material force (N, per sample); base_per_span: the base fit has one constant per
     test (else one for all); extra(t_from_span_start) -> column per test added (None: a
     constant per test). None where fewer than two tests have `min_samples` zero samples."""
-    zero = zero_rows(rec)
-    groups = []
-    for _tid, i0, i1 in spans_of(rec):
-        rows = np.flatnonzero(zero[i0:i1]) + i0
-        if rows.size >= min_samples:
-            groups.append((rows, rec.t[i0]))
+    groups = [(rows, rec.t[i0]) for _tid, i0, rows in zero_rows_of_spans(rec, min_samples)]
     if len(groups) < 2:
         return None
     n = sum(g[0].size for g in groups)
@@ -85,16 +95,13 @@ def steps_about_one_line(rec, residual, min_samples: int = 3):
     load-cell noise of one sample there (N): robust, from second differences of the
     measured force at zero displacement, `mad_sigma` / sqrt(6)); None with fewer than three
     tests that have zero-displacement samples."""
-    zero = zero_rows(rec)
     t_mean, r_mean, d2 = [], [], []
     f = np.asarray(rec.f, dtype=float)
-    for _tid, i0, i1 in spans_of(rec):
-        rows = np.flatnonzero(zero[i0:i1]) + i0
-        if rows.size >= min_samples:
-            t_mean.append(float(np.mean(rec.t[rows])))
-            r_mean.append(float(np.mean(np.asarray(residual)[rows])))
-            runs = np.split(rows, np.flatnonzero(np.diff(rows) != 1) + 1)
-            d2 += [np.diff(f[run], 2) for run in runs if run.size >= 3]
+    for _tid, _i0, rows in zero_rows_of_spans(rec, min_samples):
+        t_mean.append(float(np.mean(rec.t[rows])))
+        r_mean.append(float(np.mean(np.asarray(residual)[rows])))
+        runs = np.split(rows, np.flatnonzero(np.diff(rows) != 1) + 1)
+        d2 += [np.diff(f[run], 2) for run in runs if run.size >= 3]
     if len(r_mean) < 3 or not d2:
         return None
     line = np.polyval(np.polyfit(t_mean, r_mean, 1), t_mean)

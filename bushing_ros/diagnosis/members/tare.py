@@ -5,7 +5,13 @@ import numpy as np
 
 from ...model.members import tare as member
 from ..candidate import CONTRADICTED, NO_PLACE, SHOWN, Adapter, Candidate
-from ..record_rows import beyond_one_line, spans_of, steps_about_one_line, zero_rows
+from ..record_rows import (
+    beyond_one_line,
+    spans_of,
+    steps_about_one_line,
+    zero_rows,
+    zero_rows_of_spans,
+)
 
 NAME = member.MEMBER.name
 
@@ -82,14 +88,8 @@ def signature(rec, material, ids=None):
     minus `material` (N), its standard error (N), samples)] over the tests (`ids`, or all)
     whose span has at least MIN_ZERO_SAMPLES of them; None when none has (the record cannot
     show a tare)."""
-    zero = zero_rows(rec)
     rows_out = []
-    for tid, i0, i1 in spans_of(rec):
-        if ids is not None and tid not in ids:
-            continue
-        rows = np.flatnonzero(zero[i0:i1]) + i0
-        if rows.size < MIN_ZERO_SAMPLES:
-            continue
+    for tid, _i0, rows in zero_rows_of_spans(rec, MIN_ZERO_SAMPLES, ids):
         r = rec.f[rows] - material[rows]
         rows_out.append((tid, float(np.mean(r)), float(np.std(r, ddof=1) / np.sqrt(r.size)),
                          int(r.size)))
@@ -178,12 +178,8 @@ def _drift_within_tests(rec, r):
     """(test id, change of r over the place (N), its slope in standard errors) of the test
     whose own zero-displacement samples show the largest change of r by a straight line in
     time, over tests with at least MIN_DRIFT_SAMPLES of them; None when no test has."""
-    zero = zero_rows(rec)
     best = None
-    for tid, i0, i1 in spans_of(rec):
-        rows = np.flatnonzero(zero[i0:i1]) + i0
-        if rows.size < MIN_DRIFT_SAMPLES:
-            continue
+    for tid, _i0, rows in zero_rows_of_spans(rec, MIN_DRIFT_SAMPLES):
         t = np.asarray(rec.t, dtype=float)[rows]
         tc = t - t.mean()
         sxx = float(tc @ tc)

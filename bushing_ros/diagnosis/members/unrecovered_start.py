@@ -5,7 +5,7 @@ import numpy as np
 
 from ...model.members import unrecovered_start as member
 from ..candidate import CONTRADICTED, NO_PLACE, SHOWN, Adapter, Candidate
-from ..record_rows import beyond_one_line, spans_of, zero_rows
+from ..record_rows import beyond_one_line, spans_of, zero_rows, zero_rows_of_spans
 
 NAME = member.MEMBER.name
 
@@ -98,14 +98,8 @@ def signature(rec, material, tau_s, ids=None):
     constant beside it (N), samples)], least squares on [decay, 1] over those samples, for the
     tests (`ids`, or all) with at least MIN_ZERO_SAMPLES of them spanning a tenth of tau_s;
     None when no test has (the record cannot show a decay)."""
-    zero = zero_rows(rec)
     out = []
-    for tid, i0, i1 in spans_of(rec):
-        if ids is not None and tid not in ids:
-            continue
-        rows = np.flatnonzero(zero[i0:i1]) + i0
-        if rows.size < MIN_ZERO_SAMPLES:
-            continue
+    for tid, i0, rows in zero_rows_of_spans(rec, MIN_ZERO_SAMPLES, ids):
         t = rec.t[rows] - rec.t[i0]
         if t[-1] - t[0] < 0.1 * tau_s:
             continue
