@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from rosbags_bags import write_rosbags
+from test_two_clocks import _force_stamps
 
 from bushing_ros.calibration.direct_method import calibrate_direct
 from bushing_ros.calibration.paper_method import calibrate_paper
@@ -42,17 +43,6 @@ def displacement():
     c = simulate_campaign(program_from_dict(PROGRAM), paper_model(),
                           RigConfig(noise_sigma_N=SIGMA), seed=3).to_campaign()
     return c.t_ns + T0, c.d
-
-
-def _force_stamps(td, case, rng):
-    period = int(td[1] - td[0])
-    if case == "offset_3ms":
-        return td + 3_000_000
-    if case == "half_rate_13.7ms":
-        return td[::2] + 13_700_000
-    if case == "faster":
-        return np.sort(np.concatenate((td + 1_000_000, td + 1_000_000 + period // 2)))
-    return td + rng.integers(0, 9_000_000, len(td))
 
 
 def _forces_at(td, d, tf, rng, sigma=SIGMA):

@@ -31,6 +31,15 @@ def zero_rows(rec) -> np.ndarray:
     return rec.cached(("zero_rows",), make)
 
 
+def unfitted_spans(rec, mask) -> list:
+    """[(test_id, rows)] for each test span (`spans_of`) that no fit row (`mask`, bool per
+    sample) touches; rows: its zero-displacement samples (`zero_rows`), where a per-test term
+    the fit did not see is read."""
+    zero = zero_rows(rec)
+    return [(tid, np.flatnonzero(zero[i0:i1]) + i0) for tid, i0, i1 in spans_of(rec)
+            if not np.any(mask[i0:i1])]
+
+
 def zero_rows_of_spans(rec, min_samples: int = 1, ids=None) -> list:
     """[(test_id, span start index, rows)] for each test span (`spans_of`; the tests `ids`, or
     all) with at least `min_samples` zero-displacement samples (`zero_rows`); rows: their

@@ -9,7 +9,7 @@ from ..record_rows import (
     beyond_one_line,
     spans_of,
     steps_about_one_line,
-    zero_rows,
+    unfitted_spans,
     zero_rows_of_spans,
 )
 
@@ -41,13 +41,9 @@ class TareCandidate(Candidate):
         """Offsets of the spans the fit rows do not see: read from the span's own
         zero-displacement samples (measured minus the rest of the model there), else 0."""
         coef = np.array(coef, dtype=float)
-        zero = zero_rows(rec)
         index = {n: i for i, n in enumerate(names)}
-        for tid, i0, i1 in spans_of(rec):
+        for tid, rows in unfitted_spans(rec, mask):     # the others: fitted with the material
             j = index[column_name(tid)]
-            if np.any(mask[i0:i1]):
-                continue     # fitted with the material
-            rows = np.flatnonzero(zero[i0:i1]) + i0
             coef[j] = 0.0
             if rows.size >= MIN_ZERO_SAMPLES:
                 coef[j] = float(np.mean(rec.f[rows] - x[rows] @ coef))

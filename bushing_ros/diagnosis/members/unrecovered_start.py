@@ -5,7 +5,12 @@ import numpy as np
 
 from ...model.members import unrecovered_start as member
 from ..candidate import CONTRADICTED, NO_PLACE, SHOWN, Adapter, Candidate
-from ..record_rows import beyond_one_line, spans_of, zero_rows, zero_rows_of_spans
+from ..record_rows import (
+    beyond_one_line,
+    spans_of,
+    unfitted_spans,
+    zero_rows_of_spans,
+)
 
 NAME = member.MEMBER.name
 
@@ -48,14 +53,10 @@ class UnrecoveredCandidate(Candidate):
         """Amplitudes of the spans the fit rows do not see, from the span's own
         zero-displacement samples (least squares on the decay), else 0."""
         coef = np.array(coef, dtype=float)
-        zero = zero_rows(rec)
         index = {n: i for i, n in enumerate(names)}
-        for tid, i0, i1 in spans_of(rec):
+        for tid, rows in unfitted_spans(rec, mask):
             j = index[column_name(tid)]
-            if np.any(mask[i0:i1]):
-                continue
             coef[j] = 0.0
-            rows = np.flatnonzero(zero[i0:i1]) + i0
             c = x[rows, j]
             if rows.size >= MIN_ZERO_SAMPLES and float(c @ c) >= 1.0:
                 coef[j] = float(c @ (rec.f[rows] - x[rows] @ coef) / (c @ c))
