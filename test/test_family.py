@@ -15,6 +15,7 @@ from bushing_ros.model.extensions import (
     MullinsSoftening,
     SensorDrift,
     ShiftFactor,
+    Slack,
     material_model,
     with_member,
 )
@@ -27,7 +28,8 @@ CATALOGUE = ("fast_relaxation", "slow_relaxation", "elastic_nonlinearity", "asym
 
 
 def every_member_model():
-    """Table 2 + an extra fast mode + d2, d_abs_d and sinh terms + all four members."""
+    """Table 2 + an extra fast mode + d2, d_abs_d and sinh terms + all five members with a
+    kernel (the floor of `slack` at 150 N: the history's compression reaches beyond it)."""
     m = paper_model()
     d_term = m.terms[0]
     r = d_term.relaxation
@@ -41,6 +43,7 @@ def every_member_model():
         "amplitude_dependent_relaxation": ShiftFactor(0.5, 8e-3),
         "friction": DahlFriction(10.0, 0.2e-3),
         "mullins": MullinsSoftening(0.1, 2e-3),
+        "slack": Slack(150.0),
         "sensor_drift": SensorDrift(2.0, 0.005)})
 
 

@@ -150,7 +150,8 @@ def test_registration_is_explicit_and_undone(bump_stop):
     assert NAME in family.names() and family.names()[-1] == NAME
     with pytest.raises(ValueError, match="registered already"):
         family.register(BUMP_STOP)
-    assert candidates.CANDIDATES[-1].name == NAME and len(candidates.CANDIDATES) == 13
+    assert candidates.CANDIDATES[-1].name == NAME
+    assert len(candidates.CANDIDATES) == len(family.names())
     assert candidates.by_name(NAME) is BUMP_STOP_ADAPTER.candidate
     assert BUMP_STOP_ADAPTER.candidate.adds == BUMP_STOP.adds
     family.unregister(NAME)
@@ -162,8 +163,8 @@ def test_the_normal_family_has_no_toy():
     assert NAME not in family.names()
     assert family.names() == (
         "fast_relaxation", "slow_relaxation", "elastic_nonlinearity", "asymmetry",
-        "amplitude_dependent_relaxation", "friction", "mullins", "sensor_drift", "tare",
-        "unrecovered_start", "channel_delay", "specimen")
+        "amplitude_dependent_relaxation", "friction", "mullins", "slack", "sensor_drift",
+        "tare", "unrecovered_start", "channel_delay", "specimen")
     # the record-level members: no kernel in a model, no parameter-file block
     assert [m.name for m in family.record_level()] == ["tare", "unrecovered_start",
                                                        "channel_delay", "specimen"]

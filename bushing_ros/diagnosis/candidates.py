@@ -27,6 +27,7 @@ class DataScales:
     longest_hold_s: float
     record_s: float
     d_max_m: float = 8 * MM     # largest |d| of the record
+    f_min_fit_n: float = 0.0    # smallest force measured in the fit tests (N)
 
     @property
     def d_factor(self) -> float:

@@ -143,12 +143,21 @@ class Fit:
     def prediction_with(self, rec, **shapes) -> np.ndarray:
         """The fitted model's force (N, per sample of rec) with some shape parameters changed
         and the same amplitudes (e.g. a delay set to 0: the model without it)."""
-        x, names = design(self.structure, {**self.shapes, **shapes}, rec)
-        return x @ np.array([self.amplitudes[n] for n in names])
+        merged = {**self.shapes, **shapes}
+        x, names, k = design_parts(self.structure, merged, rec)
+        return floored(x, np.array([self.amplitudes[n] for n in names]), k,
+                       floor_of(self.structure, merged))
 
 
 def design(structure: Structure, shapes: dict, rec: Record):
-    """Columns (n x p) and their names for the given shape parameters: the elastic and
+    """Columns (n x p) and their names (`design_parts` without the material columns' count)."""
+    x, names, _k = design_parts(structure, shapes, rec)
+    return x, names
+
+
+def design_parts(structure: Structure, shapes: dict, rec: Record):
+    """Columns (n x p), their names and how many of the first are the material's (the rest:
+    the instrument's and the record's) for the given shape parameters: the elastic and
     hereditary columns (on the material clock of a `clock` member), scaled by the `scale`
     members, then the `parallel` members' columns, all of them times a `record` member's
     `record_factor`, then the `reading` and `record` members' own columns. A `record`
@@ -158,8 +167,8 @@ def design(structure: Structure, shapes: dict, rec: Record):
     at the force's own samples."""
     if rec.grid is not None:
         rec.grid.laws = rec.laws
-        x, names = design(structure, shapes, rec.grid)
-        return x[rec.grid_rows], names
+        x, names, k = design_parts(structure, shapes, rec.grid)
+        return x[rec.grid_rows], names, k
     clocks = [(c.inverse_clock(shapes), tuple(shapes[n] for n, _ in c.shapes))
               for c in structure.at_stage("clock")]
     inverse_a, clock_key = clocks[0] if clocks else (None, None)
@@ -194,12 +203,13 @@ def design(structure: Structure, shapes: dict, rec: Record):
         factor = cand.record_factor(rec, shapes)
         if factor is not None:
             cols = [c * factor for c in cols]
+    k = len(cols)
     for stage in ("reading", "record"):
         for cand in structure.at_stage(stage):
             for name, col in cand.columns(rec, shapes):
                 cols.append(col)
                 names.append(name)
-    return np.column_stack(cols), names
+    return np.column_stack(cols), names, k
 
 
 def solve_amplitudes(x, f, mask):
@@ -229,12 +239,51 @@ def solve_amplitudes(x, f, mask):
     return coef / scale
 
 
+MAX_FLOOR_ROUNDS = 25     # active-set rounds of the floored fit (it settles in a few)
+
+
+def floor_of(structure, shapes):
+    """The floor a `limit` member puts on the material's force (N), or None."""
+    floors = [c.floor_n(shapes) for c in structure.at_stage("limit")]
+    return max(floors) if floors else None
+
+
+def floored(x, coef, k, floor):
+    """The force of columns x with amplitudes coef, the material's part (the first k columns)
+    held at or above `floor` (None: no floor)."""
+    if floor is None:
+        return x @ coef
+    material = x[:, :k] @ coef[:k]
+    return np.where(material < floor, floor, material) + x[:, k:] @ coef[k:]
+
+
+def solve_floored(x, f, mask, k, floor):
+    """Least-squares amplitudes of max(x_m c_m, floor) + x_r c_r on the masked rows (a
+    censored fit): the rows whose material force is below the floor do not depend on c_m, and
+    are fitted as floor + x_r c_r; the set is updated until it no longer changes."""
+    coef = solve_amplitudes(x, f, mask)
+    below = np.zeros(len(f), dtype=bool)
+    for _ in range(MAX_FLOOR_ROUNDS):
+        now = mask & (x[:, :k] @ coef[:k] < floor)
+        if np.array_equal(now, below):
+            break
+        below = now
+        xs = x.copy()
+        xs[below, :k] = 0.0
+        coef = solve_amplitudes(xs, np.where(below, f - floor, f), mask)
+    return coef
+
+
 def evaluate(structure, shapes, rec, mask):
-    x, names = design(structure, shapes, rec)
-    coef = solve_amplitudes(x, rec.f, mask)
+    x, names, k = design_parts(structure, shapes, rec)
+    floor = floor_of(structure, shapes)
+    if floor is None:
+        coef = solve_amplitudes(x, rec.f, mask)
+    else:
+        coef = solve_floored(x, rec.f, mask, k, floor)
     for cand in structure.at_stage("record"):   # amplitudes read from the record itself
         coef = cand.read(rec, x, names, coef, mask)
-    return x @ coef, dict(zip(names, coef.tolist()))
+    return floored(x, coef, k, floor), dict(zip(names, coef.tolist()))
 
 
 def fit(structure: Structure, rec: Record, mask, start: dict, bounds: dict,

@@ -95,7 +95,7 @@ class Selection:
     direct: object = None            # the direct fit of the paper's structure (any baseline)
 
 
-def data_scales(rec: Record) -> cands.DataScales:
+def data_scales(rec: Record, fit_mask=None) -> cands.DataScales:
     rises = [s.meta.get("rise_time_s") for s in rec.segments if s.kind == "ramp_hold"]
     rises = [r for r in rises if isinstance(r, (int, float)) and r > 0]
     holds = [s.meta.get("hold_s") for s in rec.segments if s.kind == "ramp_hold"]
@@ -103,8 +103,10 @@ def data_scales(rec: Record) -> cands.DataScales:
     shortest = min(rises) if rises else 10 * rec.dt
     longest = max(holds) if holds else 0.2 * rec.t[-1]
     d_max = float(np.max(np.abs(rec.d))) if len(rec.d) else 0.0
+    fit_f = rec.f[fit_mask] if fit_mask is not None and fit_mask.any() else rec.f
     return cands.DataScales(rec.dt, shortest, longest, float(rec.t[-1]),
-                            d_max if d_max > 0 else 8e-3)
+                            d_max if d_max > 0 else 8e-3,
+                            float(np.min(fit_f)) if len(fit_f) else 0.0)
 
 
 def noise_estimates(rec: Record, baseline_prediction, used) -> dict:
@@ -158,7 +160,7 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
            progress=None, baselines=(), fit_facts=None, ho_facts=None) -> Selection:
     """Greedy forward selection from the better (held-out) of the direct baseline and the
     `baselines` given as (label, Fit), e.g. the paper method's calibration of the fit tests."""
-    scales = data_scales(rec)
+    scales = data_scales(rec, fit_mask)
     structure = cands.baseline_structure()
     bounds = cands.baseline_bounds(scales)
     starts = cands.baseline_starts(scales) + [dict(b.shapes) for _l, b in baselines

@@ -20,6 +20,7 @@ from .members import (
     friction,
     mullins,
     sensor_drift,
+    slack,
     slow_relaxation,
     specimen,
     tare,
@@ -42,7 +43,7 @@ def unregister(name: str):
 
 
 for _module in (fast_relaxation, slow_relaxation, elastic_nonlinearity, asymmetry,
-                amplitude_dependent_relaxation, friction, mullins, sensor_drift, tare,
+                amplitude_dependent_relaxation, friction, mullins, slack, sensor_drift, tare,
                 unrecovered_start, channel_delay, specimen):
     register(_module.MEMBER)
 

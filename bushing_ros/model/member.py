@@ -12,6 +12,7 @@ which the kernel class declares (`stage`, and `memory_name` for a material membe
     clock     the material clock of every Prony mode: `reduced_step(dt, d0, d1)`, `a(d)`
     scale     multiplies the viscoelastic force:      `act(memory, d0, d1, f, elapsed)`
     parallel  an element in parallel:                 `act(memory, d0, d1, f, elapsed)`
+    limit     bounds the material's force, last:      `act(memory, d0, d1, f, elapsed)`
     reading   the instrument, after the material:     `act(memory, d0, d1, f, elapsed)`
     record    the record, not the specimen (a tare per test, a delay between the channels):
               no kernel in `BushingModel.extensions` and no parameter-file block (the node
@@ -120,7 +121,7 @@ class Member:
             if p.quantity not in QUANTITIES:
                 raise ValueError(f"member {self.name!r}: parameter {p.key!r}: unknown quantity "
                                  f"{p.quantity!r} (known: {QUANTITIES})")
-        if self.stage not in ("", "clock", "scale", "parallel", "reading", "record"):
+        if self.stage not in ("", "clock", "scale", "parallel", "limit", "reading", "record"):
             raise ValueError(f"member {self.name!r}: unknown stage {self.stage!r}")
         if self.stage == "record" and self.kernel is not None:
             raise ValueError(f"member {self.name!r}: a record-level member has no kernel in "

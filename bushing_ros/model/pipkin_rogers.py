@@ -189,7 +189,8 @@ class BushingState:
         if len(clocks) > 1:
             raise ValueError(f"at most one member may set the material clock, got "
                              f"{[n for n, _ in clocks]}")
-        self._material = [k for stage in ("scale", "parallel") for _, k in _on(model, stage)]
+        self._material = [k for stage in ("scale", "parallel", "limit")
+                          for _, k in _on(model, stage)]
         self._reading = [k for _, k in _on(model, "reading")]
         self._acts = list(enumerate(k.act for k in self._material))  # the per-sample path
         self._post = bool(self._material or self._reading)

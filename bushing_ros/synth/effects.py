@@ -83,7 +83,12 @@ PARAMS = {
         _p("g_inf_d5", "N/m^5", -1e20, 1e20, "long-time coefficient of a d^5 basis"),),
     "asymmetry": (
         _p("g_inf_d2", "N/m^2", -1e12, 1e12, "long-time coefficient of a d^2 (even) basis"),),
-    **{name: _from_registry(name) for name in REGISTRY_DRAWN[:4]},
+    **{name: _from_registry(name) for name in REGISTRY_DRAWN[:3]},
+    "slack": (
+        _p("cut", "-", 0.0, 1.0, "share of Table 2's long-time force at 8 mm that the "
+           "specimen cannot carry in compression: it buckles at (1 - cut) x that force",
+           lo_open=True),),
+    "sensor_drift": _from_registry("sensor_drift"),
     "tare": (
         _p("spread_N", "N", 0.0, 1e6, "size of the per-test load-cell offsets: test j reads "
            "+-spread x u_j more, u_j in [0.5, 1.5] and the sign drawn from `seed`",
@@ -115,7 +120,7 @@ SIZE_KEYS = {"fast_relaxation": ("g_d", "g_d3"), "slow_relaxation": ("g_d", "g_d
              "mullins": ("softening",), "sensor_drift": ("offset_N", "rate_N_per_s"),
              "tare": ("spread_N",),
              "unrecovered_start": ("amplitude_N",), "channel_delay": ("delay_s",),
-             "specimen": ("spread",), "backlash": ("gap_m",)}
+             "specimen": ("spread",), "slack": ("cut",), "backlash": ("gap_m",)}
 # the ranges draw_truth draws from, as the user reads them (size 1)
 DRAWN = {
     "fast_relaxation": "tau_s 0.15-0.35 s; g_d, g_d3 10-25 % of Table 2's g_inf",
@@ -131,6 +136,7 @@ DRAWN = {
                          "longest (38.4 s), seed drawn",
     "channel_delay": "delay_s 20-80 ms, either sign",
     "specimen": "spread 0.05-0.15 (factors 1 +- 0.025-0.225), 3 specimens, seed drawn",
+    "slack": "cut 0.8-0.95 (buckles at 5-20 % of Table 2's long-time force at 8 mm)",
     "backlash": "gap_m 0.15-0.3 mm",
 }
 
@@ -199,6 +205,10 @@ def draw_truth(effects, rng, noise_n=0.5) -> Truth:
             # bonding); 3 specimens over the campaign
             out[name] = {"spread": u(0.05, 0.15), "specimens": 3.0,
                          "seed": float(rng.integers(0, 2 ** 31))}
+        elif name == "slack":
+            # a bonded strip or a film buckles at a fraction of the force it carries in
+            # tension; the paper's bushing is pushed to its long-time force at 8 mm
+            out[name] = {"cut": u(0.8, 0.95)}
         elif name == "backlash":
             out[name] = {"gap_m": u(0.15, 0.3) * MM}
         else:
@@ -270,10 +280,20 @@ def truth_model(truth: Truth) -> BushingModel:
     model = BushingModel(terms=tuple(
         ViscoelasticTerm(b, PronySeries(v[0], tuple(v[1]), tuple(v[2])))
         for b, v in terms.items()))
+    fields = {name: v for name, v in eff.items()}
+    if "slack" in eff:      # drawn as the share cut off, run as the force it buckles at
+        fields["slack"] = {"buckling_force_N": (1.0 - eff["slack"]["cut"]) * reference_force()}
     for member in family.with_kernel():     # a truth's parameters are its kernel's fields
-        if member.name in eff:
-            model = family.with_member(model, member.name, member.kernel(**eff[member.name]))
+        if member.name in fields:
+            model = family.with_member(model, member.name, member.kernel(**fields[member.name]))
     return model
+
+
+def reference_force() -> float:
+    """Table 2's long-time force at 8 mm (N): the size a slack truth's floor is drawn by."""
+    base = paper_model()
+    d = 8 * MM
+    return float(sum(t.relaxation.g_inf * t.basis.value(d) for t in base.terms))
 
 
 def _play(d, gap):

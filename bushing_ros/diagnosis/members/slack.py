@@ -1,0 +1,98 @@
+"""slack's diagnosis: the floor on the material's force (its buckling force searched, from 0
+and from the fit tests' own lowest force), fitted as a censored fit (`fit.solve_floored`);
+checked where the model without it predicts compression beyond the floor."""
+
+import numpy as np
+
+from ...model.members import slack as member
+from .. import evidence
+from ..candidate import CONTRADICTED, NO_PLACE, SHOWN, Adapter, Candidate
+
+NAME = member.MEMBER.name
+# the force at the floor is flat: its spread about the floor, over the samples the floor
+# holds, within the noise band plus this share of the change claimed there (a compression
+# peak that the model overshoots touches the measured minimum once; a buckled specimen stays
+# on its floor while the grips move)
+PLATEAU_SHARE = 0.25
+
+
+class SlackCandidate(Candidate):
+    shapes = (("slack_buckling_N", False),)
+
+    def starts(self, s, sc):
+        lowest = max(0.0, -sc.f_min_fit_n)
+        return [{"slack_buckling_N": v} for v in sorted({0.0, lowest})]
+
+    def bounds(self, s, sc):
+        return {"slack_buckling_N": (0.0, max(2.0 * -sc.f_min_fit_n, 1e-6))}
+
+    def floor_n(self, shapes):
+        return -shapes["slack_buckling_N"]
+
+    def kernel_from_fit(self, amplitudes, shapes):
+        return member.Slack(shapes["slack_buckling_N"])
+
+    def report(self, fit, before):
+        return {"buckling_force_N": fit.shapes["slack_buckling_N"]}
+
+    def admissible(self, params):
+        return params["buckling_force_N"] >= 0.0
+
+
+def describe(ctx):
+    ctx.add("fitted buckling force", ctx.p["buckling_force_N"], "N", "fitted model",
+            "fitted buckling force {}")
+
+
+DECIDE = ("unloading faster than the specimen recovers (a load-unload cycle back to zero "
+          "displacement) would show whether its force stays on a floor near zero while the "
+          "grips move back")
+
+
+def check(ctx):
+    """The samples where the floor holds the force (the fitted model without its floor, same
+    amplitudes, predicts compression beyond it by more than the noise): the measured force
+    there minus that unfloored force, against the change the floor makes (sign and size), and
+    the force's spread about the floor (flat: a buckled specimen). A record whose force goes
+    below the floor anywhere (beyond the same band) carries compression: contradicted."""
+    rec, sigma = ctx.rec, ctx.sigma
+    floor = -ctx.p["buckling_force_N"]
+    free = ctx.step.fit.prediction_with(rec, slack_buckling_N=np.inf)
+    change = ctx.step.fit.prediction - free
+    held = change > evidence.Z_SHOW * sigma
+    n = int(held.sum())
+    if n < 2:
+        ctx.parts.append("the fitted model predicts no compression beyond the floor in this "
+                         "record: no sample could show a slack specimen")
+        return ctx.result(NO_PLACE, DECIDE)
+    lv = evidence.level_at(rec, rec.f - free, held, sigma)
+    # the measured change's uncertainty about the claim: the record's departure from the
+    # floored model there, each run of held samples one place
+    lv["se"] = evidence.level_at(rec, rec.f - ctx.step.fit.prediction, held, sigma)["se"]
+    claimed = float(np.mean(change[held]))
+    spread = float(np.sqrt(np.mean((rec.f[held] - floor) ** 2)))
+    band = evidence.Z_SHOW * sigma + PLATEAU_SHARE * float(np.sqrt(np.mean(change[held] ** 2)))
+    lowest = float(np.min(rec.f))
+    src = "measured minus the fitted model without its floor"
+    ctx.add("samples the floor holds", n, "samples", "fitted model",
+            "where the fitted model without its floor predicts compression beyond it ({}, "
+            f"{lv['places']} places)")
+    ctx.add("measured force there minus the model without the floor, mean", lv["mean"], "N",
+            src, "the record is {}", same_clause=True)
+    ctx.add("standard error of that mean", lv["se"], "N", src, "+- {}", same_clause=True)
+    ctx.add("change the floor makes there, mean", claimed, "N", "fitted model",
+            "above it, where the floor makes {}", same_clause=True)
+    ctx.add("measured force's spread about the floor there (RMS)", spread, "N", "measured",
+            "and the force stays within {} of the floor", same_clause=True)
+    ctx.add("lowest measured force", lowest, "N", "measured", "the lowest force measured "
+            "is {}")
+    status = evidence.judge(lv["mean"], claimed, lv["se"])
+    note = ""
+    if status == SHOWN and spread > band:
+        status, note = CONTRADICTED, "the force is not flat where the floor holds it"
+    if status == SHOWN and lowest < floor - band:
+        status, note = CONTRADICTED, "the record carries compression below the floor"
+    return ctx.result(status, note=note)
+
+
+ADAPTER = Adapter(SlackCandidate(), describe=describe, check=check, decide_with=DECIDE)
