@@ -134,3 +134,30 @@ def test_a_specimen_that_carries_compression_contradicts_a_floor():
     shown = figs["measured force there minus the model without the floor, mean"]
     assert abs(shown) < 0.01 * figs["change the floor makes there, mean"]
     assert figs["lowest measured force"] < -half
+
+
+def test_a_force_that_relaxes_where_the_grips_stand_still_is_no_floor():
+    # a rest on the floor: flat plus noise passes; the same rest relaxing towards zero (the
+    # material carrying compression) exceeds the 99.9 % limit by far
+    from types import SimpleNamespace
+
+    from bushing_ros.diagnosis.members.slack import still_trends
+
+    rng = np.random.default_rng(7)
+    t = np.arange(600) * 0.5
+    d = np.concatenate((np.linspace(4e-3, 0.0, 200), np.zeros(400)))
+    sigma = 0.01
+    held = np.zeros(600, dtype=bool)
+    held[150:] = True
+    flat = np.where(t < 100, 1.0, -0.2) + rng.normal(0, sigma, 600)
+    relaxing = np.where(t < 100, 1.0, -0.2 * np.exp(-(t - 100) / 60.0)) + \
+        rng.normal(0, sigma, 600)
+    chi2_flat, limit, _drift, runs = still_trends(SimpleNamespace(t=t, d=d, f=flat), held,
+                                                  sigma)
+    assert runs == 1 and chi2_flat < limit
+    chi2_relax, limit, drift, _ = still_trends(SimpleNamespace(t=t, d=d, f=relaxing), held,
+                                               sigma)
+    assert chi2_relax > 100 * limit and drift > 0.1
+    # no still run on the floor: nothing to measure there
+    assert still_trends(SimpleNamespace(t=t, d=d, f=flat), np.zeros(600, dtype=bool),
+                        sigma) is None

@@ -253,6 +253,8 @@ def main(argv=None) -> int:
             print(f"{name}: no data directory (--{name.replace('_', '-')} or ${ds.env}); "
                   "left out", file=sys.stderr)
             continue
+        if not Path(where).is_dir():
+            ap.error(f"{name}: {where} is not a directory (the converted copy of the set)")
         for case in ds.load(where):
             if only and case.label not in only:
                 continue

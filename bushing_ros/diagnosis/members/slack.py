@@ -14,6 +14,35 @@ NAME = member.MEMBER.name
 # peak that the model overshoots touches the measured minimum once; a buckled specimen stays
 # on its floor while the grips move)
 PLATEAU_SHARE = 0.25
+# where the grips stand still on the floor, a buckled specimen's force does not move: a force
+# that relaxes there is carried by the material (compression relaxing), not by a floor
+STILL_SHARE = 1e-3     # a step of |d| at most this share of the largest |d|: standing still
+MIN_STILL = 5          # samples of a still run on the floor that can show a trend
+STILL_CONFIDENCE = 0.999
+
+
+def still_trends(rec, held, sigma):
+    """(chi-square of the force's trends over the still runs on the floor, its 99.9 % limit,
+    the largest drift over one run in N), each trend against its noise standard error; None
+    where there is no such run."""
+    from scipy.stats import chi2
+
+    d = np.asarray(rec.d, float)
+    tol = STILL_SHARE * float(np.max(np.abs(d))) if d.size else 0.0
+    flat = np.abs(np.diff(d)) <= tol
+    still = np.zeros(d.size, dtype=bool)
+    still[1:-1] = flat[:-1] & flat[1:]
+    runs = [(i0, i1) for i0, i1 in evidence.runs_of(held & still) if i1 - i0 >= MIN_STILL]
+    if not runs:
+        return None
+    total, drift = 0.0, 0.0
+    for i0, i1 in runs:
+        t = rec.t[i0:i1] - np.mean(rec.t[i0:i1])
+        slope = float(t @ rec.f[i0:i1] / (t @ t))
+        total += (slope * np.sqrt(t @ t) / sigma) ** 2
+        span = slope * (rec.t[i1 - 1] - rec.t[i0])
+        drift = span if abs(span) > abs(drift) else drift
+    return total, float(chi2.ppf(STILL_CONFIDENCE, len(runs))), drift, len(runs)
 
 
 class SlackCandidate(Candidate):
@@ -86,12 +115,23 @@ def check(ctx):
             "and the force stays within {} of the floor", same_clause=True)
     ctx.add("lowest measured force", lowest, "N", "measured", "the lowest force measured "
             "is {}")
+    trends = still_trends(rec, held, sigma)
+    if trends is not None:
+        chi2_value, limit, drift, runs = trends
+        ctx.add("largest drift of the force over a still run on the floor", drift, "N",
+                "measured", f"where the grips stand still on it ({runs} runs) the force "
+                "drifts by up to {}")
+        ctx.add("chi-square of those drifts against the noise", chi2_value, "sigma^2",
+                "measured", f"(chi-square {{}}, 99.9 % limit {limit:.3g})", same_clause=True)
     status = evidence.judge(lv["mean"], claimed, lv["se"])
     note = ""
     if status == SHOWN and spread > band:
         status, note = CONTRADICTED, "the force is not flat where the floor holds it"
     if status == SHOWN and lowest < floor - band:
         status, note = CONTRADICTED, "the record carries compression below the floor"
+    if status == SHOWN and trends is not None and trends[0] > trends[1]:
+        status, note = CONTRADICTED, ("the force relaxes where the grips stand still on the "
+                                      "floor: the material carries it")
     return ctx.result(status, note=note)
 
 
