@@ -67,12 +67,15 @@ def test_vhb4910_relaxations_predict_cycles():
     # every file starts at ~0 N at zero displacement and none has a rest: a load-cell offset is
     # what these records rule out (docs/real_data.md, record-level features)
     assert max(abs(float(camp.f[i])) for i in camp.from_rest) < 0.01
-    if "sensor_drift" in s["verdict"]:
-        pytest.xfail("issue 22: sensor_drift named on records whose every file starts at ~0 N "
-                     "at zero displacement")
-    if s["extended_error_pct"] > direct_pct:
-        pytest.xfail(f"issue 22: held-out {s['extended_error_pct']:.1f}% above the plain direct "
-                     f"fit's {direct_pct:.1f}%")
-    if s["extended_error_pct"] > 10.0:
-        pytest.xfail(f"issue 22: held-out {s['extended_error_pct']:.1f}% above the 10 % target "
-                     "(the residual left is rate-structured: docs/real_data.md)")
+    # a load-cell offset is what these records rule out: it is never named (issue 22)
+    assert "sensor_drift" not in s["verdict"]
+    # every cause named is one its record shows (its own check, at its own place)
+    checks = {t["name"]: t.get("record_check", {}).get("status") for t in s["tried"]
+              if t["accepted"]}
+    for name in set(s["verdict"]) - {"none", "unexplained", "inconclusive"}:
+        assert checks.get(name) in (None, "shown"), (name, checks.get(name))
+    # the film goes slack on unloading: the model that follows the grips predicts compression
+    # the record never shows (its lowest force is -0.02 N)
+    assert "slack" in s["verdict"]
+    assert s["extended_error_pct"] <= direct_pct
+    assert s["extended_error_pct"] <= 10.0
