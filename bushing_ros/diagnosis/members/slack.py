@@ -1,6 +1,6 @@
 """slack's diagnosis: the floor on the material's force (its buckling force searched, from 0
 and from the fit tests' own lowest force), fitted as a censored fit (`fit.solve_floored`);
-checked where the model without it predicts compression beyond the floor."""
+checked where the fitted model without its floor predicts compression beyond it."""
 
 import numpy as np
 
@@ -82,8 +82,10 @@ def check(ctx):
     """The samples where the floor holds the force (the fitted model without its floor, same
     amplitudes, predicts compression beyond it by more than the noise): the measured force
     there minus that unfloored force, against the change the floor makes (sign and size), and
-    the force's spread about the floor (flat: a buckled specimen). A record whose force goes
-    below the floor anywhere (beyond the same band) carries compression: contradicted."""
+    the force's spread about the floor (flat: a buckled specimen), and no trend of it where the
+    grips stand still on the floor (`still_trends`: a force relaxing there is the material's).
+    A record whose force goes below the floor anywhere (beyond the same band) carries
+    compression: contradicted."""
     rec, sigma = ctx.rec, ctx.sigma
     floor = -ctx.p["buckling_force_N"]
     free = ctx.step.fit.prediction_with(rec, slack_buckling_N=np.inf)
