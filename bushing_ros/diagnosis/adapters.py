@@ -8,24 +8,11 @@ outside the package registers its adapter with `register(name, adapter)` after r
 member with the family (`model.family.register`), and takes it out with `unregister(name)`.
 """
 
+import importlib
+
 from ..model import family
 from . import evidence
 from .candidate import Adapter, Candidate
-from .members import (
-    amplitude_dependent_relaxation,
-    asymmetry,
-    channel_delay,
-    elastic_nonlinearity,
-    fast_relaxation,
-    friction,
-    mullins,
-    sensor_drift,
-    slack,
-    slow_relaxation,
-    specimen,
-    tare,
-    unrecovered_start,
-)
 
 _ADAPTERS = {}
 
@@ -46,9 +33,10 @@ def unregister(name: str):
     _ADAPTERS.pop(name)
 
 
-for _module in (fast_relaxation, slow_relaxation, elastic_nonlinearity, asymmetry,
-                amplitude_dependent_relaxation, friction, mullins, slack, sensor_drift, tare,
-                unrecovered_start, channel_delay, specimen):
+# every member the package ships has its adapter in diagnosis/members/<name>.py: the family's
+# list (model/family.py, `SHIPPED`) is the one list of them
+for _name in family.SHIPPED:
+    _module = importlib.import_module(f"{__package__}.members.{_name}")
     register(_module.NAME, _module.ADAPTER)
 
 

@@ -46,6 +46,8 @@ for _module in (fast_relaxation, slow_relaxation, elastic_nonlinearity, asymmetr
                 amplitude_dependent_relaxation, friction, mullins, slack, sensor_drift, tare,
                 unrecovered_start, channel_delay, specimen):
     register(_module.MEMBER)
+# the members this package ships (each has its adapter and figure beside the other layers)
+SHIPPED = tuple(_MEMBERS)
 
 
 def members() -> tuple:

@@ -280,7 +280,7 @@ def truth_model(truth: Truth) -> BushingModel:
     model = BushingModel(terms=tuple(
         ViscoelasticTerm(b, PronySeries(v[0], tuple(v[1]), tuple(v[2])))
         for b, v in terms.items()))
-    fields = {name: v for name, v in eff.items()}
+    fields = dict(eff)
     if "slack" in eff:      # drawn as the share cut off, run as the force it buckles at
         fields["slack"] = {"buckling_force_N": (1.0 - eff["slack"]["cut"]) * reference_force()}
     for member in family.with_kernel():     # a truth's parameters are its kernel's fields
