@@ -125,3 +125,56 @@ def test_the_mode_search_reports_each_fit_tried_by_name():
     assert fit.candidates and all(type(c) is ModeChoice for c in fit.candidates)
     (chosen,) = [c for c in fit.candidates if c.modes == fit.modes and c.bic == fit.bic]
     assert chosen.rms == pytest.approx(np.sqrt(fit.rss / fit.n_rows), rel=1e-12)
+
+
+def test_a_later_start_that_cannot_overtake_the_best_is_ended():
+    from bushing_ros.calibration.direct_method import _cannot_overtake
+
+    class Step:
+        def __init__(self, cost):
+            self.cost = cost
+
+    # drifting along a flat valley far above the best start's cost: ended
+    slow = _cannot_overtake(best_cost=1.0, budget=200)
+    with pytest.raises(StopIteration):
+        for k in range(50):
+            slow(Step(6.0 - 1e-4 * k))
+    # still falling fast enough to pass the best within its budget: kept
+    fast = _cannot_overtake(best_cost=1.0, budget=200)
+    for k in range(50):
+        fast(Step(6.0 - 0.05 * k))
+    # below the best already: kept, however slowly it moves
+    below = _cannot_overtake(best_cost=1.0, budget=200)
+    for k in range(50):
+        below(Step(0.9 - 1e-9 * k))
+
+
+def test_ending_hopeless_starts_leaves_the_fit_as_it_was(monkeypatch):
+    import bushing_ros.calibration.direct_method as dm
+
+    # jittered stamps and a 1 Hz rest: later starts that wander off in a flat valley
+    camp = build_campaign(paper_model(), table1_specs(test_end_s=60.0) + fast_history_specs(),
+                          sample_rate_hz=20.0, rest_s=120.0, noise_n=0.5, seed=5,
+                          rest_rate_hz=1.0, jitter=0.1)
+    ended = []
+    real = dm._cannot_overtake
+
+    def counting(best_cost, budget, window=5):
+        cb = real(best_cost, budget, window)
+
+        def wrapped(intermediate_result):      # the name scipy passes the result by
+            try:
+                cb(intermediate_result)
+            except StopIteration:
+                ended.append(intermediate_result.cost)
+                raise
+        return wrapped
+
+    monkeypatch.setattr(dm, "_cannot_overtake", counting)
+    with_stop = calibrate_direct([camp], modes=2)
+    monkeypatch.setattr(dm, "_cannot_overtake", lambda best_cost, budget, window=5: None)
+    without = calibrate_direct([camp], modes=2)
+    assert ended and with_stop.forward_evals < without.forward_evals
+    assert with_stop.rss == without.rss
+    for a, b in zip(with_stop.model.terms, without.model.terms):
+        assert a.relaxation == b.relaxation

@@ -1,8 +1,9 @@
 """`model/mode_columns.RecordSteps`: unit Prony-mode columns over records whose every step has
 its own length (a logger without a real-time clock), checked against the core's exact step;
-the compiled run plan against its own Python source, bit for bit; the preparation linear in
-the samples; the direct fit's and the diagnosis' columns on a mixed-rate record are the core's
-own unit-mode state."""
+the compiled run plan and per-sample increments against their own Python source, bit for bit;
+the per-sample increments against the per-distinct-step ones in every regime of phi; the
+preparation linear in the samples; the direct fit's and the diagnosis' columns on a mixed-rate
+record are the core's own unit-mode state."""
 
 import numpy as np
 import pytest
@@ -17,6 +18,8 @@ from bushing_ros.model import (
     ViscoelasticTerm,
     mode_columns,
 )
+from bushing_ros.model.basis import get_basis
+from bushing_ros.model.exact_kernels import X_TAYLOR
 from bushing_ros.model.mode_columns import RecordSteps
 from bushing_ros.synth.sampling import jitter_stamps
 
@@ -99,3 +102,53 @@ def test_mode_columns_are_the_core_unit_mode(basis_name, tau):
                 unit_mode_response(basis_name, tau, dt, d, from_rest=cuts),
                 hereditary_column(basis_name, tau, dt, d, from_rest=cuts)):
         np.testing.assert_allclose(col, ref, rtol=1e-12, atol=1e-14 * np.max(np.abs(ref)))
+
+
+# x in every regime of the per-sample weights: Taylor (<= X_TAYLOR), Kummer then downward
+# (<= m - 1), upward (above), and 0
+REGIME_X = [0.0, 1e-12, 1e-6, 3e-3, 0.1, X_TAYLOR, np.nextafter(X_TAYLOR, 1.0), 0.6, 1.0,
+            2.5, 4.0, 5.999, 7.5, 40.0, 700.0]
+
+
+@pytest.mark.parametrize("basis_name", ["d", "d2", "d3", "d4", "d5", "d7"])
+def test_per_sample_increments_are_the_distinct_step_ones(basis_name):
+    basis = get_basis(basis_name)
+    rng = np.random.default_rng(7)
+    x = np.array(REGIME_X * 3)
+    d0, d1 = rng.uniform(-8e-3, 8e-3, (2, x.size))
+    parts = np.vstack([basis.increment(d0, d1, [1.0 if i == j else 0.0
+                                                for i in range(basis.power)])
+                       for j in range(basis.power)])
+    fresh = np.zeros(x.size, bool)
+    fresh[[4, 20]] = True
+    fresh_value = basis.value(d1)
+    want = np.where(fresh, fresh_value,
+                    basis.increment(d0, d1, basis.increment_coefficients(x)))
+    got = mode_columns.short_increments(x, np.ascontiguousarray(parts),
+                                        mode_columns._phi_weights(basis.power), fresh,
+                                        fresh_value)
+    scale = np.max(np.abs(parts), axis=0) * basis.power ** 2
+    assert np.all(np.abs(got - want) <= 4e-15 * scale + 1e-300)
+    # the compiled kernel is its Python source, bit for bit (no fast-math)
+    kernel = mode_columns._SHORT_KERNELS[basis.power]
+    py = kernel.py_func(x, np.ascontiguousarray(parts), mode_columns._phi_weights(basis.power),
+                        mode_columns._TAYLOR_ROWS, fresh, fresh_value)
+    assert np.array_equal(got, py)
+
+
+@pytest.mark.parametrize("basis_name,tau", [("d", 0.05), ("d3", 0.3), ("d3", 500.0),
+                                            ("d5", 2.0)])
+def test_per_sample_and_per_step_columns_agree(basis_name, tau):
+    t_ns, d = jittered_record()
+    # long constant runs after the jittered part: groups and short samples in one plan
+    t_ns = np.concatenate((t_ns, t_ns[-1] + 20_000_000 * np.arange(1, 400)))
+    d = np.concatenate((d, np.linspace(d[-1], 4e-3, 399)))
+    dt = np.concatenate(([0.0], np.diff(t_ns) * 1e-9))
+    per_sample = RecordSteps(dt, d, [0, 900, 2500])
+    per_step = RecordSteps(dt, d, [0, 900, 2500])
+    per_step.FEW_STEPS = per_step.steps.size          # the once-per-distinct-step path
+    assert per_sample._per_sample(get_basis(basis_name))
+    assert not per_step._per_sample(get_basis(basis_name))
+    assert per_sample.long_groups.size >= 1
+    a, b = per_sample.column(basis_name, tau), per_step.column(basis_name, tau)
+    np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15 * np.max(np.abs(b)))

@@ -184,6 +184,26 @@ def _split(modes, basis, g, tau):
     return terms
 
 
+def _cannot_overtake(best_cost, budget, window=5):
+    """least_squares callback that ends a later start of the search once it cannot reach the
+    best start's cost within its budget even at its recent pace (the mean decrease over its
+    last `window` iterations, kept up to the budget: a converging search slows down). Later
+    starts are there to find a lower minimum; one that drifts along a flat valley (a time
+    constant far beyond the record, degenerate with the elastic term) would otherwise spend
+    its whole budget there."""
+    costs = []
+
+    def callback(intermediate_result):      # scipy passes the OptimizeResult by this name
+        costs.append(float(intermediate_result.cost))
+        k = len(costs)
+        if k > window:
+            pace = (costs[-1 - window] - costs[-1]) / window
+            if costs[-1] - max(pace, 0.0) * (budget - k) > best_cost:
+                raise StopIteration
+
+    return callback
+
+
 def _fit_modes(problem, modes, starts, lo, hi, max_nfev=200):
     n_tau = sum(modes.values())
     best = None
@@ -194,7 +214,9 @@ def _fit_modes(problem, modes, starts, lo, hi, max_nfev=200):
         x0 = np.clip(np.log(s0), np.log(lo) + 1e-6, np.log(hi) - 1e-6)
         sol = least_squares(lambda th: problem.solve(modes, np.exp(th))[1], x0,
                             bounds=(np.log(lo), np.log(hi)), xtol=1e-10, ftol=1e-12,
-                            gtol=1e-12, max_nfev=max_nfev)
+                            gtol=1e-12, max_nfev=max_nfev,
+                            callback=None if best is None else _cannot_overtake(best.cost,
+                                                                                max_nfev))
         if best is None or sol.cost < best.cost:
             best = sol
     tau = np.exp(best.x)

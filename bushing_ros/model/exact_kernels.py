@@ -59,7 +59,7 @@ def decay(x):
     return np.exp(-np.asarray(x, dtype=float))
 
 
-_KUMMER_REL = 1e-17
+KUMMER_REL = 1e-17
 
 
 def phi_upto(jmax: int, x: float):
@@ -84,7 +84,7 @@ def phi_upto(jmax: int, x: float):
     term = 1.0 / (jmax + 1)
     acc = term
     k = jmax + 2
-    while term > _KUMMER_REL * acc:
+    while term > KUMMER_REL * acc:
         term = term * x / k
         acc += term
         k += 1
@@ -102,8 +102,8 @@ def phi_upto(jmax: int, x: float):
 # relative to phi_J >= e^-x/(J+1): 13 terms give phi_J to rounding (terms alternate, decrease).
 X_TAYLOR = 0.25
 _TAYLOR_TERMS = 13
-_TAYLOR = tuple(tuple((-1.0) ** k / (factorial(k) * (j + k + 1))
-                      for k in reversed(range(_TAYLOR_TERMS))) for j in range(8))
+TAYLOR = tuple(tuple((-1.0) ** k / (factorial(k) * (j + k + 1))
+                     for k in reversed(range(_TAYLOR_TERMS))) for j in range(8))
 
 
 def phi_taylor(j: int, x: float) -> float:
@@ -112,7 +112,7 @@ def phi_taylor(j: int, x: float) -> float:
     The per-sample kernel of the shift factor's reduced time, where x = dpsi/tau is fresh on
     every step and small at sampling rates well above 1/tau; `phi_upto` covers the rest.
     """
-    c12, c11, c10, c9, c8, c7, c6, c5, c4, c3, c2, c1, c0 = _TAYLOR[j]
+    c12, c11, c10, c9, c8, c7, c6, c5, c4, c3, c2, c1, c0 = TAYLOR[j]
     return c0 + x * (c1 + x * (c2 + x * (c3 + x * (c4 + x * (c5 + x * (c6 + x * (
         c7 + x * (c8 + x * (c9 + x * (c10 + x * (c11 + x * c12)))))))))))
 

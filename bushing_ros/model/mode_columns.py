@@ -6,29 +6,37 @@ calibration and the diagnosis fit (one builder for both).
 
 with the exact increment I of `basis.py`, any mix of steps, and the specimen fresh (h = f(d))
 at every `from_rest` sample. For monomials the increment is sum_j c_j(dt/tau) P_j with tau-free
-parts P_j, which are built once per record; the c_j are evaluated once per distinct step.
-With several steps, the samples of all long runs of one step are filtered in one `lfilter`
-call from zero, and each run is then given the state it inherits by superposition,
-h = y + a^k (h_in - y_before); this agrees with the sample-by-sample recurrence to rounding
-(~1e-16 of the column's scale), which is all a regressor column needs. (`BushingState` keeps
-its bit-identical run-by-run path.) Short runs (the odd step between two rates, fresh
-samples) are stepped one by one.
+parts P_j, which are built once per record; the c_j are evaluated once per distinct step, or,
+on a record of more than `FEW_STEPS` distinct steps (a logger without a real-time clock gives
+every step its own length), sample by sample in one compiled pass (`short_increments`), so
+that a column costs about what it costs at exact stamps. With several steps, the samples of
+all long runs of one step are filtered in one `lfilter` call from zero, and each run is then
+given the state it inherits by superposition, h = y + a^k (h_in - y_before); this agrees with
+the sample-by-sample recurrence to rounding (~1e-16 of the column's scale), which is all a
+regressor column needs. (`BushingState` keeps its bit-identical run-by-run path.) Short runs
+(the odd step between two rates, fresh samples, every step of a jittered record) are stepped
+one by one.
 
 `stepwise_column` is the same column where every step has a length of its own on the
 material clock (a member's reduced time) or the basis carries parameters (`basis.SinhLaw`,
 `basis.StretchLaw`): increments per sample, the recurrence scanned in blocks (`scan`).
 """
 
+import math
+from math import comb
+
 import numpy as np
 from scipy.signal import lfilter
 
 from .basis import get_basis
 from .compiled import jit
-from .exact_kernels import decay
+from .exact_kernels import KUMMER_REL, TAYLOR, X_TAYLOR, decay
 from .record_rules import fresh_starts
 from .step_runs import run_edges
 
 _BLOCK = 48             # block length of the time-varying first-order scan
+_TAYLOR_ROWS = np.array(TAYLOR, dtype=float)    # phi_j's Horner coefficients, row j
+_TAYLOR_TERMS = _TAYLOR_ROWS.shape[1]
 
 
 class RecordSteps:
@@ -41,6 +49,7 @@ class RecordSteps:
     """
 
     LONG_RUN = 16
+    FEW_STEPS = 64      # above this many distinct steps the weights are computed per sample
 
     def __init__(self, dt, d, from_rest=(0,)):
         self.d = np.asarray(d, dtype=float)
@@ -79,9 +88,12 @@ class RecordSteps:
         plan_off = np.full(lens.size, -1, dtype=np.int64)
         long_idx = np.flatnonzero(long_)
         plan_off[long_idx[order]] = off_sorted
-        self.plan = np.stack((i0s, i1s, self.inv_run, plan_off), axis=1)
-        # the groups that have long runs, each with its samples in time order
+        # the groups that have long runs, each with its samples in time order; a long run's
+        # plan row names its group's slot among them
         self.long_groups = g_long[first_of_group]
+        slot = np.full(self.steps.size, -1, dtype=np.int64)
+        slot[self.long_groups] = np.arange(self.long_groups.size)
+        self.plan = np.stack((i0s, i1s, slot[self.inv_run], plan_off), axis=1)
         sample_run = np.repeat(np.arange(lens.size), lens)
         in_long = long_[sample_run]
         long_samples = np.flatnonzero(in_long)
@@ -95,6 +107,7 @@ class RecordSteps:
         np.maximum.at(self.longest, g_long, len_long)
         self.short = np.flatnonzero(~in_long)
         self.short_group = self.inv_run[sample_run[self.short]]
+        self.short_dt = self.steps[self.short_group]
         self.short_fresh = is_fresh[self.short]
 
     @property
@@ -119,6 +132,22 @@ class RecordSteps:
                 [p[self.short] for p in parts])
         return self._group_parts[basis_name]
 
+    def _per_sample(self, basis):
+        """Whether the short samples' weights are computed sample by sample (a monomial on a
+        record of many distinct steps) rather than once per distinct step."""
+        return (hasattr(basis, "power") and basis.power <= _TAYLOR_ROWS.shape[0]
+                and self.steps.size > self.FEW_STEPS)
+
+    def _short_parts(self, basis_name):
+        """The short samples' P_j as one C-contiguous (m, samples) array, and f(d) at them
+        (the value where the sample is fresh)."""
+        key = ("short", basis_name)
+        if key not in self._group_parts:
+            self._group_parts[key] = (
+                np.ascontiguousarray(np.vstack(self._parts_of_groups(basis_name)[1])),
+                np.asarray(get_basis(basis_name).value(self.d[self.short]), dtype=float))
+        return self._group_parts[key]
+
     def increments(self, basis_name, tau):
         """Exact increments of a unit mode at every sample (tau in s); f(d) at fresh ones."""
         basis = get_basis(basis_name)
@@ -135,49 +164,64 @@ class RecordSteps:
     def column(self, basis_name, tau):
         """h over the whole record for one unit Prony mode of basis `basis_name`."""
         basis = get_basis(basis_name)
-        x = self.steps / tau
-        a = decay(x)
         if self.constant:
+            x = self.steps / tau
             coeffs = basis.increment_coefficients(x)
             if hasattr(basis, "power"):
                 inc = sum(float(c[0]) * p for c, p in zip(coeffs, self.parts(basis_name)))
             else:
                 inc = basis.increment_array(self.d0, self.d, [float(c[0]) for c in coeffs])
             inc[0] = basis.value(self.d[0])
-            return lfilter([1.0], [1.0, -float(a[0])], inc)
+            return lfilter([1.0], [1.0, -float(decay(x)[0])], inc)
+        x_short = self.short_dt / tau
+        x_long = self.steps[self.long_groups] / tau
         # the increments of each group of long runs, and of the short-run samples
-        if hasattr(basis, "power"):
-            cs = [np.asarray(c, dtype=float) for c in basis.increment_coefficients(x)]
-            gparts, sparts = self._parts_of_groups(basis_name)
-            u_groups = {g: _weighted_sum([float(c[g]) for c in cs], gp)
-                        for g, gp in gparts.items()}
-            u_short = (sum(c[self.short_group] * p for c, p in zip(cs, sparts))
-                       if self.short.size else np.empty(0))
+        if self._per_sample(basis):
+            # every step its own length: the weights of the long runs' few steps, and the
+            # short samples' increments from their own steps in one compiled pass
+            gparts, _ = self._parts_of_groups(basis_name)
+            cs = [np.asarray(c, dtype=float) for c in basis.increment_coefficients(x_long)]
+            u_long = [_weighted_sum([float(c[k]) for c in cs], gparts[g])
+                      for k, g in enumerate(self.long_groups.tolist())]
+            parts, fresh_value = self._short_parts(basis_name)
+            u_short = short_increments(x_short, parts, _phi_weights(basis.power),
+                                       self.short_fresh, fresh_value)
         else:
-            inc = self.increments(basis_name, tau)
-            u_groups = {g: inc[idx] for g, idx in self.group_index.items()}
-            u_short = inc[self.short]
-        if self.short.size:
-            u_short = np.where(self.short_fresh, basis.value(self.d[self.short]), u_short)
+            if hasattr(basis, "power"):
+                cs = [np.asarray(c, dtype=float)
+                      for c in basis.increment_coefficients(self.steps / tau)]
+                gparts, sparts = self._parts_of_groups(basis_name)
+                u_long = [_weighted_sum([float(c[g]) for c in cs], gparts[g])
+                          for g in self.long_groups.tolist()]
+                u_short = (sum(c[self.short_group] * p for c, p in zip(cs, sparts))
+                           if self.short.size else np.empty(0))
+            else:
+                inc = self.increments(basis_name, tau)
+                u_long = [inc[self.group_index[g]] for g in self.long_groups.tolist()]
+                u_short = inc[self.short]
+            if self.short.size:
+                u_short = np.where(self.short_fresh, basis.value(self.d[self.short]), u_short)
         # every group's long runs filtered from zero in one call; each run is then given the
         # state it inherits by superposition (run_plan)
-        y_flat = np.zeros(1 + sum(u.size for u in u_groups.values()))
-        y_start = np.zeros(self.steps.size, dtype=np.int64)
+        a_long = decay(x_long)
+        n_long = self.long_groups.size
+        y_flat = np.zeros(1 + sum(u.size for u in u_long))
+        y_start = np.zeros(n_long, dtype=np.int64)
         p_flat = np.zeros(1 + int(self.longest.sum()))
-        p_start = np.zeros(self.steps.size, dtype=np.int64)
+        p_start = np.zeros(n_long, dtype=np.int64)
         ky = kp = 0
-        for g, u in u_groups.items():
-            ag = float(a[g])
-            y_start[g] = ky
+        for k, (g, u) in enumerate(zip(self.long_groups.tolist(), u_long)):
+            ag = float(a_long[k])
+            y_start[k] = ky
             y_flat[ky:ky + u.size] = lfilter([1.0], [1.0, -ag], u)
             ky += u.size
             m = int(self.longest[g])
-            p_start[g] = kp
+            p_start[k] = kp
             p_flat[kp:kp + m] = np.power(ag, np.arange(1, m + 1))
             kp += m
         out = np.empty(self.d.size)
-        run_plan(self.plan, y_flat, y_start, p_flat, p_start, np.asarray(a, dtype=float),
-                 self.short_group, self.short_fresh, np.asarray(u_short, dtype=float), out)
+        run_plan(self.plan, y_flat, y_start, p_flat, p_start, decay(x_short), self.short_fresh,
+                 np.asarray(u_short, dtype=float), out)
         return out
 
 
@@ -192,14 +236,14 @@ def _unique_inverse(x):
     return xs[new], inverse
 
 
-def _run_plan(plan, y_flat, y_start, p_flat, p_start, a, short_group, short_fresh, u_short,
-              out):
-    """Writes h at every sample into out, runs in time order (plan rows: i0, i1, group,
-    offset in the group's filtered output or -1 for a short run).
+def _run_plan(plan, y_flat, y_start, p_flat, p_start, a_short, short_fresh, u_short, out):
+    """Writes h at every sample into out, runs in time order (plan rows: i0, i1, the slot of
+    a long run's group, its offset in that group's filtered output or -1 for a short run).
 
     A long run is y + a^k (h_in - y_before) (superposition on the group's zero-start filter
-    output y); a short run is the scalar step h = a h + u, and h = u at a fresh sample. The
-    float operations are those of the numpy expressions they replace, one by one.
+    output y); a short run is the scalar step h = a h + u with each short sample's own decay
+    a_short, and h = u at a fresh sample. The float operations are those of the numpy
+    expressions they replace, one by one.
     """
     k = 0
     h = 0.0
@@ -215,17 +259,87 @@ def _run_plan(plan, y_flat, y_start, p_flat, p_start, a, short_group, short_fres
                 out[i0 + j] = v + y_flat[ys + off + j]
             h = out[i1 - 1]
         else:
-            ag = a[g]
             for i in range(i0, i1):
                 if short_fresh[k]:
                     h = u_short[k]
                 else:
-                    h = ag * h + u_short[k]
+                    h = a_short[k] * h + u_short[k]
                 out[i] = h
                 k += 1
 
 
 run_plan = jit(_run_plan)
+
+
+def _phi_weights(n):
+    """n C(n-1, j) (-1)^j for j < n: the monomial's weight of phi_j in its increment."""
+    return np.array([n * comb(n - 1, j) * (-1.0) ** j for j in range(n)])
+
+
+def _short_increments_of(m):
+    """The compiled kernel of `short_increments` for a monomial with m weights (m a constant
+    of the compiled loop: unrolled, it runs ~4x faster than with m read from the arrays)."""
+
+    def kernel(x, parts, weights, taylor, fresh, fresh_value):
+        out = np.empty(x.size)
+        # every sample by the Taylor polynomial first: a loop without branches, which the
+        # compiler vectorises; the samples it does not hold are then written over
+        for i in range(x.size):
+            xi = x[i]
+            acc = 0.0
+            for j in range(m):
+                p = taylor[j, 0]
+                for k in range(1, _TAYLOR_TERMS):
+                    p = taylor[j, k] + xi * p
+                acc = acc + (weights[j] * p) * parts[j, i]
+            out[i] = acc
+        for i in range(x.size):
+            xi = x[i]
+            acc = 0.0
+            if fresh[i]:
+                out[i] = fresh_value[i]
+                continue
+            if xi <= X_TAYLOR:
+                continue
+            if xi > m - 1:          # upward from phi_0 (it shrinks errors here)
+                e = math.exp(-xi)
+                p = -math.expm1(-xi) / xi
+                acc = acc + (weights[0] * p) * parts[0, i]
+                for j in range(1, m):
+                    p = (j * p - e) / xi
+                    acc = acc + (weights[j] * p) * parts[j, i]
+            else:                   # Kummer's series for phi_{m-1}, then downward
+                e = math.exp(-xi)
+                term = 1.0 / m
+                s = term
+                k = m + 1
+                while term > KUMMER_REL * s:
+                    term = term * xi / k
+                    s += term
+                    k += 1
+                p = e * s
+                acc = acc + (weights[m - 1] * p) * parts[m - 1, i]
+                for j in range(m - 1, 0, -1):
+                    p = (xi * p + e) / j
+                    acc = acc + (weights[j - 1] * p) * parts[j - 1, i]
+            out[i] = acc
+        return out
+
+    return jit(kernel)
+
+
+_SHORT_KERNELS = {}
+
+
+def short_increments(x, parts, weights, fresh, fresh_value):
+    """sum_j weights[j] phi_j(x[i]) parts[j, i] at every sample i (fresh_value[i] where
+    fresh[i]), for a monomial's m = len(weights) <= 8 weights. phi_0..phi_{m-1} of each x as
+    `exact_kernels` computes one x: the Taylor polynomial of `phi_taylor` for x <= X_TAYLOR,
+    the recurrences of `phi_upto` above it; both agree with `phi` to ~1e-15."""
+    m = len(weights)
+    if m not in _SHORT_KERNELS:
+        _SHORT_KERNELS[m] = _short_increments_of(m)
+    return _SHORT_KERNELS[m](x, parts, weights, _TAYLOR_ROWS, fresh, fresh_value)
 
 
 def _weighted_sum(weights, parts):
