@@ -60,6 +60,16 @@ class BushingNode(Node):
         # then re-declared with its descriptor (type, range, read-only) below.
         super().__init__("bushing_node", automatically_declare_parameters_from_overrides=True,
                          **kwargs)
+        try:
+            self._start(params_source)
+        except BaseException:
+            # the DDS entities made so far (the parameter services) are destroyed here, inside
+            # the context, not by the collector at interpreter exit after rclpy's shutdown (a
+            # process refusing a bad parameter file was seen to hang on its way out once)
+            self.destroy_node()
+            raise
+
+    def _start(self, params_source):
         self.params_source = params_source
         settings = self._declare_settings()
         self.settings = settings
