@@ -59,7 +59,20 @@ def decay(x):
     return np.exp(-np.asarray(x, dtype=float))
 
 
-KUMMER_REL = 1e-17
+_KUMMER_REL = 1e-17
+
+
+def kummer_sum(jmax: int, x: float) -> float:
+    """Kummer's all-positive series sum_k x^k / ((jmax+1)...(jmax+k+1)), to a relative
+    _KUMMER_REL: phi_jmax(x) = exp(-x) times it."""
+    term = 1.0 / (jmax + 1)
+    acc = term
+    k = jmax + 2
+    while term > _KUMMER_REL * acc:
+        term = term * x / k
+        acc += term
+        k += 1
+    return acc
 
 
 def phi_upto(jmax: int, x: float):
@@ -81,14 +94,7 @@ def phi_upto(jmax: int, x: float):
             p = (j * p - e) / x
             out.append(p)
         return e, out
-    term = 1.0 / (jmax + 1)
-    acc = term
-    k = jmax + 2
-    while term > KUMMER_REL * acc:
-        term = term * x / k
-        acc += term
-        k += 1
-    p = e * acc
+    p = e * kummer_sum(jmax, x)
     out = [p]
     for j in range(jmax, 0, -1):
         p = (x * p + e) / j

@@ -30,7 +30,7 @@ from scipy.signal import lfilter
 
 from .basis import get_basis
 from .compiled import jit
-from .exact_kernels import KUMMER_REL, TAYLOR, X_TAYLOR, decay
+from .exact_kernels import TAYLOR, X_TAYLOR, decay, kummer_sum
 from .record_rules import fresh_starts
 from .step_runs import run_edges
 
@@ -310,14 +310,7 @@ def _short_increments_of(m):
                     acc = acc + (weights[j] * p) * parts[j, i]
             else:                   # Kummer's series for phi_{m-1}, then downward
                 e = math.exp(-xi)
-                term = 1.0 / m
-                s = term
-                k = m + 1
-                while term > KUMMER_REL * s:
-                    term = term * xi / k
-                    s += term
-                    k += 1
-                p = e * s
+                p = e * _kummer_sum(m - 1, xi)
                 acc = acc + (weights[m - 1] * p) * parts[m - 1, i]
                 for j in range(m - 1, 0, -1):
                     p = (xi * p + e) / j
@@ -329,6 +322,7 @@ def _short_increments_of(m):
 
 
 _SHORT_KERNELS = {}
+_kummer_sum = jit(kummer_sum)
 
 
 def short_increments(x, parts, weights, fresh, fresh_value):
