@@ -6,6 +6,8 @@ node is a shell, so any difference at all is a bug in the shell.
 
 import os
 import signal
+import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -251,32 +253,66 @@ def test_every_family_member_runs_in_the_node_and_reset_clears_its_memory(proces
     assert got_after_big[peak] < 0.95 * no_mullins[len(big) + peak]
 
 
+def _refusal(processes, args, timeout=60):
+    """(returncode, stderr) of a node that must refuse its parameters and exit; one that is
+    still running after `timeout` s is asked for its threads' stacks (SIGUSR1) for the
+    failure message."""
+    proc = processes.start(NODE + ["--ros-args", *args])
+    try:
+        _, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGUSR1)
+        time.sleep(2.0)
+        processes.stop(proc)
+        _, err = proc.communicate()
+        pytest.fail(f"bushing_node {args} still running after {timeout} s; its stacks:\n{err}")
+    return proc.returncode, err
+
+
 def test_bad_params_files_exit_nonzero_naming_file_and_parameter(processes, tmp_path):
-    procs = {}
+    cases = {}
     for case, (param, line) in BAD_PARAMS.items():
         path = tmp_path / f"{case}.yaml"
         path.write_text(_bad_params_text(case, line))
-        procs[case] = (path, param, processes.start(
-            NODE + ["--ros-args", "--params-file", str(path)]))
+        cases[case] = (path, param, ["--params-file", str(path)])
     # A file whose node key does not match the (remapped) node: refused, not ignored.
-    procs["node_key_mismatch"] = (TABLE2, "model.*", processes.start(
-        NODE + ["--ros-args", "--params-file", str(TABLE2), "-r", "__ns:=/elsewhere"]))
+    cases["node_key_mismatch"] = (TABLE2, "model.*", ["--params-file", str(TABLE2), "-r",
+                                                      "__ns:=/elsewhere"])
     # the same with the joints given on the command line: they reach the node, the model not
-    procs["node_key_mismatch_joints_given"] = (TABLE2, "model.*", processes.start(
-        NODE + ["--ros-args", "--params-file", str(TABLE2), "-r", "__ns:=/elsewhere2",
-                "-p", "joints:=['lca_fl']"]))
+    cases["node_key_mismatch_joints_given"] = (
+        TABLE2, "model.*", ["--params-file", str(TABLE2), "-r", "__ns:=/elsewhere2",
+                            "-p", "joints:=['lca_fl']"])
     missing = tmp_path / "missing.yaml"
-    procs["missing_file"] = (missing, None, processes.start(
-        NODE + ["--ros-args", "--params-file", str(missing)]))
-    for case, (path, param, proc) in procs.items():
-        _, err = proc.communicate(timeout=60)
-        assert proc.returncode == 2, (case, err)
+    cases["missing_file"] = (missing, None, ["--params-file", str(missing)])
+    # one after another: what is checked is each refusal, not DDS start-up under a crowd
+    for case, (path, param, args) in cases.items():
+        code, err = _refusal(processes, args)
+        assert code == 2, (case, err)
         lines = [ln for ln in err.splitlines() if str(path) in ln]
         assert len(lines) == 1, (case, err)
         if param:
             assert f"'{param}" in lines[0], (case, lines[0])
         assert "Traceback" not in err, (case, err)
         assert "subscri" not in err.lower()
+
+
+def test_a_stuck_node_can_be_asked_for_its_stacks(processes, ros_context):
+    proc = processes.start(NODE + ["--ros-args", "-r", "__ns:=/stacks"])
+    try:
+        p = Peer(ros_context, "/stacks")
+        try:
+            p.connect()                                 # up and answering
+            assert p.exchange(T0_NS, 1e-3) > 0.0
+        finally:
+            p.close()
+        proc.send_signal(signal.SIGUSR1)
+        time.sleep(1.0)
+        assert proc.poll() is None                      # still running: a dump, not an end
+    finally:
+        processes.stop(proc, signal.SIGINT)
+    _, err = proc.communicate()
+    assert "Current thread" in err or "Thread 0x" in err, err
+    assert proc.returncode == 0, err
 
 
 @pytest.mark.parametrize("executor", ["single_threaded", "events"])

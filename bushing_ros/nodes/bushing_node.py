@@ -8,6 +8,7 @@ compute it, so the node's forces are bit-identical to `bushing simulate`. Which 
 accepted is `sample_gate.SampleGate` (no ROS); the parameters are `node_parameters.SETTINGS`.
 """
 
+import faulthandler
 import gc
 import signal
 import sys
@@ -43,7 +44,8 @@ parameters (README.md lists each with its unit and range):
   speed_limit (double, m/s)             a faster implied move is dropped [1000]
   diagnostics_period_s (double, s)      period of /diagnostics and ~/stats [1.0]
   executor (read-only)                  single_threaded | events [single_threaded]
-Exit status: 0 on SIGINT/SIGTERM, 2 on invalid parameters.
+Exit status: 0 on SIGINT/SIGTERM, 2 on invalid parameters. SIGUSR1 prints every thread's
+Python stack to stderr (for a node that seems stuck).
 """
 
 SPIN_SLICE_S = 0.1
@@ -96,6 +98,8 @@ def main(args=None) -> int:
     if wants_help(argv[1:]):
         print(USAGE, end="")
         return 0
+    # `kill -USR1 <pid>`: every thread's Python stack to stderr, for a node that seems stuck
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     files = params_files_from_args(argv)
     source = files[-1] if files else None
     for path in files:
