@@ -10,7 +10,16 @@ diagnose <= 2 min on 2 cores). `--only-250k` runs that part alone.
 Then stamps as a logger without a real-time clock writes them: the same 250 k campaign with
 every stamp moved by up to +-10 % of its step (every step a different length), beside the
 exact stamps, in one run (goal: within 1.5x), and a 12 Hz record of ~56 k samples, jittered
-(goal: <= 2 min). `--only-jitter` runs that part alone."""
+(goal: <= 2 min). `--only-jitter` runs that part alone.
+
+Then records as labs bring them (`--only-lab` runs that part alone), each beside `calibrate
+--method direct` on the same record, measured side by side in one run and printed as the
+ratio diagnose / direct (target: <= 5x on 2 cores): the Table 1 + validation campaign (tests
+50 Hz, rests 1 Hz, compression ramp-holds among them) clean and with each record member hidden
+(a per-test tare, the force channel 5 ms late, two specimens in alternate tests), a jittered
+12 Hz bench-rig record, and a VHB-like record of 24 CSV files without rests (8 relaxations and
+16 cycles, each file its own test from zero, diagnosed with a gauge length as the real set is).
+`--workers N` sets the diagnosis's processes (default: the cores this process may use)."""
 
 import os
 import subprocess
@@ -138,9 +147,85 @@ def bench_jitter():
         print(f"{'  ratio jittered / exact':<44}{walls[0.1] / walls[0.0]:>31.2f}")
 
 
+def _lab_campaigns(tmp):
+    """(label, campaign, diagnose keywords) of the records as labs bring them."""
+    from bushing_ros import synth
+    from bushing_ros.model.pipkin_rogers import paper_model
+    from bushing_ros.synth import build_campaign, fast_history_specs, table1_specs
+    from bushing_ros.synth.programs import named_program, ramp_hold, triangle
+
+    tests = named_program("table1+validation", 300.0)
+    kw = dict(tests=tests, rate_hz=50.0, rest_rate_hz=1.0, noise_n=0.5)
+    out = []
+    for label, effects, req in (
+            ("Table 1 + validation, clean", [], None),
+            ("the same, a per-test tare", ["tare"], None),
+            ("the same, force channel 5 ms late", None,
+             [("channel_delay", {"delay_s": -5e-3}, 1.0)]),
+            ("the same, two specimens alternate", ["specimen"], None)):
+        camp, truth = (synth.generate(effects, seed=11, **kw) if req is None else
+                       synth.generate(seed=11, requests=req, **kw))
+        out.append((f"{label} ({truth.describe()})", camp, {}))
+    out.append(("bench rig 12 Hz, every step a different length (+-10 % jitter)",
+                build_campaign(paper_model(), table1_specs(test_end_s=60.0) + fast_history_specs(),
+                               sample_rate_hz=12.0, rest_s=60.0, noise_n=0.5, seed=5,
+                               jitter=0.1), {}))
+    mm = 1e-3
+    specs = [ramp_hold(f"relax_{a:g}mm", a * mm, 0.5, 600.0, rest_s=0.0)
+             for a in (2, 3, 4, 5, 6, 7, 8, 9)]
+    specs += [triangle(f"cycle_{r:g}_{a:g}mm_{k}", a * mm, r * mm, cycles=1, rest_s=0.0)
+              for r in (0.8, 2.4, 4.0) for a in (4, 6, 8) for k in (1, 2)][:16]
+    files = []
+    for j, spec in enumerate(specs):
+        camp, _truth = synth.generate(["fast_relaxation"], seed=100 + j, tests=[spec],
+                                      rate_hz=20.0, noise_n=0.05)
+        path = Path(tmp) / f"{spec.id}.csv"
+        with open(path, "w") as fh:
+            fh.write("time_s,displacement_m,force_N\n")
+            t = (camp.t_ns - camp.t_ns[0]) * 1e-9
+            for row in zip(t, camp.d, camp.f):
+                fh.write(f"{row[0]:.6f},{row[1]:.7g},{row[2]:.6g}\n")
+        files.append(path)
+    out.append(("VHB-like: 24 CSV files without rests, gauge length 80 mm", read_logs(files),
+                dict(fit=["ramp_hold"], holdout=["triangle"], max_rate_hz=5.0,
+                     gauge_length_m=0.08)))
+    return out
+
+
+def bench_lab(workers):
+    from bushing_ros.calibration.direct_method import calibrate_direct
+
+    print(f"\nrecords as labs bring them (diagnose with {workers} workers; load average "
+          f"{os.getloadavg()[0]:.2f}):")
+    print(f"{'record':<66}{'samples':>9}{'direct s':>10}{'diagnose s':>12}{'ratio':>7}  verdict")
+    with tempfile.TemporaryDirectory() as tmp:
+        cases = _lab_campaigns(tmp)
+        for label, camp, kw in cases:
+            t0 = time.perf_counter()
+            calibrate_direct([camp])
+            t_direct = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            diag = diagnose.run(camp, workers=workers, **kw)
+            t_diag = time.perf_counter() - t0
+            s = diag.summary
+            refused = [t["name"] for t in s["tried"] if "refused" in t]
+            ended = [t["name"] for t in s["tried"] if "fit_ended" in t]
+            print(f"{label[:66]:<66}{len(camp.t_ns):>9}{t_direct:>10.1f}{t_diag:>12.1f}"
+                  f"{t_diag / t_direct:>7.1f}  {','.join(s['verdict'])}"
+                  f" (refused: {','.join(refused) or '-'}; ended: {','.join(ended) or '-'})",
+                  flush=True)
+
+
 def main():
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
+    from bushing_ros.diagnosis.side_by_side import available_cores
+
+    workers = (int(sys.argv[sys.argv.index("--workers") + 1]) if "--workers" in sys.argv
+               else available_cores())
+    if "--only-lab" in sys.argv:
+        bench_lab(workers)
+        return
     if "--only-jitter" in sys.argv:
         bench_jitter()
         return
@@ -149,6 +234,7 @@ def main():
             bench_case(label, params, env)
     bench_250k()
     bench_jitter()
+    bench_lab(workers)
 
 
 if __name__ == "__main__":

@@ -149,13 +149,23 @@ def test_a_later_start_that_cannot_overtake_the_best_is_ended():
         below(Step(0.9 - 1e-9 * k))
 
 
-def test_ending_hopeless_starts_leaves_the_fit_as_it_was(monkeypatch):
-    import bushing_ros.calibration.direct_method as dm
+class _Valley:
+    """A fit problem of one time constant whose cost, in th = log tau, has a well at th = 0
+    (cost 0) and, past a ridge near th = 1.2, a slope that keeps falling towards a floor of 3
+    as th grows (the bound is far): a start beyond the ridge drifts along it on any machine,
+    and can never reach the well's cost."""
 
-    # jittered stamps and a 1 Hz rest: later starts that wander off in a flat valley
-    camp = build_campaign(paper_model(), table1_specs(test_end_s=60.0) + fast_history_specs(),
-                          sample_rate_hz=20.0, rest_s=120.0, noise_n=0.5, seed=5,
-                          rest_rate_hz=1.0, jitter=0.1)
+    def __init__(self):
+        self.calls = 0
+
+    def solve(self, modes, tau, exact=False):
+        self.calls += 1
+        th = float(np.log(tau[0]))
+        r = np.array([np.sqrt(6.0) * np.tanh(th) * np.sqrt(1.0 + 4.0 / (1.0 + th * th))])
+        return np.zeros(1), r, None
+
+
+def _counting_rule(monkeypatch, dm):
     ended = []
     real = dm._cannot_overtake
 
@@ -171,10 +181,43 @@ def test_ending_hopeless_starts_leaves_the_fit_as_it_was(monkeypatch):
         return wrapped
 
     monkeypatch.setattr(dm, "_cannot_overtake", counting)
+    return ended
+
+
+def test_a_start_drifting_in_a_valley_above_the_best_is_ended(monkeypatch):
+    """The rule in the mode search itself, on a problem built so that the second start must
+    drift (its basin's floor lies above the first start's minimum), whatever the CPU."""
+    import bushing_ros.calibration.direct_method as dm
+
+    ended = _counting_rule(monkeypatch, dm)
+    with_stop = _Valley()
+    tau, _g, _r, ok = dm._fit_modes(with_stop, {"d": 1}, [np.exp(0.1), np.exp(8.0)],
+                                    np.exp(-50.0), np.exp(690.0))
+    assert ok and tau == pytest.approx([1.0], abs=1e-9)     # the well's start is kept
+    assert len(ended) == 1 and ended[0] >= 3.0
+    monkeypatch.setattr(dm, "_cannot_overtake", lambda best_cost, budget, window=5: None)
+    without = _Valley()
+    tau2, *_ = dm._fit_modes(without, {"d": 1}, [np.exp(0.1), np.exp(8.0)],
+                             np.exp(-50.0), np.exp(690.0))
+    assert tau2 == tau and with_stop.calls < without.calls
+
+
+def test_ending_hopeless_starts_leaves_the_fit_as_it_was(monkeypatch):
+    """On a campaign, the fit is the same with and without the rule (whether any start drifts
+    there depends on the optimizer's path, which differs from CPU to CPU: the rule itself is
+    tested on the construction above)."""
+    import bushing_ros.calibration.direct_method as dm
+
+    # jittered stamps and a 1 Hz rest: later starts that may wander off in a flat valley
+    camp = build_campaign(paper_model(), table1_specs(test_end_s=60.0) + fast_history_specs(),
+                          sample_rate_hz=20.0, rest_s=120.0, noise_n=0.5, seed=5,
+                          rest_rate_hz=1.0, jitter=0.1)
+    ended = _counting_rule(monkeypatch, dm)
     with_stop = calibrate_direct([camp], modes=2)
     monkeypatch.setattr(dm, "_cannot_overtake", lambda best_cost, budget, window=5: None)
     without = calibrate_direct([camp], modes=2)
-    assert ended and with_stop.forward_evals < without.forward_evals
+    assert with_stop.forward_evals <= without.forward_evals
+    assert bool(ended) == (with_stop.forward_evals < without.forward_evals)
     assert with_stop.rss == without.rss
     for a, b in zip(with_stop.model.terms, without.model.terms):
         assert a.relaxation == b.relaxation

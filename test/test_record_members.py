@@ -164,12 +164,13 @@ def test_specimen_scales_its_spans_and_is_offered_with_two_specimens():
     assert np.array_equal(got, [1.0, 1.0, 1.2, 1.2, 1.2, 1.2])
     camp, _ = synth.generate([], seed=3, noise_n=0.5, tests=synth.small_program(20.0))
     rec = dataset.to_record(camp)
-    assert not adapters.candidate("specimen").offered(rec)   # none declared
+    why = adapters.candidate("specimen").refusal(rec, None)   # none declared
+    assert why == "the test records declare no second specimen"
     camp2, _ = synth.generate(["specimen"], seed=3, noise_n=0.5,
                               tests=synth.small_program(20.0))
     rec2 = dataset.to_record(camp2)
     assert specimen_dx.specimens_of(rec2) == ["S1", "S2", "S3"]
-    assert adapters.candidate("specimen").offered(rec2)
+    assert adapters.candidate("specimen").refusal(rec2, None) == ""
     sig = specimen_dx.signature(rec2)
     assert sig is None     # no test of the small program is run on two specimens
 

@@ -24,6 +24,7 @@ from ..errors import BadInput
 from ..model.basis import BASES, PAPER_BASIS
 from ..model.mode_columns import RecordSteps
 from ..model.pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
+from .start_rules import cannot_overtake as _cannot_overtake
 from .validation import campaign_steps_s, window_slice
 
 
@@ -182,26 +183,6 @@ def _split(modes, basis, g, tau):
         order = np.argsort(ts)[::-1]       # slowest first, as in Table 2
         terms.append((name, g_inf, [gs[o] for o in order], [ts[o] for o in order]))
     return terms
-
-
-def _cannot_overtake(best_cost, budget, window=5):
-    """least_squares callback that ends a later start of the search once it cannot reach the
-    best start's cost within its budget even at its recent pace (the mean decrease over its
-    last `window` iterations, kept up to the budget: a converging search slows down). Later
-    starts are there to find a lower minimum; one that drifts along a flat valley (a time
-    constant far beyond the record, degenerate with the elastic term) would otherwise spend
-    its whole budget there."""
-    costs = []
-
-    def callback(intermediate_result):      # scipy passes the OptimizeResult by this name
-        costs.append(float(intermediate_result.cost))
-        k = len(costs)
-        if k > window:
-            pace = (costs[-1 - window] - costs[-1]) / window
-            if costs[-1] - max(pace, 0.0) * (budget - k) > best_cost:
-                raise StopIteration
-
-    return callback
 
 
 def _fit_modes(problem, modes, starts, lo, hi, max_nfev=200):

@@ -82,7 +82,8 @@ def template(command, entry, log_opts, extra, model_method, reports) -> list:
         argv = [sub, LOG, "--params", PARAMS]
         argv += ["--fit-tests", fit] if fit and entry.params is not None else []
     elif command == "diagnose":
-        argv = [sub, LOG, "-o", f"{OUT}/extended.yaml", "--quiet", *rep]
+        # one process per job: the fleet's engine already runs the jobs side by side
+        argv = [sub, LOG, "-o", f"{OUT}/extended.yaml", "--quiet", "--workers", "1", *rep]
         argv += (["--fit", fit] if fit else []) + (["--holdout", hold] if hold else [])
     else:
         argv = [sub, "--params", PARAMS, "--datasheet", f"{OUT}/datasheet"]

@@ -36,6 +36,10 @@ def add_arguments(p):
                    help="specimen gauge length in m: also offer stretch-based hyperelastic "
                         "elastic laws (Mooney-Rivlin, Yeoh in lambda = 1 + d / L)")
     p.add_argument("--quiet", action="store_true", help="no per-candidate progress lines")
+    p.add_argument("--workers", type=argtypes.int_in(1, 256, "number of workers"), default=None,
+                   metavar="N",
+                   help="processes that fit a round's candidates side by side (default: the "
+                        "cores available; the result is the same for any N)")
 
 
 def _items(text, paths, campaign, flag):
@@ -56,7 +60,7 @@ def _stderr(line):
 
 
 def run(args) -> dict:
-    from ..diagnosis import diagnose
+    from ..diagnosis import diagnose, side_by_side
     from ..model.params import write_params_file
 
     if args.max_rate <= 0:
@@ -67,7 +71,8 @@ def run(args) -> dict:
     progress = None if args.quiet else _stderr
     diag = diagnose.run(campaign, _items(args.fit, args.logs, campaign, "--fit"),
                         _items(args.holdout, args.logs, campaign, "--holdout"), args.max_rate,
-                        progress, gauge_length_m=args.gauge_length)
+                        progress, gauge_length_m=args.gauge_length,
+                        workers=args.workers or side_by_side.available_cores())
     s = diag.summary
     if csv_only and "not applicable" not in s["method"]:
         s["method"] += " (CSV input)"

@@ -43,8 +43,8 @@ class Candidate:
     columns are evaluated at t + delay: the displacement channel stamped that much late) and
     `read(rec, x, names, coef, mask)` (the amplitudes the fit rows do not determine, read
     from the record's own samples, e.g. a held-out test's zero-displacement samples),
-    `record_factor(rec, shapes)` (a factor on the material's force per sample) and
-    `offered(rec)` (False where the record cannot carry it).
+    `record_factor(rec, shapes)` (a factor on the material's force per sample). Any member
+    may give `refusal(rec, scales)` (why the record rules it out before a fit).
     """
 
     name = ""
@@ -76,9 +76,12 @@ class Candidate:
         """A `record` member's factor on the material's force per sample, or None."""
         return None
 
-    def offered(self, rec) -> bool:
-        """Whether the record can carry this candidate at all (e.g. two specimens declared)."""
-        return True
+    def refusal(self, rec, scales) -> str:
+        """Why the record rules this candidate out before any fit, in one sentence ("" where
+        it does not): a cheap test of the record alone (no two specimens declared, no samples
+        to read an offset from, compression far beyond what the member carries), reported
+        like any other reason. `scales`: `candidates.DataScales`."""
+        return ""
 
     def read(self, rec, x, names, coef, mask):
         return coef

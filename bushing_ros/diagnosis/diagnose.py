@@ -121,10 +121,11 @@ def _effects(sel, rec, base_pred, base_label):
 
 
 def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_HZ,
-        progress=None, gauge_length_m=None) -> Diagnosis:
+        progress=None, gauge_length_m=None, workers: int = 1) -> Diagnosis:
     """The diagnosis of a read campaign. gauge_length_m: the specimen's gauge length (m); with
     it the elastic laws offered include the stretch-based hyperelastic ones (Mooney-Rivlin,
-    Yeoh in lambda = 1 + d / L)."""
+    Yeoh in lambda = 1 + d / L). workers: processes that fit a round's candidates side by
+    side (the result is the same for any number)."""
     rec = dataset.to_record(campaign, max_rate_hz)
     if gauge_length_m is not None:
         from ..model.basis import STRETCH_KINDS, make_basis
@@ -162,7 +163,7 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
     fit_facts, ho_facts = verdicts.facts(rec, fit_ids, pairs), verdicts.facts(rec, ho_ids, pairs)
     if ho_ids:
         sel = selection.select(rec, fit_mask, ho_mask, progress=progress, baselines=baselines,
-                               fit_facts=fit_facts, ho_facts=ho_facts)
+                               fit_facts=fit_facts, ho_facts=ho_facts, workers=workers)
         scored, scored_on = ho_ids, "held-out tests"
     else:
         q = {"candidates": [], "reason": f"{how}, so no model can be checked on data it was "
@@ -205,11 +206,7 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
         "per_test": evidence.per_test_errors(rec, base_pred, ext_pred, scored),
         "phase_rms_N": {"paper": evidence.phase_rms(rec, rec.f - base_pred),
                         "extended": evidence.phase_rms(rec, rec.f - ext_pred)},
-        "tried": [{"name": s.name, "z": s.z, "excess_share": s.excess_share,
-                   "accepted": s.accepted, "separation": s.separation,
-                   **({"record_check": {"status": s.check.status, "evidence": s.check.text,
-                                        "figures": list(s.check.figures)}}
-                      if s.check is not None else {})} for s in sel.tried],
+        "tried": [_tried(s) for s in sel.tried],
         "excitation": {"fit": fit_facts, "heldout": ho_facts},
         "analysis_rate_hz": max((r["analysed_hz"] for r in rec.decimation if r["analysed_hz"]),
                                 default=1.0 / rec.dt),
@@ -225,6 +222,22 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
     model = evidence.family_model(sel.final, laws=rec.laws)
     return Diagnosis(rec, sel, fit_ids, ho_ids, how, summary["method"], summary, model,
                      paper_model_fit.prediction if paper_model_fit else None)
+
+
+def _tried(s) -> dict:
+    """A candidate of a round as --json lists it: refused by the record before any fit (its
+    reason), or scored (z, share, accepted, margins, record check, and why its fit was ended
+    early where it was)."""
+    if s.refused:
+        return {"name": s.name, "refused": s.refused, "accepted": False}
+    out = {"name": s.name, "z": s.z, "excess_share": s.excess_share, "accepted": s.accepted,
+           "separation": s.separation}
+    if s.fit.ended:
+        out["fit_ended"] = s.fit.ended
+    if s.check is not None:
+        out["record_check"] = {"status": s.check.status, "evidence": s.check.text,
+                               "figures": list(s.check.figures)}
+    return out
 
 
 def _method_text(paper, label, s, scored_on):

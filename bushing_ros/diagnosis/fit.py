@@ -15,6 +15,7 @@ import numpy as np
 import scipy.linalg
 from scipy.optimize import least_squares
 
+from ..calibration.start_rules import cannot_overtake
 from ..model import family
 from ..model.mode_columns import RecordSteps
 from . import adapters, columns
@@ -139,6 +140,7 @@ class Fit:
     sse_fit: float
     n_params: int
     record: object = field(default=None, repr=False, compare=False)   # the Record fitted on
+    ended: str = ""       # why its search was ended before it converged ("": it was not)
 
     def prediction_with(self, rec, **shapes) -> np.ndarray:
         """The fitted model's force (N, per sample of rec) with some shape parameters changed
@@ -157,7 +159,19 @@ def design(structure: Structure, shapes: dict, rec: Record):
 
 def design_parts(structure: Structure, shapes: dict, rec: Record):
     """Columns (n x p), their names and how many of the first are the material's (the rest:
-    the instrument's and the record's) for the given shape parameters: the elastic and
+    the instrument's and the record's) for the given shape parameters (`design_columns`
+    stacked)."""
+    cols, names, k, rows = design_columns(structure, shapes, rec)
+    x = np.column_stack(cols)
+    return (x if rows is None else x[rows]), names, k
+
+
+def design_columns(structure: Structure, shapes: dict, rec: Record):
+    """(columns, names, k, rows): the design as a list of columns over the record (or over
+    the model's input grid of a two-clock record, whose samples are then `rows` of them;
+    None: the columns are the samples'), their names and how many of the first are the
+    material's (the rest: the instrument's and the record's), for the given shape
+    parameters: the elastic and
     hereditary columns (on the material clock of a `clock` member), scaled by the `scale`
     members, then the `parallel` members' columns, all of them times a `record` member's
     `record_factor`, then the `reading` and `record` members' own columns. A `record`
@@ -167,8 +181,8 @@ def design_parts(structure: Structure, shapes: dict, rec: Record):
     at the force's own samples."""
     if rec.grid is not None:
         rec.grid.laws = rec.laws
-        x, names, k = design_parts(structure, shapes, rec.grid)
-        return x[rec.grid_rows], names, k
+        cols, names, k, _rows = design_columns(structure, shapes, rec.grid)
+        return cols, names, k, rec.grid_rows
     clocks = [(c.inverse_clock(shapes), tuple(shapes[n] for n, _ in c.shapes))
               for c in structure.at_stage("clock")]
     inverse_a, clock_key = clocks[0] if clocks else (None, None)
@@ -189,8 +203,9 @@ def design_parts(structure: Structure, shapes: dict, rec: Record):
                 columns.hereditary_column(b, tau, rec.steps, rec.d, rec.from_rest,
                                           inverse_a=inverse_a, steps=rec.mode_steps,
                                           law=rec.laws.get(b))))
-            cols.append(h if mrec is rec else mrec.hereditary(h, b, tau, inverse_a,
-                                                               law=rec.laws.get(b)))
+            cols.append(h if mrec is rec else mrec.cached(
+                ("h", b, tau, clock_key), lambda h=h, b=b, tau=tau: mrec.hereditary(
+                    h, b, tau, inverse_a, law=rec.laws.get(b))))
             names.append(f"{b}.g@tau[{gi}]")
     for cand in structure.at_stage("scale"):
         factor = cand.factor(mrec, shapes)
@@ -209,7 +224,7 @@ def design_parts(structure: Structure, shapes: dict, rec: Record):
             for name, col in cand.columns(rec, shapes):
                 cols.append(col)
                 names.append(name)
-    return np.column_stack(cols), names, k
+    return cols, names, k, None
 
 
 def solve_amplitudes(x, f, mask):
@@ -237,6 +252,74 @@ def solve_amplitudes(x, f, mask):
     except np.linalg.LinAlgError:
         coef, *_ = scipy.linalg.lstsq(xs, fm, lapack_driver="gelsy", check_finite=False)
     return coef / scale
+
+
+class MaskedSystem:
+    """The fit rows of a design kept between evaluations of one search, for the residual
+    the shape search sees: each column's fit rows are gathered once and kept while the column
+    is the same array (the record's column cache hands back the same object for the same
+    shapes) and only the columns that changed are gathered again (a finite-difference step
+    changes one shape, so one mode's columns); the Gram matrix and right-hand side are then
+    formed again from the kept rows. The amplitudes are
+    `solve_amplitudes`' (unit-RMS columns, normal equations, one refinement) to rounding. The
+    record members' `read` is not applied: it sets only the amplitudes of columns the fit rows
+    do not see, which leave the fit rows' residual as it is."""
+
+    def __init__(self, rec, mask):
+        self.rows = np.flatnonzero(mask)
+        self.fm = np.ascontiguousarray(rec.f[mask], dtype=float)
+        self.names = None
+        self.src = []
+        self.x = None
+        self.gram = None
+        self.rhs = None
+
+    def _reset(self, names, p):
+        self.names = list(names)
+        self.src = [None] * p
+        self.x = np.empty((self.rows.size, p), order="F")
+        self.gram = np.zeros((p, p))
+        self.rhs = np.zeros(p)
+
+    def residual(self, cols, names, rows=None):
+        """X_m c - f_m on the fit rows, c the least-squares amplitudes there (`rows`: the
+        samples' indices in the columns, a two-clock record's grid rows)."""
+        if self.names != list(names) or len(self.src) != len(cols):
+            self._reset(names, len(cols))
+        idx = self.rows if rows is None else rows[self.rows]
+        changed = []
+        for j, col in enumerate(cols):
+            if self.src[j] is not col:
+                self.x[:, j] = col[idx]
+                self.src[j] = col
+                changed.append(j)
+        if changed:     # the whole Gram matrix (cheap beside the gathering): the same
+            # columns give the same bits whichever of them changed, in any process
+            self.gram = self.x.T @ self.x
+            self.rhs = self.x.T @ self.fm
+        coef = self._solve()
+        return self.x @ coef - self.fm
+
+    def _solve(self):
+        diag = np.diag(self.gram)
+        live = diag > 0.0
+        coef = np.zeros(diag.size)
+        if not live.any():
+            return coef
+        n = self.rows.size
+        scale = np.sqrt(diag[live] / n)
+        gram = self.gram[np.ix_(live, live)] / np.outer(scale, scale)
+        xl = self.x if live.all() else self.x[:, live]
+        try:
+            cho = scipy.linalg.cho_factor(gram, check_finite=False)
+            cs = scipy.linalg.cho_solve(cho, self.rhs[live] / scale, check_finite=False)
+            r = self.fm - xl @ (cs / scale)
+            cs = cs + scipy.linalg.cho_solve(cho, (xl.T @ r) / scale, check_finite=False)
+        except np.linalg.LinAlgError:
+            cs, *_ = scipy.linalg.lstsq(xl / scale, self.fm, lapack_driver="gelsy",
+                                        check_finite=False)
+        coef[live] = cs / scale
+        return coef
 
 
 MAX_FLOOR_ROUNDS = 25     # active-set rounds of the floored fit (it settles in a few)
@@ -287,11 +370,13 @@ def evaluate(structure, shapes, rec, mask):
 
 
 def fit(structure: Structure, rec: Record, mask, start: dict, bounds: dict,
-        max_nfev: int = 60) -> Fit:
+        max_nfev: int = 60, give_up_above: float | None = None) -> Fit:
     """Variable-projection fit of `structure` on the samples in `mask`.
 
     `start` and `bounds` give every shape parameter (natural units); log-scaled ones are
-    searched in log coordinates.
+    searched in log coordinates. give_up_above: a fit-test SSE (N^2) that a useful fit gets
+    below; a search that cannot get there within its budget at its pace is ended where it is
+    (`start_rules.cannot_overtake`), and the Fit says so in `ended`.
     """
     names = structure.shape_names()
     logs = structure.log_shapes()
@@ -307,18 +392,31 @@ def fit(structure: Structure, rec: Record, mask, start: dict, bounds: dict,
     hi = np.array([to_u(n, bounds[n][1]) for n in names])
     u0 = np.clip(u0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
     fm = rec.f[mask]
+    system = MaskedSystem(rec, mask)
 
     def residual(u):
-        pred, _ = evaluate(structure, from_u(u), rec, mask)
+        shapes = from_u(u)
+        if floor_of(structure, shapes) is None:
+            cols, names_, _k, rows = design_columns(structure, shapes, rec)
+            return system.residual(cols, names_, rows)
+        pred, _ = evaluate(structure, shapes, rec, mask)   # a censored fit: its own rows
         return pred[mask] - fm
 
+    ended = ""
     if names:
+        callback = (None if give_up_above is None else
+                    cannot_overtake(0.5 * give_up_above, max_nfev))
         sol = least_squares(residual, u0, bounds=(lo, hi), method="trf", x_scale=1.0,
-                            diff_step=1e-4, max_nfev=max_nfev)
+                            diff_step=1e-4, max_nfev=max_nfev, callback=callback)
         u = sol.x
+        if sol.status == -2:
+            ended = (f"ended after {sol.nfev} evaluations: its fit-test SSE "
+                     f"{2.0 * sol.cost:.4g} N^2 could not get below {give_up_above:.4g} N^2 "
+                     "within its budget at its pace")
     else:
         u = u0
     shapes = from_u(u)
     pred, amps = evaluate(structure, shapes, rec, mask)
     r = pred[mask] - fm
-    return Fit(structure, shapes, amps, pred, float(r @ r), len(names) + len(amps), rec)
+    return Fit(structure, shapes, amps, pred, float(r @ r), len(names) + len(amps), rec,
+               ended)

@@ -55,6 +55,17 @@ def zero_rows_of_spans(rec, min_samples: int = 1, ids=None) -> list:
     return out
 
 
+def too_few_zero_spans(rec, min_samples: int, what: str) -> str:
+    """A record member's refusal (`Candidate.refusal`) where fewer than two test spans have
+    `min_samples` zero-displacement samples: there its per-test terms cannot be told from one
+    line in time (`beyond_one_line` has nothing to measure) and it cannot pass; "" otherwise."""
+    n = len(zero_rows_of_spans(rec, min_samples))
+    if n >= 2:
+        return ""
+    return (f"{'no' if n == 0 else 'only one'} test span has {min_samples} zero-displacement "
+            f"samples at rest to read {what} from (two are needed)")
+
+
 def beyond_one_line(rec, residual, base_per_span: bool, extra, min_samples: int = 3):
     """How far per-test terms fitted to a record's zero-displacement samples go beyond what
     one line in time (one offset and one drift for the whole campaign) explains, in noise

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import adapters, verdicts
+from . import adapters, side_by_side, verdicts
 from . import candidates as cands
 from .candidate import CONTRADICTED, NO_PLACE
 from .fit import Record, design, evaluate, fit
@@ -47,6 +47,11 @@ STRUCTURED_RHO = 0.3
 # better than 1e-4 of its range. Used only when the measurement is below it, and said so.
 SIGMA_FLOOR_REL = 1e-4
 MAX_ROUNDS = 3
+# A candidate's fit start that cannot get its fit-test SSE within this factor of the model it
+# extends (which a nested candidate contains: its own optimum is at or below it) is ended
+# where it is: a fit diverging to its cap (a floor far below the record's forces, a decay
+# blowing up) spends the round's time and cannot pass.
+HOPELESS = 10.0
 # The baseline's held-out excess over the noise must exceed this many times what its own
 # parameter uncertainty (given the fit tests) lets it miss by, before a candidate is sought.
 UNCERTAINTY_FACTOR = 3.0
@@ -74,6 +79,7 @@ class Step:
     law: str = ""               # the variant chosen (`Candidate.variants`), e.g. an elastic law
     compared: list = field(default_factory=list)   # every variant: law, held-out error, params
     bounds: dict = field(default_factory=dict, repr=False)   # shape bounds its fit searched in
+    refused: str = ""           # why the record refused it before any fit ("": fitted)
 
 
 @dataclass
@@ -135,8 +141,10 @@ def lag1(x) -> float:
     return float(x[1:] @ x[:-1] / den) if den > 0 else 0.0
 
 
-def _best_fit(structure, rec, mask, starts, bounds, base_shapes, prescan=False):
-    """Fit from every start, or (prescan) only from the start whose unrefined fit is best."""
+def _best_fit(structure, rec, mask, starts, bounds, base_shapes, prescan=False,
+              give_up_above=None):
+    """Fit from every start, or (prescan) only from the start whose unrefined fit is best;
+    give_up_above: `fit.fit`'s (a start that cannot get below it is ended)."""
     trials = []
     for st in starts:
         shapes = dict(base_shapes)
@@ -150,16 +158,18 @@ def _best_fit(structure, rec, mask, starts, bounds, base_shapes, prescan=False):
         trials = [min(trials, key=sse)]
     best = None
     for shapes in trials:
-        f = fit(structure, rec, mask, shapes, bounds)
+        f = fit(structure, rec, mask, shapes, bounds, give_up_above=give_up_above)
         if best is None or f.sse_fit < best.sse_fit:
             best = f
     return best
 
 
 def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
-           progress=None, baselines=(), fit_facts=None, ho_facts=None) -> Selection:
+           progress=None, baselines=(), fit_facts=None, ho_facts=None,
+           workers: int = 1) -> Selection:
     """Greedy forward selection from the better (held-out) of the direct baseline and the
-    `baselines` given as (label, Fit), e.g. the paper method's calibration of the fit tests."""
+    `baselines` given as (label, Fit), e.g. the paper method's calibration of the fit tests.
+    workers: processes that fit a round's candidates side by side (`round_steps`)."""
     scales = data_scales(rec, fit_mask)
     structure = cands.baseline_structure()
     bounds = cands.baseline_bounds(scales)
@@ -196,31 +206,15 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
             progress(f"round {_round + 1}: held-out RMS {np.sqrt(cur_sse / n_ho):.3g} N = "
                      f"{np.sqrt(cur_sse / n_ho) / sigma:.2f} x noise {sigma:.3g} N "
                      f"(baseline: {base_label})")
-        steps = []
-        for cand in candidate_list:
-            if not cands.applicable(cand, current.structure) or not cand.offered(rec):
-                continue
-            cand, f2, b2, compared = _best_variant(cand, current, rec, fit_mask, ho_mask,
-                                                   sigma, scales, bounds)
-            sse2 = sse_ho(f2)
-            gain = cur_sse - sse2
-            diff = (f2.prediction - current.prediction)[ho_mask]
-            z = gain / (2.0 * sigma * max(float(np.sqrt(diff @ diff)), 1e-12))
-            step = Step(cand.name, f2, sse2, z, gain / excess, False,
-                        cand.report(f2, current.structure), law=getattr(cand, "law", ""),
-                        compared=compared, bounds=b2)
-            steps.append(step)
-            if progress:
-                progress(f"  {cand.name:32s} held-out SSE {sse2:12.1f}  z {z:8.1f}  "
-                         f"share {gain / excess:6.2f}"
-                         + (f"  (law: {step.law})" if step.law else ""))
+        steps = round_steps(candidate_list, current, rec, fit_mask, ho_mask, sigma, scales,
+                            bounds, cur_sse, excess, workers, progress)
         tried += steps
         def checker(step, current=current):
             return adapters.check(step.name, step, rec, current.prediction, sigma, fit_mask,
                                   ho_mask, "model it extends")
 
-        best, open_question = decide_round(steps, rec, ho_mask, sigma, fit_facts, ho_facts,
-                                           checker)
+        best, open_question = decide_round([s for s in steps if s.fit is not None], rec,
+                                           ho_mask, sigma, fit_facts, ho_facts, checker)
         if best is None:
             break
         best.accepted = True
@@ -235,26 +229,99 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
                      open_question=open_question, direct=direct)
 
 
-def _best_variant(cand, current, rec, fit_mask, ho_mask, sigma, scales, bounds):
+def round_steps(candidate_list, current, rec, fit_mask, ho_mask, sigma, scales, bounds,
+                cur_sse, excess, workers=1, progress=None) -> list:
+    """Every candidate of a round as a Step, in the catalogue's order: refused by the record
+    before any fit (`Candidate.refusal`: the reason kept in `Step.refused`), or each of its
+    variants fitted (in `workers` processes side by side, `side_by_side.ordered_map`) and the
+    one kept scored on the held-out tests."""
+    offered, steps = [], []
+    for cand in candidate_list:
+        if not cands.applicable(cand, current.structure):
+            continue
+        why = cand.refusal(rec, scales)
+        if why:
+            steps.append(Step(cand.name, None, float("nan"), float("nan"), float("nan"), False,
+                              refused=why))
+            if progress:
+                progress(f"  {cand.name:32s} refused by the record: {why}")
+            continue
+        offered.append((cand, variants_of(cand, current.structure, rec)))
+        steps.append(None)
+    jobs = [v for _c, variants in offered for v in variants]
+    done = side_by_side.ordered_map(
+        lambda v: _shipped(fit_variant(v, current, rec, fit_mask, scales, bounds)), jobs,
+        workers)
+    slots = iter([i for i, s in enumerate(steps) if s is None])
+    for cand, variants in offered:
+        fitted = []
+        for _v in variants:
+            f2, b2 = next(done)
+            f2.record = rec
+            fitted.append((f2, b2))
+        cand, f2, b2, compared = _best_variant(cand, current, rec, fit_mask, ho_mask, sigma,
+                                               scales, bounds, fitted)
+        r = (f2.prediction - rec.f)[ho_mask]
+        sse2 = float(r @ r)
+        gain = cur_sse - sse2
+        diff = (f2.prediction - current.prediction)[ho_mask]
+        z = gain / (2.0 * sigma * max(float(np.sqrt(diff @ diff)), 1e-12))
+        step = Step(cand.name, f2, sse2, z, gain / excess, False,
+                    cand.report(f2, current.structure), law=getattr(cand, "law", ""),
+                    compared=compared, bounds=b2)
+        steps[next(slots)] = step
+        if progress:
+            progress(f"  {cand.name:32s} held-out SSE {sse2:12.1f}  z {z:8.1f}  "
+                     f"share {gain / excess:6.2f}"
+                     + (f"  (law: {step.law})" if step.law else "")
+                     + (f"  ({f2.ended})" if f2.ended else ""))
+    return steps
+
+
+def _shipped(result):
+    """A worker's (Fit, bounds) without the record it was fitted on (the caller has it)."""
+    f2, b2 = result
+    f2.record = None
+    return f2, b2
+
+
+def variants_of(cand, structure, rec) -> list:
+    """The variants of a candidate to fit (`Candidate.variants`, simplest first), or itself."""
+    return cand.variants(structure, rec) if hasattr(cand, "variants") else [cand]
+
+
+def fit_variant(v, current, rec, fit_mask, scales, bounds):
+    """(Fit, its shape bounds) of one variant of a candidate on the fit tests, extending the
+    current model. A start that cannot get within HOPELESS x the current model's fit-test SSE
+    (the model it extends, which a nested candidate contains) is ended where it is."""
+    b2 = dict(bounds)
+    b2.update(v.bounds(current.structure, scales))
+    starts = v.starts(current.structure, scales)
+    prescan = True
+    if getattr(v, "restart_modes", False):   # the modes as well from the generic starts
+        starts = starts + [{**starts[0], **bs} for bs in cands.baseline_starts(scales)]
+        prescan = False
+    f2 = _best_fit(v.extend(current.structure), rec, fit_mask, starts, b2, current.shapes,
+                   prescan=prescan, give_up_above=HOPELESS * max(current.sse_fit, 1e-300))
+    return f2, b2
+
+
+def _best_variant(cand, current, rec, fit_mask, ho_mask, sigma, scales, bounds,
+                  fitted_variants=None):
     """(variant, its Fit, its bounds, comparison rows) of a candidate with variants
-    (`Candidate.variants`, simplest first), each fitted on the fit tests: a richer variant
+    (`Candidate.variants`, simplest first), each fitted on the fit tests (`fit_variant`, or
+    given as `fitted_variants`: [(Fit, bounds)] in the variants' order): a richer variant
     replaces the one kept only when its held-out SSE is lower by Z_MIN noise standard errors
     of their difference (as a candidate against the model it extends). Without variants the
     candidate itself, and no rows."""
     from .evidence import relative_error_pct
 
-    variants = cand.variants(current.structure, rec) if hasattr(cand, "variants") else [cand]
+    variants = variants_of(cand, current.structure, rec)
+    if fitted_variants is None:
+        fitted_variants = [fit_variant(v, current, rec, fit_mask, scales, bounds)
+                           for v in variants]
     fitted, rows = [], []
-    for v in variants:
-        b2 = dict(bounds)
-        b2.update(v.bounds(current.structure, scales))
-        starts = v.starts(current.structure, scales)
-        prescan = True
-        if getattr(v, "restart_modes", False):   # the modes as well from the generic starts
-            starts = starts + [{**starts[0], **bs} for bs in cands.baseline_starts(scales)]
-            prescan = False
-        f2 = _best_fit(v.extend(current.structure), rec, fit_mask, starts, b2, current.shapes,
-                       prescan=prescan)
+    for v, (f2, b2) in zip(variants, fitted_variants):
         fitted.append((v, f2, b2))
         if len(variants) > 1:
             rows.append({"law": v.law, "heldout_error_pct": relative_error_pct(

@@ -326,30 +326,53 @@ class StretchLaw:
         return float(out) if np.ndim(out) == 0 else out
 
     def derivative(self, d):
-        lam, g, j = self._parts(d)
-        dg, dj = 1.0 + 2.0 * lam ** -3.0, 2.0 * lam - 2.0 * lam ** -2.0
-        return {"neo_hooke": dg / 3.0, "mooney": lam ** -4.0,
-                "yeoh2": (dg * j + g * dj) / 3.0,
-                "yeoh3": (dg * j * j + 2.0 * g * j * dj) / 3.0}[self.kind]
+        lam = 1.0 + np.asarray(d, dtype=float) / self.gauge_length_m
+        r = 1.0 / lam
+        r2 = r * r
+        if self.kind == "mooney":
+            return r2 * r2
+        dg = 1.0 + 2.0 * (r2 * r)
+        if self.kind == "neo_hooke":
+            return dg / 3.0
+        g = lam - r2
+        j = lam * lam + 2.0 * r - 3.0
+        dj = 2.0 * lam - 2.0 * r2
+        if self.kind == "yeoh2":
+            return (dg * j + g * dj) / 3.0
+        return (dg * j * j + 2.0 * g * j * dj) / 3.0
 
     def increment_coefficients(self, x):
         return [np.asarray(x, dtype=float)]
 
+    def pieces(self, d0, d1, x):
+        """How many equal pieces each step needs (module docstring of StretchLaw)."""
+        delta = np.abs(d1 - d0)
+        reach = self.gauge_length_m + np.minimum(d0, d1)
+        return np.maximum(1.0, np.maximum(np.ceil(x / _PIECE_X),
+                                          np.ceil(delta / (_PIECE_STRETCH * reach))))
+
     def _increment(self, d0, d1, x):
+        """The increment of each step with the pieces that step needs (a step needing many,
+        e.g. a long gap, does not make every other step take as many)."""
         d0, d1, x = np.broadcast_arrays(np.asarray(d0, float), np.asarray(d1, float),
                                         np.asarray(x, float))
-        delta = d1 - d0
-        reach = self.gauge_length_m + np.minimum(d0, d1)
-        m = int(max(1.0, float(np.max(np.ceil(x / _PIECE_X), initial=1.0)),
-                    float(np.max(np.ceil(np.abs(delta) / (_PIECE_STRETCH * reach)),
-                                 initial=1.0))))
-        xp, dp = x / m, delta / m
-        acc = np.zeros(np.shape(delta))
+        if d0.ndim == 0:
+            return self._increment_pieces(d0, d1, x, int(self.pieces(d0, d1, x)))
+        m = self.pieces(d0, d1, x)
+        out = np.empty(d0.shape)
+        for mk in np.unique(m).tolist():
+            at = m == mk
+            out[at] = self._increment_pieces(d0[at], d1[at], x[at], int(mk))
+        return out
+
+    def _increment_pieces(self, d0, d1, x, m):
+        """Every step in m equal pieces, each by the 16-point rule (all nodes at once)."""
+        xp, dp = np.asarray(x / m, float), np.asarray((d1 - d0) / m, float)
+        e = np.exp(-xp[..., None] * (1.0 - _GL_U))
+        acc = np.zeros(np.shape(dp))
         for k in range(m):
             a = d0 + k * dp
-            inner = np.zeros(np.shape(delta))
-            for u, w in zip(_GL_U.tolist(), _GL_W.tolist()):
-                inner = inner + w * np.exp(-xp * (1.0 - u)) * self.derivative(a + u * dp)
+            inner = (e * self.derivative(a[..., None] + _GL_U * dp[..., None])) @ _GL_W
             acc = np.exp(-xp) * acc + dp * inner
         return acc
 

@@ -18,6 +18,10 @@ PLATEAU_SHARE = 0.25
 # that relaxes there is carried by the material (compression relaxing), not by a floor
 STILL_SHARE = 1e-3     # a step of |d| at most this share of the largest |d|: standing still
 MIN_STILL = 5          # samples of a still run on the floor that can show a trend
+# compression carried beyond this share of the tension: not a specimen that buckles near zero
+# (the force's TAIL quantiles, so that a spike does not decide)
+CARRIED_SHARE = 0.5
+TAIL = 1e-3
 STILL_CONFIDENCE = 0.999
 
 
@@ -47,6 +51,20 @@ def still_trends(rec, held, sigma):
 
 class SlackCandidate(Candidate):
     shapes = (("slack_buckling_N", False),)
+
+    def refusal(self, rec, scales):
+        """A record that carries compression as large as CARRIED_SHARE of its tension holds
+        no specimen that buckles near zero (the floor would have to sit below those forces,
+        where it changes nothing the record shows)."""
+        f = np.asarray(rec.f, dtype=float)
+        if f.size == 0:
+            return ""
+        pressed, pulled = -float(np.quantile(f, TAIL)), float(np.quantile(f, 1.0 - TAIL))
+        if pulled > 0.0 and pressed > CARRIED_SHARE * pulled:
+            return (f"the record carries {pressed:.4g} N in compression against {pulled:.4g} N "
+                    f"in tension (its {TAIL:.1%} tails): a specimen that buckles carries "
+                    f"less than {CARRIED_SHARE:.0%} of it")
+        return ""
 
     def starts(self, s, sc):
         lowest = max(0.0, -sc.f_min_fit_n)

@@ -48,8 +48,14 @@ class SpecimenCandidate(Candidate):
     # the fit can stop at a poor optimum of the modes (seen at a 6 % spread)
     restart_modes = True
 
-    def offered(self, rec) -> bool:
-        return 2 <= len(specimens_of(rec)) <= MAX_SPECIMENS
+    def refusal(self, rec, scales) -> str:
+        n = len(specimens_of(rec))
+        if n < 2:
+            return ("the test records declare no second specimen" if n == 0 else
+                    "the test records declare one specimen only")
+        if n > MAX_SPECIMENS:
+            return f"the test records declare {n} specimens (at most {MAX_SPECIMENS} are fitted)"
+        return ""
 
     def starts(self, s, sc):
         return [{n: 1.0 for n, _log in self.shapes}]

@@ -9,6 +9,7 @@ from ..record_rows import (
     beyond_one_line,
     spans_of,
     steps_about_one_line,
+    too_few_zero_spans,
     unfitted_spans,
     zero_rows_of_spans,
 )
@@ -27,6 +28,9 @@ def column_name(tid) -> str:
 
 
 class TareCandidate(Candidate):
+    def refusal(self, rec, scales):
+        return too_few_zero_spans(rec, MIN_ZERO_SAMPLES, "its offset")
+
     def columns(self, rec, shapes):
         def make():
             out = []

@@ -8,6 +8,7 @@ from ..candidate import CONTRADICTED, NO_PLACE, SHOWN, Adapter, Candidate
 from ..record_rows import (
     beyond_one_line,
     spans_of,
+    too_few_zero_spans,
     unfitted_spans,
     zero_rows_of_spans,
 )
@@ -46,6 +47,9 @@ def decay_columns(rec, tau_s):
 
 
 class UnrecoveredCandidate(Candidate):
+    def refusal(self, rec, scales):
+        return too_few_zero_spans(rec, MIN_ZERO_SAMPLES, "its decay")
+
     def columns(self, rec, shapes):
         return decay_columns(rec, longest_tau(shapes))
 
