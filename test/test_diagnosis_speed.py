@@ -148,16 +148,24 @@ def test_record_members_are_refused_without_zero_rows_to_read_from():
         assert why.startswith("no test span has") and str(tare.MIN_ZERO_SAMPLES) in why, why
 
 
-def test_refused_candidates_are_listed_with_their_reason_and_not_fitted():
+def test_refused_candidates_are_listed_with_their_reason_and_not_fitted(tmp_path):
+    from bushing_ros.report.diagnosis_report import write_report
+
     camp, _truth, _rec = _record(["fast_relaxation"])
     lines = []
-    s = diagnose.run(camp, progress=lines.append).summary
+    diag = diagnose.run(camp, progress=lines.append)
+    s = diag.summary
     tried = {t["name"]: t for t in s["tried"]}
     assert "refused" in tried["slack"] and "compression" in tried["slack"]["refused"]
     assert tried["slack"]["accepted"] is False and "z" not in tried["slack"]
     assert "specimen" in tried and "second specimen" in tried["specimen"]["refused"]
     assert any("slack" in ln and "refused by the record" in ln for ln in lines)
     json.dumps(s)
+    text = (write_report(diag, tmp_path)).read_text()
+    table = text.split("## Candidates tried")[1].split("##")[0]
+    assert f"| slack | — | — | no | refused by the record: {tried['slack']['refused']} |" in table
+    named = [t for t in s["tried"] if t.get("accepted")]
+    assert named and all(f"| {t['name']} | {t['z']:.1f} |" in table for t in named)
 
 
 def test_a_fit_that_cannot_get_below_its_bound_is_ended_and_says_so():
@@ -216,3 +224,23 @@ def test_stretch_law_pieces_per_sample_match_one_count_for_all(kind):
     whole = law._increment_pieces(d[:-1], d[1:], x, m)
     scale = float(np.max(np.abs(whole)))
     assert np.max(np.abs(own - whole)) <= 1e-12 * scale
+
+
+@pytest.mark.parametrize("kind", ["neo_hooke", "mooney", "yeoh2", "yeoh3"])
+def test_stretch_law_series_of_moments_matches_the_pieces(kind):
+    """A record's increments by the series of each step's moments (x <= 1) and by the pieces
+    (x > 1), against the pieces for every step (`_increment`, itself held to quadrature in
+    test_basis), at time constants from below a step to far beyond the record: to rounding;
+    the moments are computed once and kept for the next tau."""
+    law = make_basis(kind, gauge_length_m=0.08)
+    rng = np.random.default_rng(7)
+    d = np.clip(np.abs(np.cumsum(rng.normal(0.0, 3e-3, 3000))), 0.0, 0.3)
+    d[::300] = 0.0
+    d0 = np.concatenate(([0.0], d[:-1]))
+    dt = rng.uniform(0.05, 0.3, d.size)
+    for tau in (0.02, 0.1, 0.3, 1.0, 30.0, 1e4):
+        x = dt / tau
+        whole = law._increment(d0, d, x)
+        series = law.increment_array(d0, d, [x])
+        assert np.max(np.abs(series - whole)) <= 1e-13 * np.max(np.abs(whole)), tau
+    assert len(law._series_cache) == 1

@@ -259,8 +259,8 @@ class MaskedSystem:
     the shape search sees: each column's fit rows are gathered once and kept while the column
     is the same array (the record's column cache hands back the same object for the same
     shapes) and only the columns that changed are gathered again (a finite-difference step
-    changes one shape, so one mode's columns); the Gram matrix and right-hand side are then
-    formed again from the kept rows. The amplitudes are
+    changes one shape, so one mode's columns), and the normal equations' rows and columns of
+    those columns are formed again from the kept rows. The amplitudes are
     `solve_amplitudes`' (unit-RMS columns, normal equations, one refinement) to rounding. The
     record members' `read` is not applied: it sets only the amplitudes of columns the fit rows
     do not see, which leave the fit rows' residual as it is."""
@@ -284,19 +284,31 @@ class MaskedSystem:
     def residual(self, cols, names, rows=None):
         """X_m c - f_m on the fit rows, c the least-squares amplitudes there (`rows`: the
         samples' indices in the columns, a two-clock record's grid rows)."""
-        if self.names != list(names) or len(self.src) != len(cols):
+        fresh = self.names != list(names) or len(self.src) != len(cols)
+        if fresh:
             self._reset(names, len(cols))
         idx = self.rows if rows is None else rows[self.rows]
         changed = []
         for j, col in enumerate(cols):
-            if self.src[j] is not col:
-                self.x[:, j] = col[idx]
-                self.src[j] = col
+            if self.src[j] is col:
+                continue
+            self.src[j] = col
+            kept = col[idx]
+            # changed by value, not by identity: a column made again with the same shapes
+            # (the record's cache cleared in one process and not in another) is no change,
+            # so the normal equations' bits follow the shapes searched alone
+            if fresh or not np.array_equal(kept, self.x[:, j]):
+                self.x[:, j] = kept
                 changed.append(j)
-        if changed:     # the whole Gram matrix (cheap beside the gathering): the same
-            # columns give the same bits whichever of them changed, in any process
+        if len(changed) == len(cols):
             self.gram = self.x.T @ self.x
             self.rhs = self.x.T @ self.fm
+        elif changed:   # the normal equations' rows and columns of the changed columns only
+            xc = self.x[:, changed]
+            block = self.x.T @ xc
+            self.gram[:, changed] = block
+            self.gram[changed, :] = block.T
+            self.rhs[changed] = xc.T @ self.fm
         coef = self._solve()
         return self.x @ coef - self.fm
 

@@ -14,6 +14,7 @@ The same Python expression is evaluated on floats (one sample, `BushingState.ste
 arrays (a whole record, `simulate`) so that both give bit-identical results.
 """
 
+import hashlib
 import math
 from dataclasses import dataclass, field
 from math import comb, exp, expm1
@@ -278,6 +279,8 @@ _GL_U, _GL_W = 0.5 * (_GL_U + 1.0), 0.5 * _GL_W
 # pieces of one step for the quadrature: x = dt / tau and |delta| / (gauge length + d) per
 # piece at most these (module docstring of StretchLaw: the error is then below rounding)
 _PIECE_X, _PIECE_STRETCH = 0.5, 0.02
+# a record's steps with x <= _SERIES_X by the series of their moments (StretchLaw.increment_array)
+_SERIES_X, _SERIES_TERMS, _SERIES_MIN_STEPS = 1.0, 26, 64
 
 
 @dataclass(frozen=True)
@@ -311,6 +314,7 @@ class StretchLaw:
             raise ValueError(f"unknown stretch law {self.kind!r} (known: {STRETCH_KINDS})")
         if not self.name:
             object.__setattr__(self, "name", self.kind)
+        object.__setattr__(self, "_series_cache", {})
 
     def _parts(self, d):
         lam = 1.0 + np.asarray(d, dtype=float) / self.gauge_length_m
@@ -381,7 +385,60 @@ class StretchLaw:
         return float(out) if np.ndim(out) == 0 else out
 
     def increment_array(self, d0, d1, coeffs):
-        return np.asarray(self._increment(d0, d1, coeffs[0]), dtype=float)
+        """The increments of a record's steps: where x <= _SERIES_X by the series in x of the
+        step's moments (`_moments`, computed once per record and kept: a shape search asks for
+        the same steps at many tau), elsewhere by `_increment`."""
+        d0, d1, x = np.broadcast_arrays(np.asarray(d0, float), np.asarray(d1, float),
+                                        np.asarray(coeffs[0], float))
+        if d0.ndim != 1 or d0.size < _SERIES_MIN_STEPS:
+            return np.asarray(self._increment(d0, d1, x), dtype=float)
+        near = x <= _SERIES_X
+        out = np.empty(d0.shape)
+        if near.any():
+            mom = self._moments(d0, d1)
+            if not near.all():
+                mom = mom[:, near]
+            xn = -x[near]
+            acc = mom[-1].copy()
+            for k in range(_SERIES_TERMS - 1, 0, -1):
+                acc *= xn / k
+                acc += mom[k - 1]
+            out[near] = acc
+        if not near.all():
+            far = ~near
+            out[far] = self._increment(d0[far], d1[far], x[far])
+        return out
+
+    def _moments(self, d0, d1):
+        """M_k = delta int_0^1 (1 - u)^k f'(d0 + u delta) du, k < _SERIES_TERMS, of each step
+        (rows: k), by the 16-point rule on the stretch pieces of `pieces` (x plays no part):
+        I(x) = sum_k (-x)^k / k! M_k, whose terms fall (|M_k| <= |M_0|: every law's f' >= 0;
+        x <= 1) and whose tail after _SERIES_TERMS is below 1 / _SERIES_TERMS! ~ 1e-26 of
+        M_0. Kept for the last few records asked for (by their bytes)."""
+        key = hashlib.blake2b(d0.tobytes() + d1.tobytes(), digest_size=16).digest()
+        hit = self._series_cache.get(key)
+        if hit is not None:
+            return hit
+        delta = d1 - d0
+        m = self.pieces(d0, d1, np.zeros_like(d0))
+        mom = np.zeros((_SERIES_TERMS, d0.size))
+        for mk in np.unique(m).tolist():
+            at = np.flatnonzero(m == mk)
+            mk = int(mk)
+            a, dl = d0[at], delta[at]
+            for p in range(mk):
+                u = (p + _GL_U) / mk                       # the piece's nodes on [0, 1]
+                fd = self.derivative(a[:, None] + u * dl[:, None]) * (_GL_W / mk)
+                one_minus = 1.0 - u
+                powk = np.ones_like(u)
+                for k in range(_SERIES_TERMS):
+                    mom[k, at] += fd @ powk
+                    powk = powk * one_minus
+        mom *= delta
+        if len(self._series_cache) >= 4:
+            self._series_cache.clear()
+        self._series_cache[key] = mom
+        return mom
 
     def advance_reduced(self, hs: list, taus: tuple, d0: float, d1: float, dpsi: float):
         for k, tau in enumerate(taus):

@@ -194,6 +194,7 @@ def write_report(diag, out_dir) -> Path:
             lines.append(f"  - would decide: {e['decide_with']}")
         if fig:
             lines += ["", f"  ![{e['name']}]({fig[0]}) — `{fig[0]}`: {fig[1]}"]
+    lines += _tried_lines(s.get("tried", []))
     lines += ["", "## Held-out error (Eq. 20)", "", "| test | paper % | extended % |",
               "|---|---|---|"]
     for row in s["per_test"]:
@@ -206,3 +207,26 @@ def write_report(diag, out_dir) -> Path:
     path = out / "report.md"
     write_text(path, "\n".join(lines) + "\n", "report")
     return path
+
+
+def _tried_lines(tried) -> list:
+    """Every candidate of every round, in the order tried: refused by the record before a fit
+    (its reason), or its held-out z and share of the excess, whether named, its record check and
+    why its fit was ended early where it was."""
+    if not tried:
+        return []
+    out = ["", "## Candidates tried", "",
+           "| candidate | held-out z | share of the excess | named | record check / reason |",
+           "|---|---|---|---|---|"]
+    for t in tried:
+        if "refused" in t:
+            out.append(f"| {t['name']} | — | — | no | refused by the record: {t['refused']} |")
+            continue
+        why = []
+        if "record_check" in t:
+            why.append(f"{t['record_check']['status']}: {t['record_check']['evidence']}")
+        if t.get("fit_ended"):
+            why.append(f"fit {t['fit_ended']}")
+        out.append(f"| {t['name']} | {t['z']:.1f} | {t['excess_share']:.2f} | "
+                   f"{'yes' if t['accepted'] else 'no'} | {'; '.join(why) or '—'} |")
+    return out
