@@ -34,7 +34,6 @@ from .exact_kernels import TAYLOR, X_TAYLOR, decay, kummer_sum
 from .record_rules import fresh_starts
 from .step_runs import run_edges
 
-_BLOCK = 48             # block length of the time-varying first-order scan
 _TAYLOR_ROWS = np.array(TAYLOR, dtype=float)    # phi_j's Horner coefficients, row j
 _TAYLOR_TERMS = _TAYLOR_ROWS.shape[1]
 
@@ -366,22 +365,18 @@ def stepwise_column(basis, tau, dpsi, d, from_rest=(0,)):
 
 
 def scan(a, u):
-    """h[i] = a[i] h[i-1] + u[i], h[-1] = 0, vectorised in short blocks (a in (0, 1])."""
-    n = len(u)
-    out = np.empty(n)
-    h = 0.0
-    if n and float(np.min(a)) < 0.5:   # steep decays: the plain loop cannot underflow
-        for i, (ai, ui) in enumerate(zip(a.tolist(), u.tolist())):
-            h = ai * h + ui
-            out[i] = h
-        return out
-    for i0 in range(0, n, _BLOCK):
-        ab = a[i0:i0 + _BLOCK]
-        ub = u[i0:i0 + _BLOCK]
-        logp = np.cumsum(np.log(np.maximum(ab, 1e-300)))
-        # h_i = P_i (h + sum_{j<=i} u_j / P_j); P_j >= exp(-BLOCK * max x) stays representable
-        p = np.exp(logp)
-        hb = p * (h + np.cumsum(ub / p))
-        out[i0:i0 + len(ub)] = hb
-        h = hb[-1]
+    """h[i] = a[i] h[i-1] + u[i], h[-1] = 0: the recursion itself, one sample after another
+    (compiled), so each h is the reference step's to the last bit of its two operations."""
+    a = np.ascontiguousarray(a, dtype=float)
+    u = np.ascontiguousarray(u, dtype=float)
+    out = np.empty(u.size)
+    _scan_loop(a, u, out)
     return out
+
+
+@jit
+def _scan_loop(a, u, out):
+    h = 0.0
+    for i in range(u.size):
+        h = a[i] * h + u[i]
+        out[i] = h
