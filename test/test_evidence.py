@@ -13,7 +13,7 @@ import pytest
 
 from bushing_ros import synth
 from bushing_ros.diagnosis import adapters, dataset, diagnose, evidence, selection
-from bushing_ros.diagnosis.candidate import CONTRADICTED, NO_PLACE, SHOWN
+from bushing_ros.diagnosis.candidate import CONSISTENT, CONTRADICTED, NO_PLACE, SHOWN
 from bushing_ros.diagnosis.members import sensor_drift
 from bushing_ros.logs.records import Campaign, TestRecord
 from bushing_ros.model import family
@@ -107,9 +107,13 @@ def test_no_offset_named_where_every_test_starts_at_zero_force():
     assert figs["measured offset at zero displacement, standard error"] == pytest.approx(
         se, rel=1e-9)
     assert abs(float(np.mean(first))) < 3 * se          # the record's offset is ~0 N
-    if abs(step.parameters["offset_N"]) > 6 * se:     # a fitted offset the starts rule out
+    claimed = figs["fitted reading at the same samples, mean"]
+    if abs(claimed - float(np.mean(first))) > 3 * se:   # a fitted reading the starts rule out
         assert found.status == CONTRADICTED
         assert "consistent with zero" in found.text
+    else:                      # the starts agree with it and cannot tell it from none
+        assert found.status == CONSISTENT
+        assert "not decisive" in found.text
     assert "+0 N" not in found.text
 
 
@@ -253,6 +257,11 @@ def test_no_amplitude_dependent_relaxation_beside_a_friction_of_another_law():
                                      for x in s["tried"]])
     assert "friction" in s["verdict"]
     assert "amplitude_dependent_relaxation" not in s["verdict"]
-    for x in s["tried"]:       # where it was checked, the holds contradicted it
+    for x in s["tried"]:       # where it was checked, the holds did not show it
         if x["name"] == "amplitude_dependent_relaxation" and "record_check" in x:
-            assert x["record_check"]["status"] == CONTRADICTED, x["record_check"]
+            status = x["record_check"]["status"]
+            assert status in (CONTRADICTED, CONSISTENT), x["record_check"]
+            if status == CONSISTENT and x["accepted"] is False and x.get("why_not"):
+                # not decisive: the round is left open, with what would decide
+                assert "inconclusive" in s["verdict"]
+                assert x["why_not"].startswith("inconclusive: ")

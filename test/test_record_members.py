@@ -12,7 +12,7 @@ import pytest
 from test_diagnose import NOISE_N, SEED, _check_evidence_agrees, _diagnose_log, _generated_log
 
 from bushing_ros import synth
-from bushing_ros.diagnosis import adapters, dataset, fit, verdicts
+from bushing_ros.diagnosis import adapters, dataset, diagnose, fit, verdicts
 from bushing_ros.diagnosis.members import channel_delay as channel_delay_dx
 from bushing_ros.diagnosis.members import specimen as specimen_dx
 from bushing_ros.diagnosis.members import tare as tare_dx
@@ -149,12 +149,12 @@ def test_columns_match_the_record_kernels(effect):
     assert np.max(np.abs(pred - rec.f)) < 1e-9 * np.max(np.abs(rec.f))
     if effect == "tare":
         want = tare_offsets(truth.effects["tare"], len(camp.tests))
-        got = [amps[tare_dx.column_name(tid)] for tid, _i0, _i1 in tare_dx.spans_of(rec)]
+        got = [amps[tare_dx.column_name(tid)] for tid, _i0, _i1 in tare_dx.tare_spans(rec, False)]
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
     if effect == "unrecovered_start":
         want = unrecovered_amplitudes(truth.effects[effect], len(camp.tests))
         got = [amps[unrecovered_start_dx.column_name(tid)] for tid, _i0, _i1
-               in tare_dx.spans_of(rec)]
+               in tare_dx.tare_spans(rec, False)]
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-8)
 
 
@@ -212,7 +212,7 @@ def test_a_held_out_test_reads_its_tare_from_its_own_zero_samples():
     zero-displacement samples (measured minus the material there), exactly on clean data."""
     camp, truth = synth.generate(["tare"], seed=SEED + 1, noise_n=0.0)
     rec = dataset.to_record(camp)
-    spans = tare_dx.spans_of(rec)
+    spans = tare_dx.tare_spans(rec, False)
     mask = np.ones(len(rec.t), bool)
     mask[spans[-2][1]:] = False
     m = synth.truth_model(truth)
@@ -373,3 +373,41 @@ def test_hidden_record_effect_is_named(effect, tmp_path):
         assert abs(lag - 1e3 * s["effects"][0]["parameters"]["delay_s"]) < 3 * se + 1.0
         und = diag.selection.final.prediction_with(diag.record, delay_s=0.0)
         assert np.max(np.abs(und - diag.selection.final.prediction)) > 1.0
+
+
+# --- where the cell was zeroed: read from the record, not assumed ---------------------------
+
+@pytest.mark.parametrize("zero_at, steps_seen", [(0.0, False), (0.5, True), (1.0, False)])
+def test_a_tare_is_named_wherever_in_the_rest_the_cell_was_zeroed(zero_at, steps_seen):
+    """Blind: the cell zeroed at the end of each unloading, half-way through each rest, or just
+    before each test (the rest before it still reading the previous zero). A step inside a
+    rest is found there (`zeroing_steps`); where the rests show none the two conventions are
+    both fitted and the held-out tests choose; each held-out offset is then read from its own
+    zero, and the tare is named with each test's offset."""
+    camp, truth = synth.generate(seed=SEED + 70, rate_hz=10.0, noise_n=NOISE_N,
+                                 requests=[("tare", {"zero_at": zero_at}, 1.0)])
+    print("truth", truth.describe())
+    rec = dataset.to_record(camp)
+    steps = tare_dx.zeroing_steps(rec)
+    found = [k for k in steps if k is not None]
+    if steps_seen:
+        # the true zeroing of each rest (record_spans at zero_at): every step found is one
+        windows = [(t.id, camp.slice_of(t).start, camp.slice_of(t).stop) for t in camp.tests]
+        true = [i0 for _tid, i0, _i1 in record_spans(windows, len(camp.t_ns),
+                                                     zero_at=zero_at)[1:]]
+        assert len(found) >= len(steps) // 2
+        assert all(k == w for k, w in zip(steps, true) if k is not None)
+    else:
+        assert found == []                 # a recovery after an unloading is not a step
+    s = diagnose.run(camp).summary
+    # named alone; a step too small to be found in a rest (here < 1.5 N at 0.5 N noise) leaves
+    # part of that rest read against the wrong zero, which may show as `unexplained` beside it
+    assert [e["name"] for e in s["effects"] if e["name"] != "unexplained"] == ["tare"]
+    assert s["verdict"] == ["tare"] or (steps_seen and s["verdict"] == ["tare", "unexplained"])
+    got = s["effects"][0]["parameters"]
+    assert got["zeroed_before_test"] == (1.0 if zero_at == 1.0 else 0.0) or steps_seen
+    want = tare_offsets(truth.effects["tare"], len(camp.tests))
+    ids = [t.id for t in sorted(camp.tests, key=lambda t: t.t_ns[0])]
+    off = np.array([got[f"offset_N[{tid}]"] for tid in ids])
+    assert np.max(np.abs(off - np.array(want))) < 0.5, (off, want)
+    assert s["extended_error_pct"] <= 0.2 * s["baseline_error_pct"]

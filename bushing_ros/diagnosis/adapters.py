@@ -8,11 +8,12 @@ outside the package registers its adapter with `register(name, adapter)` after r
 member with the family (`model.family.register`), and takes it out with `unregister(name)`.
 """
 
+import dataclasses
 import importlib
 
 from ..model import family
 from . import evidence
-from .candidate import Adapter, Candidate
+from .candidate import CONSISTENT, NO_PLACE, Adapter, Candidate
 
 _ADAPTERS = {}
 
@@ -64,8 +65,15 @@ def check(name, step, rec, current_pred, sigma, fit_mask, ho_mask, label="curren
     adapter = _ADAPTERS.get(name)
     if adapter is None or adapter.check is None:
         return None
-    return adapter.check(evidence.CheckContext(step, rec, current_pred, sigma, fit_mask,
-                                               ho_mask, label))
+    found = adapter.check(evidence.CheckContext(step, rec, current_pred, sigma, fit_mask,
+                                                ho_mask, label))
+    if found.status in (CONSISTENT, NO_PLACE) and not found.decide_with:
+        # not decisive, or nowhere to look: what would decide is the member's own text
+        # (verdicts lists the adapters: imported when first asked)
+        from . import verdicts
+        found = dataclasses.replace(found, decide_with=adapter.decide_with or
+                                    verdicts.DECIDE.get(name, ""))
+    return found
 
 
 def describe(name, step, rec, baseline_pred, base_label="paper model"):

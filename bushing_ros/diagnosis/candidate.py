@@ -6,7 +6,8 @@ diagnosis/members/, listed by diagnosis/adapters.py).
 
 from dataclasses import dataclass
 
-SHOWN, CONTRADICTED, NO_PLACE = "shown", "contradicted", "no place"
+SHOWN, CONSISTENT, CONTRADICTED, NO_PLACE = "shown", "consistent", "contradicted", "no place"
+STATUSES = (SHOWN, CONSISTENT, CONTRADICTED, NO_PLACE)
 
 
 @dataclass(frozen=True)
@@ -14,10 +15,13 @@ class Check:
     """What the record itself shows of a fitted candidate's claim, at the member's own place
     in the record (rests for an offset, repeats for Mullins, slow loops for friction, ...).
 
-    status: SHOWN (measured there, with the sign and size the fit claims), CONTRADICTED (the
-    place is in the record and does not show it: the candidate is not named) or NO_PLACE (the
-    record has no sample that could show it: `inconclusive`, with `decide_with`). `figures`
-    are evidence figures (`evidence.figure`), each written in `text`.
+    status: SHOWN (measured there, decisively: away from zero by its uncertainty, with the
+    sign and size the fit claims), CONSISTENT (measured there and agreeing with the claim, but
+    not to be told from zero at the record's resolution: `inconclusive`, with `decide_with`),
+    CONTRADICTED (measured there and differing from the claim by more than its uncertainty
+    allows: the candidate is not named) or NO_PLACE (the record has no sample that could show
+    it: `inconclusive`, with `decide_with`). `figures` are evidence figures
+    (`evidence.figure`), each written in `text`.
     """
 
     status: str
@@ -26,7 +30,7 @@ class Check:
     decide_with: str = ""
 
     def __post_init__(self):
-        if self.status not in (SHOWN, CONTRADICTED, NO_PLACE):
+        if self.status not in STATUSES:
             raise ValueError(f"unknown check status {self.status!r}")
 
 
@@ -41,7 +45,7 @@ class Candidate:
     `columns(rec, shapes)` ([(amplitude name, column)]), and `kernel_from_fit(amplitudes,
     shapes)`. A `record` member (no kernel) may also give `delay_s(shapes)` (the material
     columns are evaluated at t + delay: the displacement channel stamped that much late) and
-    `read(rec, x, names, coef, mask)` (the amplitudes the fit rows do not determine, read
+    `read(rec, x, names, coef, mask, shapes)` (the amplitudes the fit rows do not determine, read
     from the record's own samples, e.g. a held-out test's zero-displacement samples),
     `record_factor(rec, shapes)` (a factor on the material's force per sample). Any member
     may give `refusal(rec, scales)` (why the record rules it out before a fit).
@@ -83,7 +87,7 @@ class Candidate:
         like any other reason. `scales`: `candidates.DataScales`."""
         return ""
 
-    def read(self, rec, x, names, coef, mask):
+    def read(self, rec, x, names, coef, mask, shapes=None):
         return coef
 
     def admissible(self, params: dict) -> bool:

@@ -234,6 +234,8 @@ def _tried(s) -> dict:
            "separation": s.separation}
     if s.fit.ended:
         out["fit_ended"] = s.fit.ended
+    if s.why_not:
+        out["why_not"] = s.why_not
     if s.check is not None:
         out["record_check"] = {"status": s.check.status, "evidence": s.check.text,
                                "figures": list(s.check.figures)}

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..model import family
 from ..model.pipkin_rogers import BushingModel, PronySeries, ViscoelasticTerm
-from .candidate import CONTRADICTED, NO_PLACE, SHOWN, Check
+from .candidate import CONSISTENT, CONTRADICTED, NO_PLACE, SHOWN, Check
 from .noise import second_difference_sigma
 
 
@@ -217,15 +217,20 @@ class CheckContext(_Figures):
 
 
 def judge(measured, claimed, se) -> str:
-    """SHOWN when `measured` (what the record shows) is Z_SHOW standard errors `se` from zero,
-    of the sign of `claimed` (what the fit says the same place shows) and of its size; else
-    CONTRADICTED."""
+    """What the record's own measure `measured` (standard error `se`) says of the fit's claim
+    `claimed` at the same place: SHOWN where it is decisive (Z_SHOW standard errors from zero)
+    and agrees (the claim's sign, and within Z_SHOW standard errors of it or SIZE_RANGE times
+    it); CONSISTENT where it is not decisive but the claim is within Z_SHOW standard errors of
+    it (the record agrees and cannot tell the claim from zero); else CONTRADICTED (a claim of
+    nothing, or a measure that differs from the claim by more than its uncertainty allows)."""
     if not (np.isfinite(measured) and np.isfinite(claimed)) or claimed == 0.0:
         return CONTRADICTED
-    if abs(measured) < Z_SHOW * se or measured * claimed <= 0.0:
+    close = abs(measured - claimed) <= Z_SHOW * se
+    if abs(measured) < Z_SHOW * se:
+        return CONSISTENT if close else CONTRADICTED
+    if measured * claimed <= 0.0:
         return CONTRADICTED
     ratio = measured / claimed
-    close = abs(measured - claimed) <= Z_SHOW * se
     return SHOWN if close or SIZE_RANGE[0] <= ratio <= SIZE_RANGE[1] else CONTRADICTED
 
 

@@ -29,6 +29,9 @@ class Structure:
     elastic: tuple = ("d", "d3")
     modes: tuple = (("d",), ("d",), ("d3",), ("d3",))
     members: tuple = ()
+    # a member variant's fixed choices ((key, number), ...), not searched: they reach the
+    # members beside the shapes (`design_columns`, `evaluate`), e.g. where a tare is zeroed
+    options: tuple = ()
 
     def extended(self, **kw) -> "Structure":
         return replace(self, **kw)
@@ -179,6 +182,8 @@ def design_columns(structure: Structure, shapes: dict, rec: Record):
     stepped to that instant: `columns.ShiftedRecord`); the instrument's columns stay at the
     record's stamps. Two clocks (`rec.grid`): the columns over the model's input grid, taken
     at the force's own samples."""
+    if structure.options:
+        shapes = {**shapes, **dict(structure.options)}
     if rec.grid is not None:
         rec.grid.laws = rec.laws
         cols, names, k, _rows = design_columns(structure, shapes, rec.grid)
@@ -376,8 +381,9 @@ def evaluate(structure, shapes, rec, mask):
         coef = solve_amplitudes(x, rec.f, mask)
     else:
         coef = solve_floored(x, rec.f, mask, k, floor)
+    chosen = {**shapes, **dict(structure.options)}
     for cand in structure.at_stage("record"):   # amplitudes read from the record itself
-        coef = cand.read(rec, x, names, coef, mask)
+        coef = cand.read(rec, x, names, coef, mask, chosen)
     return floored(x, coef, k, floor), dict(zip(names, coef.tolist()))
 
 

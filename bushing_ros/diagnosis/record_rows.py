@@ -31,22 +31,22 @@ def zero_rows(rec) -> np.ndarray:
     return rec.cached(("zero_rows",), make)
 
 
-def unfitted_spans(rec, mask) -> list:
-    """[(test_id, rows)] for each test span (`spans_of`) that no fit row (`mask`, bool per
-    sample) touches; rows: its zero-displacement samples (`zero_rows`), where a per-test term
-    the fit did not see is read."""
+def unfitted_spans(rec, mask, spans=None) -> list:
+    """[(test_id, rows)] for each test span (`spans`, default `spans_of`) that no fit row
+    (`mask`, bool per sample) touches; rows: its zero-displacement samples (`zero_rows`), where
+    a per-test term the fit did not see is read."""
     zero = zero_rows(rec)
-    return [(tid, np.flatnonzero(zero[i0:i1]) + i0) for tid, i0, i1 in spans_of(rec)
+    return [(tid, np.flatnonzero(zero[i0:i1]) + i0) for tid, i0, i1 in (spans or spans_of(rec))
             if not np.any(mask[i0:i1])]
 
 
-def zero_rows_of_spans(rec, min_samples: int = 1, ids=None) -> list:
-    """[(test_id, span start index, rows)] for each test span (`spans_of`; the tests `ids`, or
-    all) with at least `min_samples` zero-displacement samples (`zero_rows`); rows: their
-    indices in the record, in order."""
+def zero_rows_of_spans(rec, min_samples: int = 1, ids=None, spans=None) -> list:
+    """[(test_id, span start index, rows)] for each test span (`spans`, default `spans_of`;
+    the tests `ids`, or all) with at least `min_samples` zero-displacement samples
+    (`zero_rows`); rows: their indices in the record, in order."""
     zero = zero_rows(rec)
     out = []
-    for tid, i0, i1 in spans_of(rec):
+    for tid, i0, i1 in (spans or spans_of(rec)):
         if ids is not None and tid not in ids:
             continue
         rows = np.flatnonzero(zero[i0:i1]) + i0
@@ -66,15 +66,18 @@ def too_few_zero_spans(rec, min_samples: int, what: str) -> str:
             f"samples at rest to read {what} from (two are needed)")
 
 
-def beyond_one_line(rec, residual, base_per_span: bool, extra, min_samples: int = 3):
+def beyond_one_line(rec, residual, base_per_span: bool, extra, min_samples: int = 3,
+                    spans=None):
     """How far per-test terms fitted to a record's zero-displacement samples go beyond what
     one line in time (one offset and one drift for the whole campaign) explains, in noise
     standard errors of the chi-square gain: z = (dSSE / s^2 - k) / sqrt(2 k), s^2 the
     residual variance of the richer fit, k its extra parameters. residual: measured minus the
     model's material force (N, per sample); base_per_span: the base fit has one constant per
     test (else one for all); extra(t_from_span_start) -> column per test added (None: a
-    constant per test). None where fewer than two tests have `min_samples` zero samples."""
-    groups = [(rows, rec.t[i0]) for _tid, i0, rows in zero_rows_of_spans(rec, min_samples)]
+    constant per test). None where fewer than two tests have `min_samples` zero samples.
+    spans: the test spans (default `spans_of`)."""
+    groups = [(rows, rec.t[i0]) for _tid, i0, rows in zero_rows_of_spans(rec, min_samples,
+                                                                          spans=spans)]
     if len(groups) < 2:
         return None
     n = sum(g[0].size for g in groups)
@@ -110,14 +113,14 @@ def beyond_one_line(rec, residual, base_per_span: bool, extra, min_samples: int 
     return float(((sse_a - sse_b) / s2 - k) / np.sqrt(2.0 * k))
 
 
-def steps_about_one_line(rec, residual, min_samples: int = 3):
+def steps_about_one_line(rec, residual, min_samples: int = 3, spans=None):
     """(RMS of each test's mean zero-displacement residual about one line in time (N), the
     load-cell noise of one sample there (N): robust, from second differences of the
     measured force at zero displacement, `mad_sigma` / sqrt(6)); None with fewer than three
     tests that have zero-displacement samples."""
     t_mean, r_mean, d2 = [], [], []
     f = np.asarray(rec.f, dtype=float)
-    for _tid, _i0, rows in zero_rows_of_spans(rec, min_samples):
+    for _tid, _i0, rows in zero_rows_of_spans(rec, min_samples, spans=spans):
         t_mean.append(float(np.mean(rec.t[rows])))
         r_mean.append(float(np.mean(np.asarray(residual)[rows])))
         runs = np.split(rows, np.flatnonzero(np.diff(rows) != 1) + 1)

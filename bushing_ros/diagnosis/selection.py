@@ -34,7 +34,7 @@ import numpy as np
 
 from . import adapters, side_by_side, verdicts
 from . import candidates as cands
-from .candidate import CONTRADICTED, NO_PLACE
+from .candidate import CONSISTENT, CONTRADICTED, NO_PLACE
 from .fit import Record, design, evaluate, fit
 from .noise import noise_triples, second_difference_sigma
 
@@ -80,6 +80,7 @@ class Step:
     compared: list = field(default_factory=list)   # every variant: law, held-out error, params
     bounds: dict = field(default_factory=dict, repr=False)   # shape bounds its fit searched in
     refused: str = ""           # why the record refused it before any fit ("": fitted)
+    why_not: str = ""           # why it passed the held-out criterion and was not named
 
 
 @dataclass
@@ -435,8 +436,10 @@ def decide_round(steps, rec, ho_mask, sigma, fit_facts=None, ho_facts=None, chec
     The best passing candidate is accepted only if the tests excite what it changes, the
     record shows its own signature (`checker(step)` -> `candidate.Check` or None, kept in
     `step.check`: a contradicted candidate is passed over for the next, one the record has no
-    place to show makes the round `inconclusive`) and no other passing candidate that the
-    record does not contradict explains the held-out data as well (verdicts.py).
+    place to show, or shows consistent but not decisive, makes the round `inconclusive`) and
+    no other passing candidate that the record does not contradict explains the held-out data
+    as well (verdicts.py). Every passing candidate not accepted is given its reason
+    (`Step.why_not`).
     """
     ok = sorted((s for s in steps if passes(s)), key=lambda s: -s.excess_share)
 
@@ -445,6 +448,25 @@ def decide_round(steps, rec, ho_mask, sigma, fit_facts=None, ho_facts=None, chec
             step.check = checker(step)
         return step.check
 
+    best, question = _decide(ok, steps, rec, ho_mask, sigma, fit_facts, ho_facts, record_check)
+    for s in ok:
+        if s is best or s.why_not:
+            continue
+        if question is not None and s.name in question["candidates"]:
+            s.why_not = "inconclusive: " + question["reason"]
+        elif best is not None:
+            z = best.separation.get(s.name)
+            s.why_not = (f"{best.name} was named before it ({best.excess_share:.0%} of the "
+                         f"excess against {s.excess_share:.0%}"
+                         + (f", told apart by {z:.1f} noise standard errors" if z is not None
+                            else "") + "); it is tried again on top of it")
+        elif question is not None:
+            s.why_not = (f"not reached: the round ended inconclusive on "
+                         f"{', '.join(question['candidates'])}")
+    return best, question
+
+
+def _decide(ok, steps, rec, ho_mask, sigma, fit_facts, ho_facts, record_check):
     for i, best in enumerate(ok):
         if fit_facts is not None and ho_facts is not None:
             why = verdicts.missing_excitation(best.name, best.parameters, fit_facts, ho_facts)
@@ -454,13 +476,16 @@ def decide_round(steps, rec, ho_mask, sigma, fit_facts=None, ho_facts=None, chec
                                         f"{best.z:.1f}, {best.excess_share:.0%} of the excess) "
                                         "but the tests do not excite what it changes"}
         found = record_check(best)
-        if found is not None and found.status == NO_PLACE:
+        if found is not None and found.status in (NO_PLACE, CONSISTENT):
+            what = ("the record has no place that could show it" if found.status == NO_PLACE
+                    else "the record agrees with its claim but cannot tell it from none at "
+                         "its resolution")
             return None, {"candidates": [best.name], "decide_with": found.decide_with,
                           "reason": f"{best.name} passes the held-out criterion (z "
                                     f"{best.z:.1f}, {best.excess_share:.0%} of the excess) "
-                                    f"but the record has no place that could show it: "
-                                    f"{found.text}"}
+                                    f"but {what}: {found.text}"}
         if found is not None and found.status == CONTRADICTED:
+            best.why_not = f"contradicted by the record: {found.text}"
             continue
         return _against_rivals(best, ok[i + 1:], steps, ok, rec, ho_mask, sigma, record_check)
     return None, None
@@ -479,6 +504,9 @@ def _against_rivals(best, rivals, steps, ok, rec, ho_mask, sigma, record_check):
         if z_sep < Z_MIN:
             found = record_check(rival)
             if found is not None and found.status == CONTRADICTED:
+                rival.why_not = (f"as good as {best.name} on the held-out tests (told apart "
+                                 f"by {z_sep:.1f} noise standard errors) and contradicted by "
+                                 f"the record: {found.text}")
                 continue          # the record itself tells them apart
             return None, {"candidates": [best.name, rival.name],
                           "decide_with": verdicts.what_separates(best.name, rival.name),

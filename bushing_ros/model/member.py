@@ -161,15 +161,22 @@ class Member:
         return out
 
 
-def record_spans(windows, n: int) -> list:
-    """Each test's span of a record for record-level members: from the end of the test before
-    it (the rest where a lab zeroes its load cell, then the test's own first samples) to its
-    own end, the last one to the record's end. windows: [(test_id, start, stop)] sample
-    indices; returns [(test_id, i0, i1)] in time order, covering 0..n."""
+def record_spans(windows, n: int, zero_at: float = 0.0, starts=None) -> list:
+    """Each test's span of a record for record-level members: from where the load cell was
+    zeroed before it to where it was zeroed before the next, the first from the record's start,
+    the last to its end. zero_at: where in the rest before each test (after the test before
+    it) that is, 0 at the end of the test before it (the rest and the test's own first samples
+    in its span), 1 at its own first sample (the rest in the span before); starts: the first
+    sample of each span after the first, given (e.g. where the record shows the step), None
+    for zero_at's. windows: [(test_id, start, stop)] sample indices; returns
+    [(test_id, i0, i1)] in time order, covering 0..n."""
     rows = sorted(windows, key=lambda w: w[1])
-    out, prev = [], 0
-    for j, (tid, _start, stop) in enumerate(rows):
-        end = n if j == len(rows) - 1 else int(stop)
-        out.append((tid, prev, max(end, prev)))
-        prev = max(end, prev)
-    return out
+    bounds = [0]
+    for j in range(1, len(rows)):
+        prev_stop, start = int(rows[j - 1][2]), int(rows[j][1])
+        b = (starts[j - 1] if starts is not None and starts[j - 1] is not None
+             else prev_stop + int(round(zero_at * max(start - prev_stop, 0))))
+        bounds.append(min(max(int(b), bounds[-1]), max(start, bounds[-1])))
+    bounds.append(n)
+    return [(tid, bounds[j], max(bounds[j + 1], bounds[j])) for j, (tid, _s, _e) in
+            enumerate(rows)]

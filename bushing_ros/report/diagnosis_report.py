@@ -225,6 +225,8 @@ def _tried_lines(tried) -> list:
         why = []
         if "record_check" in t:
             why.append(f"{t['record_check']['status']}: {t['record_check']['evidence']}")
+        if t.get("why_not"):
+            why.append(f"not named: {t['why_not']}")
         if t.get("fit_ended"):
             why.append(f"fit {t['fit_ended']}")
         out.append(f"| {t['name']} | {t['z']:.1f} | {t['excess_share']:.2f} | "

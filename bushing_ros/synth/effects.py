@@ -93,7 +93,10 @@ PARAMS = {
         _p("spread_N", "N", 0.0, 1e6, "size of the per-test load-cell offsets: test j reads "
            "+-spread x u_j more, u_j in [0.5, 1.5] and the sign drawn from `seed`",
            lo_open=True),
-        _p("seed", "-", 0.0, 2.0 ** 31, "seed of the per-test offsets (an integer)")),
+        _p("seed", "-", 0.0, 2.0 ** 31, "seed of the per-test offsets (an integer)"),
+        _p("zero_at", "-", 0.0, 1.0, "where in the rest before each test the cell is zeroed: "
+           "0 at the end of the unloading before it (the default), 1 just before the test "
+           "(the rest before it still reads the previous zero)")),
     "unrecovered_start": (
         _p("amplitude_N", "N", 0.0, 1e6, "size of the force left at each test's start: test "
            "j starts +-amplitude x u_j above its material force, u_j in [0.5, 1.5] and the "
@@ -193,7 +196,9 @@ def draw_truth(effects, rng, noise_n=0.5) -> Truth:
             # a cell zeroed before each test to within a few N (25 kN range), or files
             # exported with their own zero: 0.35-0.40 N on a 20 N silicone strip is the
             # same share
-            out[name] = {"spread_N": u(2.0, 6.0), "seed": float(rng.integers(0, 2 ** 31))}
+            # zeroed at the end of each unloading unless given (no draw: the stream is kept)
+            out[name] = {"spread_N": u(2.0, 6.0), "seed": float(rng.integers(0, 2 ** 31)),
+                         "zero_at": 0.0}
         elif name == "unrecovered_start":
             longest = max(t for term in base.terms for t in term.relaxation.tau)
             out[name] = {"amplitude_N": u(4.0, 10.0), "tau_s": float(longest),
@@ -367,6 +372,7 @@ def true_force(truth: Truth, t_ns, d_actuator, windows=None):
             unrecovered_amplitudes(p, len(spans)), p["tau_s"])
         f = kernel.apply((np.asarray(t_ns) - t_ns[0]) * 1e-9, f, spans)
     if "tare" in eff:
-        f = family.get("tare").record_kernel(tare_offsets(eff["tare"], len(spans))).apply(
-            f, spans)
+        zeroed = record_spans(windows or [], len(f), zero_at=eff["tare"].get("zero_at", 0.0))
+        f = family.get("tare").record_kernel(tare_offsets(eff["tare"], len(zeroed))).apply(
+            f, zeroed)
     return f, d

@@ -5,7 +5,7 @@ import numpy as np
 
 from ...model.members import sensor_drift as member
 from .. import evidence
-from ..candidate import NO_PLACE, SHOWN, Adapter, Candidate
+from ..candidate import CONSISTENT, CONTRADICTED, NO_PLACE, SHOWN, Adapter, Candidate
 
 NAME = member.MEMBER.name
 
@@ -74,8 +74,10 @@ def check(ctx):
             "where the fit claims {}", same_clause=True)
     status = evidence.judge(lv["mean"], claimed, lv["se"])
     note = ""
-    if status != SHOWN and abs(lv["mean"]) < evidence.Z_SHOW * lv["se"]:
+    if status == CONTRADICTED and abs(lv["mean"]) < evidence.Z_SHOW * lv["se"]:
         note = "consistent with zero: the record contradicts an offset"
+    elif status == CONSISTENT:
+        note = "consistent with the fitted offset and with zero: not decisive"
     if status == SHOWN and lv["slope"] is not None:
         rate = p["rate_N_per_s"]
         ctx.add("measured drift at zero displacement", 60.0 * lv["slope"], "N/min", src,
@@ -84,7 +86,9 @@ def check(ctx):
                 "N/min", src, "+- {}", same_clause=True)
         if abs(rate) * lv["span_s"] > evidence.Z_SHOW * lv["se"]:   # the claimed drift shows there
             status = evidence.judge(lv["slope"], rate, lv["slope_se"])
-            if status != SHOWN:
+            if status == CONSISTENT:
+                note = "the trend agrees with the fitted drift but cannot be told from none"
+            elif status != SHOWN:
                 note = "the drift the fit claims is not the trend the record shows"
     return ctx.result(status, note=note)
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from ...model.members import slack as member
 from .. import evidence
-from ..candidate import CONTRADICTED, NO_PLACE, SHOWN, Adapter, Candidate
+from ..candidate import CONSISTENT, CONTRADICTED, NO_PLACE, SHOWN, Adapter, Candidate
 
 NAME = member.MEMBER.name
 # the force at the floor is flat: its spread about the floor, over the samples the floor
@@ -115,6 +115,7 @@ def check(ctx):
                          "record: no sample could show a slack specimen")
         return ctx.result(NO_PLACE, DECIDE)
     lv = evidence.level_at(rec, rec.f - free, held, sigma)
+    noise_se = lv["se"]
     # the measured change's uncertainty about the claim: the record's departure from the
     # floored model there, each run of held samples one place
     lv["se"] = evidence.level_at(rec, rec.f - ctx.step.fit.prediction, held, sigma)["se"]
@@ -144,6 +145,10 @@ def check(ctx):
         ctx.add("chi-square of those drifts against the noise", chi2_value, "sigma^2",
                 "measured", f"(chi-square {{}}, 99.9 % limit {limit:.3g})", same_clause=True)
     status = evidence.judge(lv["mean"], claimed, lv["se"])
+    if status == CONSISTENT:
+        # that uncertainty grows with a floor the record does not follow: whether the record
+        # can tell the claim from none is a question of its noise there
+        status = evidence.judge(lv["mean"], claimed, noise_se)
     note = ""
     if status == SHOWN and spread > band:
         status, note = CONTRADICTED, "the force is not flat where the floor holds it"

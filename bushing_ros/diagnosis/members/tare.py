@@ -1,16 +1,27 @@
 """tare's diagnosis: an offset column per test span, held-out offsets read from the span's own
-zero-displacement samples; the signature and check from those samples."""
+zero-displacement samples; the signature and check from those samples.
+
+Where the cell was zeroed is read from the record: in each rest, a step of the force at zero
+displacement (`zeroing_steps`) starts the next test's span there. A rest without such a step
+was zeroed at one of its ends, which the zero-displacement samples cannot tell apart (the end
+of the unloading before it, or the test's own first samples, where the displacement moves): the
+candidate then has two variants, "zeroed after each unloading" (the rest read with the next
+test) and "zeroed just before each test" (with the test before it), chosen on the held-out
+tests like any variant.
+"""
 
 import numpy as np
 
+from ...model.member import record_spans
 from ...model.members import tare as member
+from ...model.record_rules import mad_sigma
 from ..candidate import CONTRADICTED, NO_PLACE, SHOWN, Adapter, Candidate
 from ..record_rows import (
     beyond_one_line,
-    spans_of,
     steps_about_one_line,
     too_few_zero_spans,
     unfitted_spans,
+    zero_rows,
     zero_rows_of_spans,
 )
 
@@ -21,34 +32,188 @@ MIN_ZERO_SAMPLES = 3     # fewer zero-displacement samples than this read no off
 
 
 SHOWN_Z = 5.0            # per-test offsets beyond one line in time, in chi-square sigma
+# a zeroing inside a rest: the force at zero displacement steps between two samples, by
+# STEP_Z noise standard errors of the difference between a straight line through the
+# STEP_WINDOW samples before and one through those after, both taken to the instant between
+# them (a smooth recovery of the material agrees across it, noise does not reach it); at least
+# STEP_SIDE samples of the rest on each side
+STEP_Z = 6.0
+JUMP_Z = 3.0
+LEVEL_Z = 5.0            # (a recovery's slope changes too where the lines are long)
+STEP_WINDOW = 40
+STEP_SIDE = 3
+BEFORE_TEST = "tare.zeroed_before_test"     # the variant's option (fit.Structure.options)
 
 
 def column_name(tid) -> str:
     return f"tare.offset_N[{tid}]"
 
 
+def zeroing_steps(rec) -> list:
+    """For each test after the first, the sample where the rest before it shows the cell
+    zeroed (the first sample after the largest step of the force at zero displacement beyond
+    STEP_Z, `_line_steps`), or None where its rest shows none (or has no zero-displacement
+    samples); cached on rec."""
+    def make():
+        windows = sorted((sl.start, sl.stop) for sl in rec.windows.values())
+        zero = zero_rows(rec)
+        f = np.asarray(rec.f, dtype=float)
+        t = np.asarray(rec.t, dtype=float)
+        runs = []
+        for (_a, prev_stop), (start, _b) in zip(windows, windows[1:]):
+            rows = np.flatnonzero(zero[prev_stop:start]) + prev_stop
+            runs.append([r for r in np.split(rows, np.flatnonzero(np.diff(rows) != 1) + 1)
+                         if r.size >= 2 * STEP_SIDE])
+        d2 = [np.diff(f[r], 2) for rest in runs for r in rest]
+        if not d2:
+            return [None] * len(runs)
+        sigma = mad_sigma(np.concatenate(d2)) / np.sqrt(6.0)
+        out = []
+        for rest in runs:
+            best = None
+            for r in rest:
+                z, k = _line_steps(t[r], f[r], sigma)
+                if z > STEP_Z and (best is None or z > best[0]):
+                    best = (z, int(r[k]))
+            out.append(None if best is None else best[1])
+        return out
+    return rec.cached(("tare_zeroing_steps",), make)
+
+
+def _line_steps(t, f, sigma):
+    """(largest z, index of the first sample after it) of the steps between consecutive
+    samples of one run: the straight line through the m samples before a step and the one
+    through the m after it (m = STEP_WINDOW, or what the run has), both at the instant between
+    the two samples, differ by z standard errors of white noise sigma."""
+    n = t.size
+    m = min(STEP_WINDOW, n // 2)
+    if m < STEP_SIDE or sigma <= 0.0:
+        return 0.0, 0
+    t = t - t[0]
+
+    def window_sums(x):
+        c = np.concatenate(([0.0], np.cumsum(x)))
+        return c[m:] - c[:-m]             # sums over [j, j + m) for j = 0..n-m
+
+    s1, st, stt = float(m), window_sums(t), window_sums(t * t)
+    sf, stf = window_sums(f), window_sums(t * f)
+    tbar, fbar = st / s1, sf / s1
+    sxx = np.maximum(stt - s1 * tbar ** 2, 1e-300)
+    slope = (stf - s1 * tbar * fbar) / sxx
+    left = np.arange(0, n - 2 * m + 1)         # window [j, j+m) before, [j+m, j+2m) after
+    right = left + m
+    mid = 0.5 * (t[left + m - 1] + t[right])
+    at_l = fbar[left] + slope[left] * (mid - tbar[left])
+    at_r = fbar[right] + slope[right] * (mid - tbar[right])
+    var = (2.0 / s1 + (mid - tbar[left]) ** 2 / sxx[left]
+           + (mid - tbar[right]) ** 2 / sxx[right])
+    z = np.abs(at_r - at_l) / (sigma * np.sqrt(var))
+    # a zeroing is instantaneous: the two samples beside it jump by the lines' step (plus the
+    # trend over that one step); a curving recovery makes the lines differ without a jump
+    jump = f[right] - f[right - 1]
+    expected = at_r - at_l + 0.5 * (slope[left] + slope[right]) * (t[right] - t[right - 1])
+    sudden = np.abs(jump - expected) <= JUMP_Z * sigma * np.sqrt(2.0 + var)
+    # ... and it moves the level, not the slope: across a bend of the recovery (right after an
+    # unloading) the two lines' slopes differ beyond their noise
+    level = (np.abs(slope[right] - slope[left])
+             <= LEVEL_Z * sigma * np.sqrt(1.0 / sxx[left] + 1.0 / sxx[right]))
+    z = np.where(sudden & level, z, 0.0)
+    j = int(np.argmax(z))
+    return float(z[j]), int(right[j])
+
+
+def tare_spans(rec, before_test: bool) -> list:
+    """The test spans of a tare (`member.record_spans`): each starts where its rest shows the
+    cell zeroed (`zeroing_steps`), else at the end of the unloading before it, or (before_test)
+    at its own first sample."""
+    def make():
+        windows = [(tid, sl.start, sl.stop) for tid, sl in rec.windows.items()]
+        return record_spans(windows, len(rec.t), zero_at=1.0 if before_test else 0.0,
+                            starts=zeroing_steps(rec))
+    return rec.cached(("tare_spans", bool(before_test)), make)
+
+
+def _nearest_rows(rec, spans, tid, rows):
+    """The zero-displacement rows of test tid's span to read its offset from: every row of a
+    rest whose end of the span is a step the record shows, else only the half of that rest
+    nearest the test (a step too small to be found may lie anywhere in the rest; the samples
+    next to the test share its zero under either convention)."""
+    steps = set(k for k in zeroing_steps(rec) if k is not None)
+    t = np.asarray(rec.t, dtype=float)
+    w = rec.windows[tid]
+    order = [s[0] for s in spans]
+    k = order.index(tid)
+    i0, i1 = spans[k][1], spans[k][2]
+    keep = np.ones(rows.size, bool)
+    if k > 0 and i0 not in steps and w.start > i0:          # the rest before the test
+        half = 0.5 * (t[i0] + t[w.start - 1])
+        keep &= ~((rows < w.start) & (t[rows] < half))
+    if k + 1 < len(spans) and i1 not in steps and i1 > w.stop:   # the rest after it
+        half = 0.5 * (t[w.stop] + t[i1 - 1])
+        keep &= ~((rows >= w.stop) & (t[rows] > half))
+    return rows[keep]
+
+
+def spans_of_fit(fit) -> list:
+    """The tare spans of a fitted structure (its variant's option) on its record."""
+    return tare_spans(fit.record, dict(fit.structure.options).get(BEFORE_TEST, 0.0) > 0.5)
+
+
 class TareCandidate(Candidate):
+    law = ""
+
+    def __init__(self, before_test=None):
+        self.before_test = before_test
+        if before_test is not None:
+            self.law = ("zeroed just before each test where its rest shows no step" if
+                        before_test else "zeroed after each unloading where its rest shows "
+                                         "no step")
+
     def refusal(self, rec, scales):
         return too_few_zero_spans(rec, MIN_ZERO_SAMPLES, "its offset")
 
+    def variants(self, structure, rec):
+        """Both conventions where some rest shows no zeroing step (and has zero samples to
+        show one), the one where every rest shows its step."""
+        steps = zeroing_steps(rec)
+        if steps and all(k is not None for k in steps):
+            return [self]
+        out = [TareCandidate(False), TareCandidate(True)]
+        for v in out:           # the registered candidate speaks for the member
+            v.name, v.adds = self.name, self.adds
+        return out
+
+    def extend(self, structure):
+        out = structure.with_member(self.name)
+        if self.before_test is None:
+            return out
+        opts = dict(out.options)
+        opts[BEFORE_TEST] = 1.0 if self.before_test else 0.0
+        return out.extended(options=tuple(sorted(opts.items())))
+
     def columns(self, rec, shapes):
+        before = shapes.get(BEFORE_TEST, 0.0) > 0.5
+
         def make():
             out = []
-            for tid, i0, i1 in spans_of(rec):
+            for tid, i0, i1 in tare_spans(rec, before):
                 col = np.zeros(len(rec.t))
                 col[i0:i1] = 1.0
                 out.append((column_name(tid), col))
             return out
-        return rec.cached(("tare_columns",), make)
+        return rec.cached(("tare_columns", before), make)
 
-    def read(self, rec, x, names, coef, mask):
+    def read(self, rec, x, names, coef, mask, shapes=None):
         """Offsets of the spans the fit rows do not see: read from the span's own
         zero-displacement samples (measured minus the rest of the model there), else 0."""
         coef = np.array(coef, dtype=float)
         index = {n: i for i, n in enumerate(names)}
-        for tid, rows in unfitted_spans(rec, mask):     # the others: fitted with the material
+        before = (shapes or {}).get(BEFORE_TEST, 0.0) > 0.5
+        spans = tare_spans(rec, before)
+        for tid, rows in unfitted_spans(rec, mask, spans):   # the others: fitted
             j = index[column_name(tid)]
             coef[j] = 0.0
+            rows = _nearest_rows(rec, spans, tid, rows)
             if rows.size >= MIN_ZERO_SAMPLES:
                 coef[j] = float(np.mean(rec.f[rows] - x[rows] @ coef))
         return coef
@@ -62,14 +227,19 @@ class TareCandidate(Candidate):
                "steps_rms_N": float("nan"), "zero_noise_N": float("nan")}
         rec = fit.record
         if rec is not None:
+            spans = spans_of_fit(fit)
             material = np.array(fit.prediction, dtype=float)
-            for tid, i0, i1 in spans_of(rec):
+            for tid, i0, i1 in spans:
                 material[i0:i1] -= fit.amplitudes.get(column_name(tid), 0.0)
-            z = beyond_one_line(rec, rec.f - material, base_per_span=False, extra=None)
+            z = beyond_one_line(rec, rec.f - material, base_per_span=False, extra=None,
+                                spans=spans)
             out["beyond_one_line_z"] = float("nan") if z is None else z
-            st = steps_about_one_line(rec, rec.f - material)
+            st = steps_about_one_line(rec, rec.f - material, spans=spans)
             if st is not None:
                 out["steps_rms_N"], out["zero_noise_N"] = st
+            steps = zeroing_steps(rec)
+            out["zeroings_seen_in_rests"] = float(sum(k is not None for k in steps))
+            out["zeroed_before_test"] = dict(fit.structure.options).get(BEFORE_TEST, 0.0)
         out.update({f"offset_N[{k}]": float(v) for k, v in offs.items()})
         return out
 
@@ -83,13 +253,14 @@ class TareCandidate(Candidate):
                 and params["steps_rms_N"] > params["zero_noise_N"])
 
 
-def signature(rec, material, ids=None):
+def signature(rec, material, ids=None, spans=None):
     """The offset each test's own zero-displacement samples read: [(test_id, mean of measured
     minus `material` (N), its standard error (N), samples)] over the tests (`ids`, or all)
-    whose span has at least MIN_ZERO_SAMPLES of them; None when none has (the record cannot
-    show a tare)."""
+    whose span (`spans`, default: zeroed after each unloading where no step shows) has at
+    least MIN_ZERO_SAMPLES of them; None when none has (the record cannot show a tare)."""
     rows_out = []
-    for tid, _i0, rows in zero_rows_of_spans(rec, MIN_ZERO_SAMPLES, ids):
+    spans = spans or tare_spans(rec, False)
+    for tid, _i0, rows in zero_rows_of_spans(rec, MIN_ZERO_SAMPLES, ids, spans=spans):
         r = rec.f[rows] - material[rows]
         rows_out.append((tid, float(np.mean(r)), float(np.std(r, ddof=1) / np.sqrt(r.size)),
                          int(r.size)))
@@ -101,7 +272,7 @@ def material(step, rec):
     sample of rec; step: the fitted selection step."""
     a = step.fit.amplitudes
     out = np.array(step.fit.prediction, dtype=float)
-    for tid, i0, i1 in spans_of(rec):
+    for tid, i0, i1 in spans_of_fit(step.fit):
         out[i0:i1] -= a.get(column_name(tid), 0.0)
     return out
 
@@ -112,7 +283,13 @@ def describe(ctx):
             "fitted offsets: spread {}")
     ctx.add("fitted offsets, mean", p["mean_N"], "N", "fitted model", "mean {}",
             same_clause=True)
-    sig = signature(ctx.rec, material(ctx.step, ctx.rec))
+    if "zeroings_seen_in_rests" in p:
+        ctx.add("rests where the force at zero displacement steps (the cell zeroed there)",
+                p["zeroings_seen_in_rests"], "rests", "measured",
+                "the cell zeroed where the record shows it: a step at zero displacement in "
+                "{}" + (f", elsewhere {ctx.step.law[:-len(' where its rest shows no step')]}"
+                        if ctx.step.law else ""))
+    sig = signature(ctx.rec, material(ctx.step, ctx.rec), spans=spans_of_fit(ctx.step.fit))
     if sig is None:
         ctx.parts.append("no zero-displacement samples in this record: no test's offset can "
                          "be read from it")
@@ -148,7 +325,7 @@ def check(ctx):
     (SHOWN_Z) and by more than one sample's noise, contradicted where they do not, and the
     record has no place for it without such samples."""
     p = ctx.p
-    sig = signature(ctx.rec, material(ctx.step, ctx.rec))
+    sig = signature(ctx.rec, material(ctx.step, ctx.rec), spans=spans_of_fit(ctx.step.fit))
     if sig is None:
         ctx.parts.append("no test has zero-displacement samples of its own: no offset per "
                          "test can be read from this record")
@@ -159,7 +336,8 @@ def check(ctx):
                      f"{noise:.3g} N)")
     if not (z >= SHOWN_Z and steps > noise):
         return ctx.result(CONTRADICTED, DECIDE, "one offset of the campaign, not one per test")
-    drift = _drift_within_tests(ctx.rec, ctx.rec.f - material(ctx.step, ctx.rec))
+    drift = _drift_within_tests(ctx.rec, ctx.rec.f - material(ctx.step, ctx.rec),
+                                spans_of_fit(ctx.step.fit))
     if drift is not None:
         tid, change, tz = drift
         ctx.parts.append(f"but the force at zero displacement before {tid} changes by "
@@ -174,12 +352,12 @@ def check(ctx):
 MIN_DRIFT_SAMPLES = 8
 
 
-def _drift_within_tests(rec, r):
+def _drift_within_tests(rec, r, spans=None):
     """(test id, change of r over the place (N), its slope in standard errors) of the test
     whose own zero-displacement samples show the largest change of r by a straight line in
     time, over tests with at least MIN_DRIFT_SAMPLES of them; None when no test has."""
     best = None
-    for tid, _i0, rows in zero_rows_of_spans(rec, MIN_DRIFT_SAMPLES):
+    for tid, _i0, rows in zero_rows_of_spans(rec, MIN_DRIFT_SAMPLES, spans=spans):
         t = np.asarray(rec.t, dtype=float)[rows]
         tc = t - t.mean()
         sxx = float(tc @ tc)

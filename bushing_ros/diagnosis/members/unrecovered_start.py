@@ -53,7 +53,7 @@ class UnrecoveredCandidate(Candidate):
     def columns(self, rec, shapes):
         return decay_columns(rec, longest_tau(shapes))
 
-    def read(self, rec, x, names, coef, mask):
+    def read(self, rec, x, names, coef, mask, shapes=None):
         """Amplitudes of the spans the fit rows do not see, from the span's own
         zero-displacement samples (least squares on the decay), else 0."""
         coef = np.array(coef, dtype=float)

@@ -1,16 +1,16 @@
 """tare's figure in the diagnosis report: each test's offset, read and fitted."""
 
-from ...diagnosis import record_rows
 from ...diagnosis.members import tare as adapter
 from .. import figures
 
 
 def figure(out, fname, step, rec, base, ext):
     """(fname, caption) of the figure written to out / fname, or None (`FIGURES`)."""
-    sig = adapter.signature(rec, adapter.material(step, rec))
+    spans = adapter.spans_of_fit(step.fit)
+    sig = adapter.signature(rec, adapter.material(step, rec), spans=spans)
     if sig is None:
         return None
-    order = {tid: i for i, (tid, _a, _b) in enumerate(record_rows.spans_of(rec))}
+    order = {tid: i for i, (tid, _a, _b) in enumerate(spans)}
     fig, ax = figures.new_figure("Force offset of each test: read at its zero-displacement "
                                  "samples vs fitted", "test (time order)",
                                  "load-cell offset (N)")
