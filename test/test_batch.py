@@ -293,3 +293,35 @@ def test_a_manifest_gives_fit_tests_and_a_held_out_error(fleet, tmp_path):
     assert single["heldout_error_pct"] is not None
     assert float(rows["validate"]["heldout_error_pct"]) == single["heldout_error_pct"]
     assert _drop_times(_stored(out, rows["validate"]["key"])["summary"]) == _drop_times(single)
+
+
+def test_what_a_job_said_reaches_the_table_and_a_recovered_log_is_flagged(tmp_path):
+    """A log cut in half as a crashed recording leaves it: the reader recovers what it can and
+    says so; that note is a column of the row (`recovered`, `notes`, `notes_count`) and the
+    fleet report counts and lists the recovered log."""
+    from bushing_ros.cli.batch_jobs import job_notes
+
+    d = tmp_path / "fleet"
+    d.mkdir()
+    _synth(d / "whole.mcap", 7)
+    raw = (d / "whole.mcap").read_bytes()
+    (d / "cut.mcap").write_bytes(raw[: len(raw) // 2])
+    for t in d.glob("*.truth.yaml"):
+        t.unlink()
+    out = tmp_path / "out"
+    s = _json(["batch", d, "-o", out, "--workers", "1", "--commands", "calibrate-direct",
+               "--calibrate-args", CALIBRATE])
+    rows = {r["part_id"]: r for r in _rows(out)}
+    assert s["ok"] == 2 and rows["cut"]["status"] == "ok"
+    assert rows["cut"]["recovered"] == "true" and rows["whole"]["recovered"] == "false"
+    notes = rows["cut"]["notes"].split(" | ")
+    assert int(rows["cut"]["notes_count"]) == len(notes)
+    assert any(n.startswith("note: recovered ") and "from an unfinished file" in n
+               for n in notes)
+    md = (out / "fleet" / "report.md").read_text()
+    assert "## Recovered logs" in md and "| cut | calibrate-direct |" in md
+    assert "| calibrate-direct | 2 | 0 | 0 | 1 |" in md
+    # the notes are the command's own stderr lines, in order, each once
+    said = ("bushing calibrate: note: a\nfit ...\nbushing calibrate: warning: b\n"
+            "bushing calibrate: note: a\n")
+    assert job_notes(said) == ["note: a", "warning: b"]

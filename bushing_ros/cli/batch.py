@@ -152,8 +152,10 @@ def result_row(meta, res) -> dict:
     parameters (`fitted.*`) and the data sheet's cells (`cell.*`)."""
     from ..fleet.table import ROW_COLUMNS, flatten
 
+    notes = res.get("notes") or []
     row = dict(meta, status=res.get("status"), error=res.get("error"),
-               job_wall_s=res.get("wall_s"))
+               recovered=bool(res.get("recovered")), notes_count=len(notes),
+               notes=" | ".join(notes), job_wall_s=res.get("wall_s"))
     for k, v in flatten(res.get("summary") or {}).items():
         row[f"summary.{k}" if k in ROW_COLUMNS else k] = v
     if res.get("fitted"):

@@ -5,6 +5,7 @@ those of the single command bit for bit), and run on a worker by `run_job`."""
 import contextlib
 import io
 import json
+import re
 import shlex
 import time
 from pathlib import Path
@@ -14,6 +15,7 @@ from ..errors import BadInput
 from ..files import output_dir, read_regular, write_text
 from ..fleet.engine import Job
 from ..fleet.keys import job_key
+from ..fleet.table import RECOVERED
 
 COMMANDS = ("calibrate-paper", "calibrate-direct", "validate", "diagnose", "datasheet")
 SUBCOMMAND = {"calibrate-paper": "calibrate", "calibrate-direct": "calibrate",
@@ -192,6 +194,8 @@ def run_job(payload, *upstream) -> dict:
         res.update(status="error", error=f"internal error: {type(exc).__name__}: "
                                          f"{str(exc).splitlines()[0] if str(exc) else ''}")
     write_text(out / "output.txt", buf.getvalue()[-MAX_OUTPUT_CHARS:], "command output")
+    res["notes"] = job_notes(buf.getvalue())
+    res["recovered"] = any(RECOVERED in n for n in res["notes"])
     if res["status"] == "ok":
         if payload["command"].startswith("calibrate"):
             res["fitted"] = fitted_parameters(res["summary"]["params"])
@@ -199,6 +203,23 @@ def run_job(payload, *upstream) -> dict:
             res["cells"] = datasheet_cells(res["summary"]["datasheet"]["json"])
     res["wall_s"] = time.perf_counter() - t0
     return res
+
+
+# what a command says of its input on stderr ("bushing calibrate: note: ..."): kept per row
+_NOTE = re.compile(r"^(?:bushing [a-z-]+: )?(note|warning): (.*)$")
+
+
+def job_notes(output: str) -> list:
+    """The notes and warnings a command printed ("note: ..." / "warning: ..." lines, each
+    "note: text" without the program's name), in order, each once."""
+    out = []
+    for line in output.splitlines():
+        m = _NOTE.match(line.strip())
+        if m:
+            text = f"{m.group(1)}: {m.group(2)}"
+            if text not in out:
+                out.append(text)
+    return out
 
 
 def fitted_parameters(params_path) -> dict:

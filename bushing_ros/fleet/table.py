@@ -9,8 +9,12 @@ import json
 from ..files import atomic_output
 
 # the columns every row has, first in both files; the rest follow in order of first appearance
-ROW_COLUMNS = ("part_id", "specimen", "log", "command", "status", "error", "input_sha256",
-               "version", "key", "job_wall_s", "output_dir", "argv")
+ROW_COLUMNS = ("part_id", "specimen", "log", "command", "status", "error", "recovered",
+               "notes_count", "notes", "input_sha256", "version", "key", "job_wall_s",
+               "output_dir", "argv")
+
+
+RECOVERED = "from an unfinished file"      # a reader's note on a log recovered from its tail
 
 
 def flatten(value, prefix: str = "", out: dict | None = None) -> dict:

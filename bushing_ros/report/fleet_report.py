@@ -11,6 +11,7 @@ import numpy as np
 
 from ..files import output_dir, write_text
 from ..fleet import stats
+from ..fleet.table import RECOVERED
 from . import figures
 
 MAX_PANELS = 24          # figures of one command shown; the rest are in spread.csv
@@ -69,6 +70,10 @@ def _csv(rows, cols) -> str:
     return buf.getvalue()
 
 
+def _recovery_note(row) -> str:
+    return next((n for n in str(row.get("notes", "")).split(" | ") if RECOVERED in n), "")
+
+
 def write_fleet_report(directory, rows) -> dict:
     """Report of a batch's result rows (fleet/table.py's rows) into `directory`: {"md",
     "figures", "outliers" (stats.outliers), "verdicts" (stats.verdicts)}."""
@@ -93,12 +98,21 @@ def write_fleet_report(directory, rows) -> dict:
           f"{len(logs)} logs, {len(rows)} jobs. Outliers: |robust z| > {stats.OUTLIER_Z:g} "
           f"against the fleet (median and MAD-based sigma; figures with fewer than "
           f"{stats.MIN_FLEET} values flag nothing).", "",
-          "| command | ok | error rows | lost |", "|---|---|---|---|"]
+          "| command | ok | error rows | lost | recovered logs | rows with notes |",
+          "|---|---|---|---|---|---|"]
     for c in commands:
         rs = [r for r in rows if r["command"] == c]
         md.append(f"| {c} | {sum(r['status'] == 'ok' for r in rs)} | "
                   f"{sum(r['status'] == 'error' for r in rs)} | "
-                  f"{sum(r['status'] == 'lost' for r in rs)} |")
+                  f"{sum(r['status'] == 'lost' for r in rs)} | "
+                  f"{sum(bool(r.get('recovered')) for r in rs)} | "
+                  f"{sum(bool(r.get('notes_count')) for r in rs)} |")
+    recovered = [r for r in rows if r.get("recovered")]
+    if recovered:
+        md += ["", "## Recovered logs (figures from an unfinished file: a cut recording)", "",
+               "| part | command | log | note |", "|---|---|---|---|"]
+        md += [f"| {r['part_id']} | {r['command']} | {r['log']} | "
+               f"{_recovery_note(r).replace('|', '/')} |" for r in recovered]
     if counts:
         md += ["", "## Verdicts (diagnose)", "", "| verdict | logs |", "|---|---|"]
         md += [f"| {k} | {v} |" for k, v in counts.items()]
