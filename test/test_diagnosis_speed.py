@@ -244,3 +244,24 @@ def test_stretch_law_series_of_moments_matches_the_pieces(kind):
         series = law.increment_array(d0, d, [x])
         assert np.max(np.abs(series - whole)) <= 1e-13 * np.max(np.abs(whole)), tau
     assert len(law._series_cache) == 1
+
+
+def test_the_diagnosis_is_the_same_bits_with_one_blas_thread_or_two(tmp_path):
+    """A fleet's workers run BLAS on one thread, a terminal on several: the shape search's sums
+    are its own (`fit._normal_update`), so the --json is the same bits either way."""
+    import os
+    import subprocess
+    import sys
+
+    camp, _truth, _rec = _record(["friction"], seed=SEED + 2, rate_hz=5.0)
+    log = tmp_path / "c.mcap"
+    synth.write_mcap(camp, log)
+    out = {}
+    for threads in ("1", "2"):
+        env = dict(os.environ, OPENBLAS_NUM_THREADS=threads, OMP_NUM_THREADS=threads)
+        res = subprocess.run([sys.executable, "-m", "bushing_ros", "diagnose", str(log),
+                              "--json", "--quiet", "--workers", "1"], env=env,
+                             capture_output=True, text=True, timeout=600)
+        assert res.returncode == 0, res.stderr
+        out[threads] = json.loads(res.stdout.strip().splitlines()[-1])["tried"]
+    assert out["1"] == out["2"]

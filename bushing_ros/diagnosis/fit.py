@@ -17,6 +17,7 @@ from scipy.optimize import least_squares
 
 from ..calibration.start_rules import cannot_overtake
 from ..model import family
+from ..model.compiled import jit
 from ..model.mode_columns import RecordSteps
 from . import adapters, columns
 
@@ -305,15 +306,10 @@ class MaskedSystem:
             if fresh or not np.array_equal(kept, self.x[:, j]):
                 self.x[:, j] = kept
                 changed.append(j)
-        if len(changed) == len(cols):
-            self.gram = self.x.T @ self.x
-            self.rhs = self.x.T @ self.fm
-        elif changed:   # the normal equations' rows and columns of the changed columns only
-            xc = self.x[:, changed]
-            block = self.x.T @ xc
-            self.gram[:, changed] = block
-            self.gram[changed, :] = block.T
-            self.rhs[changed] = xc.T @ self.fm
+        if changed:     # the normal equations' rows and columns of the changed columns only
+            # (compiled sums in one order: BLAS would give other bits with other threads)
+            _normal_update(self.x, np.array(changed, dtype=np.int64), self.fm, self.gram,
+                           self.rhs)
         coef = self._solve()
         return self.x @ coef - self.fm
 
@@ -326,17 +322,49 @@ class MaskedSystem:
         n = self.rows.size
         scale = np.sqrt(diag[live] / n)
         gram = self.gram[np.ix_(live, live)] / np.outer(scale, scale)
-        xl = self.x if live.all() else self.x[:, live]
+        xl = self.x if live.all() else np.asfortranarray(self.x[:, live])
         try:
             cho = scipy.linalg.cho_factor(gram, check_finite=False)
             cs = scipy.linalg.cho_solve(cho, self.rhs[live] / scale, check_finite=False)
             r = self.fm - xl @ (cs / scale)
-            cs = cs + scipy.linalg.cho_solve(cho, (xl.T @ r) / scale, check_finite=False)
+            cs = cs + scipy.linalg.cho_solve(cho, _transposed_times(xl, r) / scale,
+                                             check_finite=False)
         except np.linalg.LinAlgError:
             cs, *_ = scipy.linalg.lstsq(xl / scale, self.fm, lapack_driver="gelsy",
                                         check_finite=False)
         coef[live] = cs / scale
         return coef
+
+
+@jit
+def _normal_update(x, changed, f, gram, rhs):
+    """gram[:, c] = gram[c, :] = x^T x[:, c] and rhs[c] = x[:, c]^T f for each c in changed,
+    each a plain sum over the rows in order (x in Fortran order: its columns contiguous)."""
+    n, p = x.shape
+    for c in changed:
+        for i in range(p):
+            s = 0.0
+            for k in range(n):
+                s += x[k, i] * x[k, c]
+            gram[i, c] = s
+            gram[c, i] = s
+        s = 0.0
+        for k in range(n):
+            s += x[k, c] * f[k]
+        rhs[c] = s
+
+
+@jit
+def _transposed_times(x, v):
+    """x^T v, each entry a plain sum over the rows in order (as `_normal_update`)."""
+    n, p = x.shape
+    out = np.zeros(p)
+    for c in range(p):
+        s = 0.0
+        for k in range(n):
+            s += x[k, c] * v[k]
+        out[c] = s
+    return out
 
 
 MAX_FLOOR_ROUNDS = 25     # active-set rounds of the floored fit (it settles in a few)

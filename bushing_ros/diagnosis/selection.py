@@ -480,7 +480,8 @@ def _decide(ok, steps, rec, ho_mask, sigma, fit_facts, ho_facts, record_check):
             what = ("the record has no place that could show it" if found.status == NO_PLACE
                     else "the record agrees with its claim but cannot tell it from none at "
                          "its resolution")
-            return None, {"candidates": [best.name], "decide_with": found.decide_with,
+            return None, {"candidates": [best.name],
+                          "decide_with": found.decide_with or verdicts.DECIDE.get(best.name, ""),
                           "reason": f"{best.name} passes the held-out criterion (z "
                                     f"{best.z:.1f}, {best.excess_share:.0%} of the excess) "
                                     f"but {what}: {found.text}"}
