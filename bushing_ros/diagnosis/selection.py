@@ -328,6 +328,11 @@ def _best_variant(cand, current, rec, fit_mask, ho_mask, sigma, scales, bounds,
             rows.append({"law": v.law, "heldout_error_pct": relative_error_pct(
                 f2.prediction[ho_mask], rec.f[ho_mask]), "parameters": f2.n_params})
     kept = None
+    if getattr(cand, "choose_on_fit", False):
+        # alternatives of one size that the fit tests tell apart (a record's own convention):
+        # chosen there, so that the held-out tests score the one chosen without choosing it
+        kept = min(fitted, key=lambda x: x[1].sse_fit)
+        fitted = []
     for v, f2, b2 in sorted(fitted, key=lambda x: x[1].n_params):   # simplest first
         if kept is None:
             kept = (v, f2, b2)

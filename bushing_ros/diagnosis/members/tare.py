@@ -6,8 +6,9 @@ displacement (`zeroing_steps`) starts the next test's span there. A rest without
 was zeroed at one of its ends, which the zero-displacement samples cannot tell apart (the end
 of the unloading before it, or the test's own first samples, where the displacement moves): the
 candidate then has two variants, "zeroed after each unloading" (the rest read with the next
-test) and "zeroed just before each test" (with the test before it), chosen on the held-out
-tests like any variant.
+test) and "zeroed just before each test" (with the test before it), of one offset per test
+each: the one that fits the fit tests better is kept (`choose_on_fit`), and the held-out tests
+score it without having chosen it.
 """
 
 import numpy as np
@@ -161,6 +162,7 @@ def spans_of_fit(fit) -> list:
 
 class TareCandidate(Candidate):
     law = ""
+    choose_on_fit = True      # the conventions have one offset per test each: the fit decides
 
     def __init__(self, before_test=None):
         self.before_test = before_test
