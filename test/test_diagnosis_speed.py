@@ -58,7 +58,10 @@ def _plain_residual(structure, shapes, rec, mask):
 
 
 def _kept_residual(system, structure, shapes, rec):
-    cols, names, _k, rows = fit.design_columns(structure, shapes, rec)
+    cols, names, k, rows = fit.design_columns(structure, shapes, rec)
+    floor = fit.floor_of(structure, shapes)
+    if floor is not None:
+        return system.floored_residual(cols, names, rows, k, floor)
     return system.residual(cols, names, rows)
 
 
@@ -69,13 +72,11 @@ def _agree(a, b, scale):
 
 def _check_every_member(rec, fit_mask):
     """The kept rows' residual is the plain one at a member's start and again after one shape
-    moved (so only its columns are gathered again); members with a floor (slack) keep the
-    plain censored fit and are left out."""
+    moved (so only its columns are gathered again); a member with a floor (slack) by the
+    censored fit on the kept rows."""
     scale = float(np.sqrt(np.mean(rec.f[fit_mask] ** 2)))
     seen = []
     for name, structure, shapes in _member_structures(rec, fit_mask):
-        if fit.floor_of(structure, shapes) is not None:
-            continue
         system = fit.MaskedSystem(rec, fit_mask)
         _agree(_kept_residual(system, structure, shapes, rec),
                _plain_residual(structure, shapes, rec, fit_mask), scale)
@@ -265,3 +266,26 @@ def test_the_diagnosis_is_the_same_bits_with_one_blas_thread_or_two(tmp_path):
         assert res.returncode == 0, res.stderr
         out[threads] = json.loads(res.stdout.strip().splitlines()[-1])["tried"]
     assert out["1"] == out["2"]
+
+
+def test_the_censored_fit_on_kept_rows_is_the_plain_one():
+    """slack's floored fit on the kept fit rows against `evaluate` on the whole design, with the
+    floor binding on many fit rows, at its start and after the floor and then a tau moved."""
+    _camp, _truth, rec = _record()
+    fit_mask, _ho = _masks(rec)
+    base, f0, _scales, _bounds = _fitted_baseline(rec, fit_mask)
+    cand = cands.by_name("slack")
+    structure = cand.extend(base)
+    lowest = float(np.min(rec.f[fit_mask]))
+    scale = float(np.sqrt(np.mean(rec.f[fit_mask] ** 2)))
+    system = fit.MaskedSystem(rec, fit_mask)
+    for buckling, tau_factor in ((0.5 * -lowest, 1.0), (0.3 * -lowest, 1.0),
+                                 (0.3 * -lowest, 1.1)):
+        shapes = {**f0.shapes, "slack_buckling_N": buckling}
+        shapes["tau[0]"] *= tau_factor
+        floor = fit.floor_of(structure, shapes)
+        assert floor is not None
+        pred0, _ = fit.evaluate(base, shapes, rec, fit_mask)
+        assert np.count_nonzero(pred0[fit_mask] < floor) > 50     # the floor binds
+        _agree(_kept_residual(system, structure, shapes, rec),
+               _plain_residual(structure, shapes, rec, fit_mask), scale)

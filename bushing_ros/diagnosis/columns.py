@@ -101,5 +101,6 @@ class ShiftedRecord:
                            + inverse_a(d1)) / 6.0
         x = dpsi / tau
         w = basis.increment_coefficients(x)
-        out[self.partial] = decay(x) * h[self.k0] + basis.increment_array(d0, d1, w)
+        once = getattr(basis, "increment_once", basis.increment_array)   # new at each delay
+        out[self.partial] = decay(x) * h[self.k0] + once(d0, d1, w)
         return out

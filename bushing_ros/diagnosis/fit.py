@@ -287,9 +287,30 @@ class MaskedSystem:
         self.gram = np.zeros((p, p))
         self.rhs = np.zeros(p)
 
+    def floored_residual(self, cols, names, rows, k, floor):
+        """The censored fit's residual on the fit rows (`solve_floored` and `floored` on the
+        kept rows alone: the same operations on the same rows as on the whole design)."""
+        changed = self._gather(cols, names, rows)
+        if changed:     # kept current for a residual without the floor after it
+            _normal_update(self.x, np.array(changed, dtype=np.int64), self.fm, self.gram,
+                           self.rhs)
+        every = np.ones(self.rows.size, dtype=bool)
+        coef = solve_floored(self.x, self.fm, every, k, floor)
+        return floored(self.x, coef, k, floor) - self.fm
+
     def residual(self, cols, names, rows=None):
         """X_m c - f_m on the fit rows, c the least-squares amplitudes there (`rows`: the
         samples' indices in the columns, a two-clock record's grid rows)."""
+        changed = self._gather(cols, names, rows)
+        if changed:     # the normal equations' rows and columns of the changed columns only
+            # (compiled sums in one order: BLAS would give other bits with other threads)
+            _normal_update(self.x, np.array(changed, dtype=np.int64), self.fm, self.gram,
+                           self.rhs)
+        coef = self._solve()
+        return self.x @ coef - self.fm
+
+    def _gather(self, cols, names, rows):
+        """The changed columns' fit rows into the kept matrix; their indices."""
         fresh = self.names != list(names) or len(self.src) != len(cols)
         if fresh:
             self._reset(names, len(cols))
@@ -306,12 +327,7 @@ class MaskedSystem:
             if fresh or not np.array_equal(kept, self.x[:, j]):
                 self.x[:, j] = kept
                 changed.append(j)
-        if changed:     # the normal equations' rows and columns of the changed columns only
-            # (compiled sums in one order: BLAS would give other bits with other threads)
-            _normal_update(self.x, np.array(changed, dtype=np.int64), self.fm, self.gram,
-                           self.rhs)
-        coef = self._solve()
-        return self.x @ coef - self.fm
+        return changed
 
     def _solve(self):
         diag = np.diag(self.gram)
@@ -442,11 +458,11 @@ def fit(structure: Structure, rec: Record, mask, start: dict, bounds: dict,
 
     def residual(u):
         shapes = from_u(u)
-        if floor_of(structure, shapes) is None:
-            cols, names_, _k, rows = design_columns(structure, shapes, rec)
+        floor = floor_of(structure, shapes)
+        cols, names_, k, rows = design_columns(structure, shapes, rec)
+        if floor is None:
             return system.residual(cols, names_, rows)
-        pred, _ = evaluate(structure, shapes, rec, mask)   # a censored fit: its own rows
-        return pred[mask] - fm
+        return system.floored_residual(cols, names_, rows, k, floor)   # a censored fit
 
     ended = ""
     if names:

@@ -409,6 +409,11 @@ class StretchLaw:
             out[far] = self._increment(d0[far], d1[far], x[far])
         return out
 
+    def increment_once(self, d0, d1, coeffs):
+        """`increment_array` for steps asked for once (a delayed record's partial steps, new
+        at every delay a search tries): by the pieces, without the moments' cost."""
+        return np.asarray(self._increment(d0, d1, coeffs[0]), dtype=float)
+
     def _moments(self, d0, d1):
         """M_k = delta int_0^1 (1 - u)^k f'(d0 + u delta) du, k < _SERIES_TERMS, of each step
         (rows: k), by the 16-point rule on the stretch pieces of `pieces` (x plays no part):
@@ -419,6 +424,7 @@ class StretchLaw:
         hit = self._series_cache.get(key)
         if hit is not None:
             return hit
+
         delta = d1 - d0
         m = self.pieces(d0, d1, np.zeros_like(d0))
         mom = np.zeros((_SERIES_TERMS, d0.size))
@@ -435,7 +441,7 @@ class StretchLaw:
                     mom[k, at] += fd @ powk
                     powk = powk * one_minus
         mom *= delta
-        if len(self._series_cache) >= 4:
+        if len(self._series_cache) >= 8:
             self._series_cache.clear()
         self._series_cache[key] = mom
         return mom
