@@ -92,3 +92,25 @@ def test_every_passing_candidate_not_named_says_why(monkeypatch):
     assert other.why_not.startswith("fast_relaxation was named before it (90% of the excess "
                                     "against 40%, told apart by ")
     assert weak.why_not == ""            # it did not pass: its z and share say why
+
+
+def test_a_rival_explaining_the_same_excess_stays_open_beside_a_consistent_check(monkeypatch):
+    """A channel delay whose check is consistent and a fast mode that predicts the held-out
+    tests as well: inconclusive naming both, with the pair's own decide text; a rival the
+    held-out tests tell apart is not named."""
+    from bushing_ros.diagnosis import verdicts
+
+    monkeypatch.setattr(selection.cands, "by_name", lambda n: type(
+        "C", (), {"admissible": staticmethod(lambda p: True)})())
+    delay, fast, far = (_step("channel_delay", 0.9), _step("fast_relaxation", 0.85),
+                        _step("friction", 0.5))
+    far.fit.prediction = np.full(10, 9.0)
+    checks = {"channel_delay": Check(CONSISTENT, "lag within its error", (), "a 2 Hz sine")}
+    chosen, question = _decide([delay, fast, far], checks)
+    assert chosen is None
+    assert question["candidates"] == ["channel_delay", "fast_relaxation"]
+    pair = verdicts.what_separates("channel_delay", "fast_relaxation")
+    assert question["decide_with"] == "a 2 Hz sine; " + pair
+    assert "fast_relaxation explains the same held-out excess" in question["reason"]
+    assert fast.why_not.startswith("inconclusive: ")
+    assert far.why_not.startswith("not reached")

@@ -485,11 +485,23 @@ def _decide(ok, steps, rec, ho_mask, sigma, fit_facts, ho_facts, record_check):
             what = ("the record has no place that could show it" if found.status == NO_PLACE
                     else "the record agrees with its claim but cannot tell it from none at "
                          "its resolution")
-            return None, {"candidates": [best.name],
-                          "decide_with": found.decide_with or verdicts.DECIDE.get(best.name, ""),
+            decide = [found.decide_with or verdicts.DECIDE.get(best.name, "")]
+            names, also = [best.name], ""
+            for rival in ok[i + 1:]:      # what explains the same excess stays open with it
+                z_sep = verdicts.separation_z(best.fit.prediction, rival.fit.prediction,
+                                              rec.f, ho_mask, sigma)
+                best.separation[rival.name] = z_sep
+                seen = record_check(rival)
+                if z_sep < Z_MIN and not (seen is not None and seen.status == CONTRADICTED):
+                    names.append(rival.name)
+                    decide.append(verdicts.what_separates(best.name, rival.name))
+                    also += (f"; {rival.name} explains the same held-out excess (told apart "
+                             f"by {z_sep:.1f} noise standard errors)")
+            return None, {"candidates": names,
+                          "decide_with": "; ".join(d for d in decide if d),
                           "reason": f"{best.name} passes the held-out criterion (z "
                                     f"{best.z:.1f}, {best.excess_share:.0%} of the excess) "
-                                    f"but {what}: {found.text}"}
+                                    f"but {what}: {found.text}" + also}
         if found is not None and found.status == CONTRADICTED:
             best.why_not = f"contradicted by the record: {found.text}"
             continue
