@@ -261,7 +261,7 @@ def round_steps(candidate_list, current, rec, fit_mask, ho_mask, sigma, scales, 
             f2.record = rec
             fitted.append((f2, b2))
         cand, f2, b2, compared = _best_variant(cand, current, rec, fit_mask, ho_mask, sigma,
-                                               scales, bounds, fitted)
+                                               scales, bounds, fitted, variants)
         r = (f2.prediction - rec.f)[ho_mask]
         sse2 = float(r @ r)
         gain = cur_sse - sse2
@@ -308,16 +308,17 @@ def fit_variant(v, current, rec, fit_mask, scales, bounds):
 
 
 def _best_variant(cand, current, rec, fit_mask, ho_mask, sigma, scales, bounds,
-                  fitted_variants=None):
+                  fitted_variants=None, variants=None):
     """(variant, its Fit, its bounds, comparison rows) of a candidate with variants
     (`Candidate.variants`, simplest first), each fitted on the fit tests (`fit_variant`, or
-    given as `fitted_variants`: [(Fit, bounds)] in the variants' order): a richer variant
-    replaces the one kept only when its held-out SSE is lower by Z_MIN noise standard errors
-    of their difference (as a candidate against the model it extends). Without variants the
-    candidate itself, and no rows."""
+    given as `fitted_variants`: [(Fit, bounds)] in the order of `variants`, the ones fitted):
+    a richer variant replaces the one kept only when its held-out SSE is lower by Z_MIN noise
+    standard errors of their difference (as a candidate against the model it extends).
+    Without variants the candidate itself, and no rows."""
     from .evidence import relative_error_pct
 
-    variants = variants_of(cand, current.structure, rec)
+    if variants is None:
+        variants = variants_of(cand, current.structure, rec)
     if fitted_variants is None:
         fitted_variants = [fit_variant(v, current, rec, fit_mask, scales, bounds)
                            for v in variants]
