@@ -325,3 +325,36 @@ def test_what_a_job_said_reaches_the_table_and_a_recovered_log_is_flagged(tmp_pa
     said = ("bushing calibrate: note: a\nfit ...\nbushing calibrate: warning: b\n"
             "bushing calibrate: note: a\n")
     assert job_notes(said) == ["note: a", "warning: b"]
+
+
+def test_identical_parts_are_not_flagged_and_a_changed_part_is(tmp_path):
+    """Six Table-2 parts that differ only in their load cell's noise seed (their fitted time
+    constants and coefficients trade off from seed to seed) and one with a d^5 elastic term:
+    none of the six is flagged on any command; the changed part is, on its behaviour (the
+    data sheet, with its own uncertainty) and on its errors, and never on a fitted
+    parameter. The 1 Hz cell lies above the parts' fastest test: shown, not judged."""
+    d = tmp_path / "fleet"
+    d.mkdir()
+    for s in range(11, 17):
+        _synth(d / f"same{s}.mcap", s)
+    _synth(d / "d5.mcap", 7, "--effect", "elastic_nonlinearity")
+    for t in d.glob("*.truth.yaml"):
+        t.unlink()
+    out = tmp_path / "out"
+    s = _json(["batch", d, "-o", out, "--workers", "2", "--commands",
+               "calibrate-paper,calibrate-direct,validate,datasheet",
+               "--datasheet-args", DATASHEET, "--calibrate-args", CALIBRATE])
+    assert s["ok"] == 28
+    assert {o["part_id"] for o in s["outliers"]} == {"d5"}
+    assert {o["command"] for o in s["outliers"]} == {
+        "calibrate-paper", "calibrate-direct", "validate", "datasheet"}
+    assert not any(o["column"].startswith("fitted.") for o in s["outliers"])
+    sheet = [o for o in s["outliers"] if o["command"] == "datasheet"]
+    assert sheet and all(o["column"].startswith("cell.f0.1Hz") and o["u"] > 0
+                         and abs(o["value"] - o["median"]) > 3.5 * o["u"] for o in sheet)
+    rows = _rows(out)
+    assert {r["cell.f1Hz_A0.5mm_d02mm.in_calibrated_range"] for r in rows
+            if r["command"] == "datasheet"} == {"false"}
+    md = (out / "fleet" / "report.md").read_text()
+    assert "| datasheet | cell.f0.1Hz_A0.5mm_d02mm.K_abs_N_per_mm | behaviour |" in md
+    assert "| calibrate-direct | fitted.d.g_inf | shown |" in md

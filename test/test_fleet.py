@@ -54,6 +54,69 @@ def test_outliers_flag_the_odd_part_and_not_a_small_fleet():
         "none": 2, "friction": 1, "mullins": 1}
 
 
+def _sheet_rows(values, u, inside=None, column="K_abs_N_per_mm"):
+    """Data-sheet rows of a fleet: one cell, its value and own uncertainty per part."""
+    inside = inside or [True] * len(values)
+    unit = "_N_per_mm" if column.endswith("_N_per_mm") else "_deg"
+    u_col = column[: -len(unit)] + "_u" + unit
+    return [{"part_id": f"P{i}", "command": "datasheet", "status": "ok",
+             f"cell.f1Hz.{column}": v, f"cell.f1Hz.{u_col}": w,
+             "cell.f1Hz.in_calibrated_range": ok}
+            for i, (v, w, ok) in enumerate(zip(values, u, inside))]
+
+
+FLEET_K = [30.40, 30.41, 30.39, 30.40, 30.42, 30.38, 30.40]
+
+
+def test_a_part_that_differs_beyond_the_fleet_and_its_own_uncertainty_is_flagged():
+    rows = _sheet_rows(FLEET_K + [32.0], [0.01] * 8)
+    sp = stats.spread("datasheet", rows)
+    assert [(s["column"], s["kind"]) for s in sp] == [("cell.f1Hz.K_abs_N_per_mm", "behaviour")]
+    out = stats.outliers(sp)
+    assert [(o["part_id"], o["u"]) for o in out] == [("P7", 0.01)]
+
+
+def test_a_difference_its_own_uncertainty_allows_is_not_flagged():
+    # far outside the fleet's (tiny) spread, 5 % off, but within 3.5 of its own sigmas
+    rows = _sheet_rows(FLEET_K + [32.0], [0.01] * 7 + [0.5])
+    sp = stats.spread("datasheet", rows)
+    assert abs(sp[0]["z"][7]) > 100 and stats.outliers(sp) == []
+
+
+def test_a_difference_below_the_tolerance_is_not_flagged():
+    rows = _sheet_rows(FLEET_K + [30.60], [0.001] * 8)      # 0.66 % off, 200 own sigmas
+    sp = stats.spread("datasheet", rows)
+    assert abs(sp[0]["z"][7]) > 3.5 and stats.outliers(sp) == []
+    assert [o["part_id"] for o in stats.outliers(sp, tolerance_pct=0.5)] == ["P7"]
+
+
+def test_a_cell_outside_the_calibrated_range_is_shown_not_judged():
+    rows = _sheet_rows(FLEET_K + [32.0], [0.01] * 8, inside=[True] * 7 + ["false"])
+    sp = stats.spread("datasheet", rows)
+    assert sp[0]["inside"] == [True] * 7 + [False] and stats.outliers(sp) == []
+
+
+def test_fitted_parameters_are_shown_never_judged():
+    taus = [2.9, 3.1, 3.0, 3.0, 42.0, 3.05, 2.95]        # a part whose fit took another valley
+    rows = [{"part_id": f"P{i}", "command": "calibrate-direct", "status": "ok",
+             "fitted.d.tau.0": t, "fit_error_pct_max": 1.0 + (i == 5) * 5.0}
+            for i, t in enumerate(taus)]
+    sp = stats.spread("calibrate-direct", rows)
+    assert {s["column"]: s["kind"] for s in sp} == {"fitted.d.tau.0": None,
+                                                    "fit_error_pct_max": None}
+    assert abs(sp[0]["z"][4]) > 100 and stats.outliers(sp) == []
+
+
+def test_an_error_is_flagged_only_where_it_is_worse_than_the_fleet():
+    errs = [0.080, 0.081, 0.079, 0.080, 0.082, 0.078]
+    rows = [{"part_id": f"P{i}", "command": "validate", "status": "ok",
+             "overall_error_pct": v} for i, v in enumerate(errs + [0.01, 0.115, 0.40])]
+    sp = stats.spread("validate", rows)
+    z = dict(zip(sp[0]["parts"], sp[0]["z"]))
+    assert z["P6"] < -3.5 and z["P7"] > 3.5       # better, and worse by less than 1.5x
+    assert [o["part_id"] for o in stats.outliers(sp)] == ["P8"]
+
+
 SUMMARY = {"E_pct": {"d": 0.1 + 0.2, "d3": 1e-300}, "tests_used": ["a", "b"], "skipped": [],
            "modes": {"d": 2}, "ok": True, "note": None, "tau": [1 / 3, 2 / 3]}
 

@@ -54,6 +54,11 @@ def add_arguments(p):
     p.add_argument("--retries", type=argtypes.int_in(0, 10, "number of retries"), default=2,
                    help="runs again of a job whose worker raised (default 2); a job whose "
                         "worker died is reassigned by the scheduler")
+    p.add_argument("--tolerance-pct", type=argtypes.finite_float(0.0, 100.0, name="tolerance"),
+                   default=None, metavar="PCT",
+                   help="smallest difference from the fleet median (percent of it) that flags "
+                        "a part, beside its own uncertainty and the fleet's spread (default "
+                        "1)")
     p.add_argument("--no-fleet-report", action="store_true",
                    help="the table only, no fleet/ report")
     add_log_options(p)
@@ -140,7 +145,10 @@ def run(args) -> dict:
     if not args.no_fleet_report:
         from ..report.fleet_report import write_fleet_report
 
-        rep = write_fleet_report(out_root / "fleet", rows)
+        from ..fleet.stats import TOLERANCE_PCT
+
+        tol = TOLERANCE_PCT if args.tolerance_pct is None else args.tolerance_pct
+        rep = write_fleet_report(out_root / "fleet", rows, tolerance_pct=tol)
         summary.update(report=str(rep["md"]), outliers=rep["outliers"],
                        verdicts=rep["verdicts"])
     _print(summary, rows)
@@ -176,7 +184,8 @@ def _print(s, rows):
     if s["verdicts"]:
         print("verdicts: " + ", ".join(f"{k} {v}" for k, v in s["verdicts"].items()))
     for o in s["outliers"][:20]:
-        print(f"outlier: {o['part_id']} {o['command']} {o['column']} = {o['value']:.4g} "
+        u = f" +- {o['u']:.2g}" if o.get("u") is not None else ""
+        print(f"outlier: {o['part_id']} {o['command']} {o['column']} = {o['value']:.4g}{u} "
               f"(fleet median {o['median']:.4g}, robust z {o['z']:+.1f})")
     print(f"wrote {s['results_csv']}, {s['results_parquet']}"
           + (f", {s['report']}" if s["report"] else ""))

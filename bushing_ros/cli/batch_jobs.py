@@ -232,11 +232,14 @@ def fitted_parameters(params_path) -> dict:
 
 
 def datasheet_cells(json_path) -> dict:
-    """{"f<Hz>_A<mm>_d0<mm>": {K_abs_N_per_mm, loss_angle_deg, and their u}} of a data sheet."""
+    """{"f<Hz>_A<mm>_d0<mm>": {K_abs_N_per_mm, K_storage_N_per_mm, loss_angle_deg, their u,
+    in_calibrated_range}} of a data sheet."""
     doc = json.loads(read_regular(json_path, 64 << 20, "data sheet"))
     out = {}
     for c in doc.get("cells", []):
         name = f"f{c['frequency_hz']:g}Hz_A{c['amplitude_mm']:g}mm_d0{c['preload_mm']:g}mm"
-        out[name] = {k: c[k] for k in ("K_abs_N_per_mm", "K_abs_u_N_per_mm", "loss_angle_deg",
-                                       "loss_angle_u_deg") if k in c}
+        out[name] = {k: c[k] for k in ("K_abs_N_per_mm", "K_abs_u_N_per_mm",
+                                       "K_storage_N_per_mm", "K_storage_u_N_per_mm",
+                                       "loss_angle_deg", "loss_angle_u_deg",
+                                       "in_calibrated_range") if k in c}
     return out
