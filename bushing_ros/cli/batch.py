@@ -143,9 +143,8 @@ def run(args) -> dict:
                "report": None, "outliers": [], "verdicts": {},
                "wall_s": time.perf_counter() - t0}
     if not args.no_fleet_report:
-        from ..report.fleet_report import write_fleet_report
-
         from ..fleet.stats import TOLERANCE_PCT
+        from ..report.fleet_report import write_fleet_report
 
         tol = TOLERANCE_PCT if args.tolerance_pct is None else args.tolerance_pct
         rep = write_fleet_report(out_root / "fleet", rows, tolerance_pct=tol)
