@@ -49,7 +49,7 @@ def _step(name, share, z=50.0):
 
 
 def _decide(steps, checks):
-    rec = type("R", (), {"f": np.zeros(10)})()
+    rec = type("R", (), {"f": np.zeros(10), "segments": []})()   # no periodic tests
     ho = np.ones(10, bool)
     return selection.decide_round(steps, rec, ho, 1.0, checker=lambda s: checks.get(s.name))
 

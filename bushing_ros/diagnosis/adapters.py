@@ -93,5 +93,7 @@ def describe(name, step, rec, baseline_pred, base_label="paper model"):
     for rival, z in step.separation.items():
         add(f"held-out margin over {rival}", z, "sigma", "held-out residuals",
             f"and beats {rival} by {{}}", same_clause=True)
+    for rival, said in getattr(step, "told_apart", {}).items():
+        ctx.parts.append(f"told apart from {rival} by the record: {said}")
     text = (f"The {base_label} misses {evidence.where(name)}: " + "; ".join(ctx.parts) + ".")
     return text, ctx.figs

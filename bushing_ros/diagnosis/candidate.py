@@ -90,6 +90,9 @@ class Candidate:
     def read(self, rec, x, names, coef, mask, shapes=None):
         return coef
 
+    # what an inadmissible fit is, said where one passes the held-out criterion and is not named
+    inadmissible = "its fitted values are not physically possible for the member"
+
     def admissible(self, params: dict) -> bool:
         """Physically possible fitted values (a candidate that needs others is rejected)."""
         return True

@@ -236,6 +236,8 @@ def _tried(s) -> dict:
         out["fit_ended"] = s.fit.ended
     if s.why_not:
         out["why_not"] = s.why_not
+    if s.told_apart:
+        out["told_apart"] = s.told_apart
     if s.check is not None:
         out["record_check"] = {"status": s.check.status, "evidence": s.check.text,
                                "figures": list(s.check.figures)}

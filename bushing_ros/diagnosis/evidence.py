@@ -93,7 +93,12 @@ def loop_widths(rec, preds=()):
             continue
         w = rec.windows[tid]
         x, _ = _aligned(rec.d[w], rec.d[w], a)
-        peaks = np.flatnonzero(x >= 0.999 * abs(a))
+        if x.size < 3:
+            continue
+        # the turning points as sampled: within one sample's travel of the largest sample
+        # (a fast loop's samples straddle its amplitude; none need reach it)
+        reach = max(float(np.max(np.abs(np.diff(x)))), 1e-3 * abs(a))
+        peaks = np.flatnonzero(x >= float(np.max(x)) - reach)
         if not len(peaks):
             continue
         ip = int(peaks[-1])

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import adapters, side_by_side, verdicts
+from . import adapters, separation, side_by_side, verdicts
 from . import candidates as cands
 from .candidate import CONSISTENT, CONTRADICTED, NO_PLACE
 from .fit import Record, design, evaluate, fit
@@ -81,6 +81,7 @@ class Step:
     bounds: dict = field(default_factory=dict, repr=False)   # shape bounds its fit searched in
     refused: str = ""           # why the record refused it before any fit ("": fitted)
     why_not: str = ""           # why it passed the held-out criterion and was not named
+    told_apart: dict = field(default_factory=dict)   # rival -> what the record shows of them
 
 
 @dataclass
@@ -455,6 +456,10 @@ def decide_round(steps, rec, ho_mask, sigma, fit_facts=None, ho_facts=None, chec
         return step.check
 
     best, question = _decide(ok, steps, rec, ho_mask, sigma, fit_facts, ho_facts, record_check)
+    for s in steps:
+        if (s not in ok and not s.why_not and s.z >= Z_MIN
+                and s.excess_share >= MIN_EXCESS_SHARE):
+            s.why_not = "not physical: " + cands.by_name(s.name).inadmissible
     for s in ok:
         if s is best or s.why_not:
             continue
@@ -472,7 +477,7 @@ def decide_round(steps, rec, ho_mask, sigma, fit_facts=None, ho_facts=None, chec
     return best, question
 
 
-def _decide(ok, steps, rec, ho_mask, sigma, fit_facts, ho_facts, record_check):
+def _decide(ok, steps, rec, ho_mask, sigma, fit_facts, ho_facts, record_check, swapped=()):
     for i, best in enumerate(ok):
         if fit_facts is not None and ho_facts is not None:
             why = verdicts.missing_excitation(best.name, best.parameters, fit_facts, ho_facts)
@@ -482,57 +487,94 @@ def _decide(ok, steps, rec, ho_mask, sigma, fit_facts, ho_facts, record_check):
                                         f"{best.z:.1f}, {best.excess_share:.0%} of the excess) "
                                         "but the tests do not excite what it changes"}
         found = record_check(best)
+        if found is not None and found.status == CONTRADICTED:
+            best.why_not = f"contradicted by the record: {found.text}"
+            continue
+        left, instead = _open_rivals(best, ok[i + 1:], rec, ho_mask, sigma, record_check)
+        if instead is not None and frozenset((best.name, instead.name)) not in swapped:
+            # the record shows the rival, not this one: the rival is decided in its place
+            order = ok[:i] + [instead] + [s for s in ok[i:] if s is not instead]
+            return _decide(order, steps, rec, ho_mask, sigma, fit_facts, ho_facts,
+                           record_check, swapped + (frozenset((best.name, instead.name)),))
         if found is not None and found.status in (NO_PLACE, CONSISTENT):
             what = ("the record has no place that could show it" if found.status == NO_PLACE
                     else "the record agrees with its claim but cannot tell it from none at "
                          "its resolution")
             decide = [found.decide_with or verdicts.DECIDE.get(best.name, "")]
-            names, also = [best.name], ""
-            for rival in ok[i + 1:]:      # what explains the same excess stays open with it
-                z_sep = verdicts.separation_z(best.fit.prediction, rival.fit.prediction,
-                                              rec.f, ho_mask, sigma)
-                best.separation[rival.name] = z_sep
-                seen = record_check(rival)
-                if z_sep < Z_MIN and not (seen is not None and seen.status == CONTRADICTED):
-                    names.append(rival.name)
-                    decide.append(verdicts.what_separates(best.name, rival.name))
-                    also += (f"; {rival.name} explains the same held-out excess (told apart "
-                             f"by {z_sep:.1f} noise standard errors)")
-            return None, {"candidates": names,
+            also = ""
+            for rival, z_sep, sep in left:      # what explains the same excess stays open
+                decide.append(verdicts.what_separates(best.name, rival.name))
+                also += (f"; {rival.name} explains the same held-out excess (told apart by "
+                         f"{z_sep:.1f} noise standard errors"
+                         + (f"; {sep.text}" if sep is not None else "") + ")")
+            return None, {"candidates": [best.name] + [r.name for r, _z, _s in left],
                           "decide_with": "; ".join(d for d in decide if d),
                           "reason": f"{best.name} passes the held-out criterion (z "
                                     f"{best.z:.1f}, {best.excess_share:.0%} of the excess) "
                                     f"but {what}: {found.text}" + also}
-        if found is not None and found.status == CONTRADICTED:
-            best.why_not = f"contradicted by the record: {found.text}"
-            continue
-        return _against_rivals(best, ok[i + 1:], steps, ok, rec, ho_mask, sigma, record_check)
+        _look_alikes(best, steps, ok, rec, ho_mask, sigma)
+        if left:
+            reason = []
+            for rival, z_sep, sep in left:
+                reason.append(f"{best.name} and {rival.name} both pass the held-out criterion "
+                              f"and the held-out data tell them apart by only {z_sep:.1f} "
+                              f"noise standard errors (< {Z_MIN:g})"
+                              + (f"; {sep.text}" if sep is not None else
+                                 "; the record has no periodic tests spanning "
+                                 f"{separation.MIN_SPAN:g}x in frequency to tell them apart "
+                                 "by"))
+            return None, {"candidates": [best.name] + [r.name for r, _z, _s in left],
+                          "decide_with": "; ".join(verdicts.what_separates(best.name, r.name)
+                                                   for r, _z, _s in left),
+                          "reason": "; ".join(reason)}
+        return best, None
     return None, None
 
 
-def _against_rivals(best, rivals, steps, ok, rec, ho_mask, sigma, record_check):
-    look_alikes = [s for s in steps if s not in ok
-                   and frozenset((best.name, s.name)) in verdicts.PAIRS]
-    for rival in look_alikes:     # the evidence for the choice, though the rival failed alone
-        best.separation[rival.name] = verdicts.separation_z(
-            best.fit.prediction, rival.fit.prediction, rec.f, ho_mask, sigma)
+def _look_alikes(best, steps, ok, rec, ho_mask, sigma):
+    """The separation from the look-alikes (verdicts.PAIRS) that failed alone: the evidence
+    for the choice."""
+    for rival in steps:
+        if rival not in ok and frozenset((best.name, rival.name)) in verdicts.PAIRS:
+            best.separation[rival.name] = verdicts.separation_z(
+                best.fit.prediction, rival.fit.prediction, rec.f, ho_mask, sigma)
+
+
+def _open_rivals(best, rivals, rec, ho_mask, sigma, record_check):
+    """([(rival, z_sep, separation.Separation or None)] that stay open beside `best`, the
+    rival the record shows in its place or None). A passing rival stays open where the
+    held-out data tell it from best by less than Z_MIN noise standard errors, the record does
+    not contradict it, and the periodic tests (separation.py) do not tell them apart; each
+    rival left behind is given its reason."""
+    left = []
     for rival in rivals:
         z_sep = verdicts.separation_z(best.fit.prediction, rival.fit.prediction, rec.f,
                                       ho_mask, sigma)
         best.separation[rival.name] = z_sep
-        if z_sep < Z_MIN:
-            found = record_check(rival)
-            if found is not None and found.status == CONTRADICTED:
-                rival.why_not = (f"as good as {best.name} on the held-out tests (told apart "
-                                 f"by {z_sep:.1f} noise standard errors) and contradicted by "
-                                 f"the record: {found.text}")
-                continue          # the record itself tells them apart
-            return None, {"candidates": [best.name, rival.name],
-                          "decide_with": verdicts.what_separates(best.name, rival.name),
-                          "reason": f"{best.name} and {rival.name} both pass the held-out "
-                                    f"criterion and the held-out data tell them apart by "
-                                    f"only {z_sep:.1f} noise standard errors (< {Z_MIN:g})"}
-    return best, None
+        if z_sep >= Z_MIN:
+            continue
+        seen = record_check(rival)
+        if seen is not None and seen.status == CONTRADICTED:
+            rival.why_not = (f"as good as {best.name} on the held-out tests (told apart by "
+                             f"{z_sep:.1f} noise standard errors) and contradicted by the "
+                             f"record: {seen.text}")
+            continue          # the record itself tells them apart
+        sep = separation.separate(best.name, best.fit.prediction, rival.name,
+                                  rival.fit.prediction, rec, sigma, Z_MIN)
+        if sep is not None and sep.shown == best.name:
+            best.told_apart[rival.name] = sep.text
+            rival.why_not = (f"as good as {best.name} on the held-out tests (told apart by "
+                             f"{z_sep:.1f} noise standard errors) but told apart by the "
+                             f"record: {sep.text}")
+            continue
+        if sep is not None and sep.shown == rival.name:
+            rival.told_apart[best.name] = sep.text
+            best.why_not = (f"as good as {rival.name} on the held-out tests (told apart by "
+                            f"{z_sep:.1f} noise standard errors) but told apart by the "
+                            f"record: {sep.text}")
+            return left, rival
+        left.append((rival, z_sep, sep))
+    return left, None
 
 
 def final_verdict(named, rms_ratio, rho, open_question):

@@ -131,7 +131,7 @@ def _cause_figure(out, name, step, rec, base, ext, ho_ids):
     figure, report/member_figures/), else the held-out tests it helps most."""
     fname = f"cause_{name}.png"
     if name in FIGURES:
-        return FIGURES[name](out, fname, step, rec, base, ext)
+        return FIGURES[name](out, fname, step, rec, base, ext, held_out=frozenset(ho_ids))
     # a member without a figure of its own: the held-out tests it helps most
     gains = sorted(ho_ids, key=lambda t: -(
         evidence.relative_error_pct(base[rec.windows[t]], rec.f[rec.windows[t]])

@@ -27,6 +27,9 @@ class ExtraMode(Candidate):
         return {"tau_s": fit.shapes[f"tau[{k}]"],
                 "g_d_N_per_m": a[f"d.g@tau[{k}]"], "g_d3_N_per_m3": a[f"d3.g@tau[{k}]"]}
 
+    inadmissible = ("its fitted mode does not relax over the tested range (g_d d + g_d3 d^3 "
+                    "<= 0 at 8 mm: a force that grows in a hold)")
+
     def admissible(self, p):
         # the mode must relax (R decreasing in time) over the tested range
         d = 8 * MM

@@ -47,8 +47,11 @@ def signature(rec, model_force, ids=None):
     """The lead of the measured force over `model_force` (the model without any delay) at
     each sine test: [(test_id, frequency Hz, lead s, standard error s)], lead = (phase
     measured - phase of the model) / ω of the first harmonic over whole cycles (the delay
-    the record shows, in the member's sign); the standard error
-    from the measured force's scatter about its harmonic (sigma / (A sqrt(m / 2)) / ω).
+    the record shows, in the member's sign); the standard error from the scatter of the
+    residual (measured minus `model_force`) about its own first harmonic, s / (A sqrt(m / 2))
+    / ω: the noise and whatever the model misses at other harmonics (the measured force's own
+    scatter about its harmonic would count the response's higher harmonics, which a model
+    with the right elastic law predicts, as uncertainty).
     None when the record has no sine test (nothing to measure a lag at)."""
     rows = []
     for seg in rec.segments:
@@ -66,8 +69,11 @@ def signature(rec, model_force, ids=None):
             continue
         keep = t <= t[0] + cycles / fhz
         tt = t[keep] - t[0]
-        pm, am, sm = _sine_phase(tt, np.asarray(rec.f[w], float)[keep], omega)
-        pe, _ae, _se = _sine_phase(tt, np.asarray(model_force[w], float)[keep], omega)
+        fm = np.asarray(rec.f[w], float)[keep]
+        fe = np.asarray(model_force[w], float)[keep]
+        pm, am, _sm = _sine_phase(tt, fm, omega)
+        pe, _ae, _se = _sine_phase(tt, fe, omega)
+        _pr, _ar, sm = _sine_phase(tt, fm - fe, omega)
         lag = float(np.angle(np.exp(1j * (pm - pe)))) / omega
         se = sm / max(am * np.sqrt(tt.size / 2.0), 1e-300) / omega
         rows.append((tid, float(fhz), lag, float(se)))

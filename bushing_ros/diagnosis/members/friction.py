@@ -34,6 +34,8 @@ class FrictionCandidate(Candidate):
         return {"force_N": fit.amplitudes["friction.force_N"],
                 "slip_m": fit.shapes["friction_slip_m"]}
 
+    inadmissible = "its fitted sliding force is not positive (a slider dissipates)"
+
     def admissible(self, params):
         return params["force_N"] > 0.0   # a slider dissipates
 

@@ -38,6 +38,8 @@ class MullinsCandidate(Candidate):
         return {"softening": fit.shapes["mullins_softening"],
                 "width_m": fit.shapes["mullins_width_m"]}
 
+    inadmissible = "its fitted softening is not positive (Mullins softens, it never stiffens)"
+
     def admissible(self, params):
         return params["softening"] > 0.0   # Mullins softens, it never stiffens
 

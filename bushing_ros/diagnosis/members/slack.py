@@ -82,6 +82,8 @@ class SlackCandidate(Candidate):
     def report(self, fit, before):
         return {"buckling_force_N": fit.shapes["slack_buckling_N"]}
 
+    inadmissible = "its fitted buckling force is negative (a specimen buckles in compression)"
+
     def admissible(self, params):
         return params["buckling_force_N"] >= 0.0
 

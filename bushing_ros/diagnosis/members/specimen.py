@@ -84,6 +84,8 @@ class SpecimenCandidate(Candidate):
         out.update({f"factor[{lab}]": float(k) for lab, k in zip(labs, ks)})
         return out
 
+    inadmissible = "fewer than two specimens are declared in the fit tests"
+
     def admissible(self, params):
         return params["specimens"] >= 2
 

@@ -245,6 +245,10 @@ class TareCandidate(Candidate):
         out.update({f"offset_N[{k}]": float(v) for k, v in offs.items()})
         return out
 
+    inadmissible = ("its offsets do not step from test to test beyond one offset and drift of "
+                    "the whole campaign (sensor_drift's claim), or by no more than one "
+                    "sample's noise, or fewer than two tests have zero-displacement samples")
+
     def admissible(self, params):
         # the zero-displacement samples must show offsets stepping from test to test beyond
         # one offset and drift of the whole campaign (that is sensor_drift's claim)

@@ -88,6 +88,10 @@ class UnrecoveredCandidate(Candidate):
         out.update({f"amplitude_N[{k}]": float(v) for k, v in amps.items()})
         return out
 
+    inadmissible = ("its fitted decay does not decay within the tests (an offset: tare's "
+                    "claim) or the zero-displacement samples show no decay beyond a constant "
+                    "per test and one drift of the campaign")
+
     def admissible(self, params):
         # a decay that does not decay within the tests is an offset: left to `tare`
         # and the zero-displacement samples must show a decay beyond a constant per test

@@ -1,10 +1,11 @@
 """One figure per member of the model family for the diagnosis report, listed by name.
 
-`figure(out, fname, step, rec, base, ext)` draws where the record shows the named cause: out
-the report's folder, fname the file to write, step the named selection step, rec the
-diagnosis record, base and ext the paper and extended models' force (N per sample); it returns
-(fname, caption) or None. A member without one gets the report's generic figure (the held-out
-tests it helps most).
+`figure(out, fname, step, rec, base, ext, held_out)` draws where the record shows the named
+cause, over every test that carries it, fit and held-out (`held_out`: the held-out test ids,
+drawn apart): out the report's folder, fname the file to write, step the named selection step,
+rec the diagnosis record, base and ext the paper and extended models' force (N per sample); it
+returns (fname, caption) or None. A member without one gets the report's generic figure (the
+held-out tests it helps most).
 """
 
 from . import (

@@ -5,7 +5,7 @@ from .. import figures
 from ..record_curves import relaxation_curves
 
 
-def figure(out, fname, step, rec, base, ext):
+def figure(out, fname, step, rec, base, ext, held_out=()):
     """(fname, caption) of the figure written to out / fname, or None (`FIGURES`)."""
     rise, meas = relaxation_curves(rec, rec.f)
     _, model = relaxation_curves(rec, ext)

@@ -4,7 +4,7 @@ from ...diagnosis import evidence
 from .. import figures
 
 
-def figure(out, fname, step, rec, base, ext):
+def figure(out, fname, step, rec, base, ext, held_out=()):
     """(fname, caption) of the figure written to out / fname, or None (`FIGURES`)."""
     pairs = evidence.repeats(rec)
     if not pairs:

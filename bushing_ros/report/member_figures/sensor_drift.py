@@ -4,7 +4,7 @@ from ...diagnosis import evidence
 from .. import figures
 
 
-def figure(out, fname, step, rec, base, ext):
+def figure(out, fname, step, rec, base, ext, held_out=()):
     """(fname, caption) of the figure written to out / fname, or None (`FIGURES`)."""
     t, f, _o, _s = evidence.rest_trend(rec)
     _, fb, _, _ = evidence.rest_trend(rec, base)

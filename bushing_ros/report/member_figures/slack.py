@@ -9,7 +9,7 @@ from .. import figures
 MAX_TESTS = 4     # the tests where the floor changes the force most
 
 
-def figure(out, fname, step, rec, base, ext):
+def figure(out, fname, step, rec, base, ext, held_out=()):
     """(fname, caption) of the figure written to out / fname, or None (`FIGURES`)."""
     scored = []
     for tid, w in rec.windows.items():

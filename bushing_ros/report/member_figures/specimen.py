@@ -5,7 +5,7 @@ from ...diagnosis.members import specimen as adapter
 from .. import figures
 
 
-def figure(out, fname, step, rec, base, ext):
+def figure(out, fname, step, rec, base, ext, held_out=()):
     """(fname, caption) of the figure written to out / fname, or None (`FIGURES`)."""
     p = step.parameters
     labs = [k[len("factor["):-1] for k in p if k.startswith("factor[")]

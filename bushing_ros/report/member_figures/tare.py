@@ -4,7 +4,7 @@ from ...diagnosis.members import tare as adapter
 from .. import figures
 
 
-def figure(out, fname, step, rec, base, ext):
+def figure(out, fname, step, rec, base, ext, held_out=()):
     """(fname, caption) of the figure written to out / fname, or None (`FIGURES`)."""
     spans = adapter.spans_of_fit(step.fit)
     sig = adapter.signature(rec, adapter.material(step, rec), spans=spans)

@@ -8,7 +8,7 @@ from ...diagnosis.members import unrecovered_start as adapter
 from .. import figures
 
 
-def figure(out, fname, step, rec, base, ext):
+def figure(out, fname, step, rec, base, ext, held_out=()):
     """(fname, caption) of the figure written to out / fname, or None (`FIGURES`)."""
     tau = step.parameters["tau_s"]
     sig = adapter.signature(rec, adapter.material(step, rec), tau)
