@@ -16,6 +16,12 @@ is left, and FILE gets every job's JSON line. `--slice I/N` takes every N-th job
          magnitude, SEEDS_POWER seeds each, on Table 1 + validation at 10 Hz, 0.5 N: per
          effect the smallest size named in >= 90 % of the seeds, and which wrong names came
          out (confusion).
+  record: what lab records carry, as a lab logs it (tests 50 Hz, rests 1 Hz, 0.5 N, Table 1 +
+         validation, holds 60 s): the force channel 2, 5, 10 ms late or early, alone and with
+         a fast relaxation mode present; tares of 1, 3, 5 N zeroed after each unloading,
+         mid-rest or just before each test; two specimens 3, 6, 10 % apart with and without
+         the specimen column (without it nothing may be named). The row says what was wanted
+         and what came out.
 """
 
 import argparse
@@ -84,9 +90,57 @@ def jobs(part):
     return out
 
 
+def record_jobs() -> list:
+    """The `record` part's jobs: each {"requests": [[member, params]], "want": [names],
+    "no_column": bool} beside the common fields."""
+    out = []
+    common = {"part": "record", "size": 1.0, "noise_N": 0.5, "rate": "mixed",
+              "program": "table1+validation", "length": "hold60"}
+    for fast, ms in itertools.product((False, True), (2, -2, 5, -5, 10, -10)):
+        req = [["channel_delay", {"delay_s": ms * 1e-3}]] + ([["fast_relaxation", {}]]
+                                                             if fast else [])
+        out.append(dict(common, effect=f"delay {ms:+d} ms" + (" + fast mode" if fast else ""),
+                        seed=300 + len(out), requests=req,
+                        want=["channel_delay"] + (["fast_relaxation"] if fast else []),
+                        no_column=False))
+    for zero_at, spread in itertools.product((0.0, 0.5, 1.0), (1.0, 3.0, 5.0)):
+        out.append(dict(common, effect=f"tare {spread:g} N zeroed at {zero_at:g} of the rest",
+                        seed=300 + len(out), requests=[["tare", {
+                            "spread_N": spread, "seed": len(out), "zero_at": zero_at}]],
+                        want=["tare"], no_column=False))
+    for spread, column in itertools.product((0.03, 0.06, 0.10), (True, False)):
+        out.append(dict(common, effect=f"specimens {100 * spread:g} % apart"
+                        + ("" if column else ", no specimen column"), seed=300 + len(out),
+                        requests=[["specimen", {"spread": spread, "specimens": 2,
+                                                "seed": len(out)}]],
+                        want=["specimen"] if column else [], no_column=not column))
+    return out
+
+
+def run_record_job(job):
+    t_job = time.perf_counter()
+    camp, _ = synth.generate(seed=job["seed"], requests=[(n, p, 1.0) for n, p in
+                                                         job["requests"]],
+                             tests=program(job["program"], job["length"]), rate_hz=50.0,
+                             noise_n=job["noise_N"])
+    if job["no_column"]:
+        for t in camp.tests:
+            t.meta.pop("specimen", None)
+    camp = mixed_rate(camp)
+    t0 = time.perf_counter()
+    s = diagnose.run(camp).summary
+    return dict(job, verdict=s["verdict"], samples=len(camp.t_ns), baseline=s["baseline"],
+                baseline_error_pct=s["baseline_error_pct"],
+                extended_error_pct=s["extended_error_pct"], noise_est_N=s["noise_N"],
+                why=[e["evidence"] for e in s["effects"] if e["name"] in NON_EFFECTS],
+                wall_s=time.perf_counter() - t0, job_s=time.perf_counter() - t_job)
+
+
 def run_job(job):
     """One campaign generated and diagnosed: the job's fields, the verdict and its figures,
     `wall_s` of the diagnosis and `job_s` of the whole job."""
+    if job["part"] == "record":
+        return run_record_job(job)
     t_job = time.perf_counter()
     rng = np.random.default_rng(job["seed"])
     effects = [job["effect"]] if job["effect"] else []
@@ -162,6 +216,19 @@ def tables(rows) -> str:
             lines.append(f"| {eff} | {'; '.join(by_size)} | "
                          f"{smallest if smallest is not None else 'not reached'} | "
                          f"{', '.join(f'{k} ({v})' for k, v in wrong.items()) or '-'} |")
+    record = [r for r in rows if r["part"] == "record"]
+    if record:
+        lines += ["", "| record carries | wanted | verdict | held-out error % (baseline -> "
+                  "extended) | right |", "|---|---|---|---|---|"]
+        for r in record:
+            ok = sorted(named(r["verdict"])) == sorted(r["want"])
+            lines.append(f"| {r['effect']} | {', '.join(r['want']) or 'nothing named'} | "
+                         f"{', '.join(r['verdict'])} | {r['baseline_error_pct']:.3f} -> "
+                         f"{r['extended_error_pct']:.3f} | {'yes' if ok else 'no'} |")
+        wrong = [r for r in record if set(named(r["verdict"])) - set(r["want"])]
+        right = sum(sorted(named(r["verdict"])) == sorted(r["want"]) for r in record)
+        lines += ["", f"record part: {right} / {len(record)} right; a cause named that was not "
+                  f"there: {len(wrong)}"]
     return "\n".join(lines)
 
 
@@ -200,7 +267,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run")
-    r.add_argument("--part", choices=("clean", "power", "all"), default="all")
+    r.add_argument("--part", choices=("clean", "power", "record", "all"), default="all")
     r.add_argument("--slice", default="0/1", help="I/N: every N-th job from the I-th")
     r.add_argument("--out", type=Path, default=None,
                    help="write every job's JSON line here (finished jobs kept in FILE.jobs/)")

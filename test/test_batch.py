@@ -350,8 +350,10 @@ def test_identical_parts_are_not_flagged_and_a_changed_part_is(tmp_path):
         "calibrate-paper", "calibrate-direct", "validate", "datasheet"}
     assert not any(o["column"].startswith("fitted.") for o in s["outliers"])
     sheet = [o for o in s["outliers"] if o["command"] == "datasheet"]
-    assert sheet and all(o["column"].startswith("cell.f0.1Hz") and o["u"] > 0
+    assert sheet and all(o["column"].startswith(("cell.f0.1Hz", "cell.ramp_")) and o["u"] > 0
                          and abs(o["value"] - o["median"]) > 3.5 * o["u"] for o in sheet)
+    # its force on the standard ramp-and-hold (Table 1's 8 mm step) is judged too
+    assert any(o["column"] == "cell.ramp_d8mm_1s.held_force_N" for o in sheet)
     rows = _rows(out)
     assert {r["cell.f1Hz_A0.5mm_d02mm.in_calibrated_range"] for r in rows
             if r["command"] == "datasheet"} == {"false"}

@@ -233,9 +233,14 @@ def fitted_parameters(params_path) -> dict:
 
 def datasheet_cells(json_path) -> dict:
     """{"f<Hz>_A<mm>_d0<mm>": {K_abs_N_per_mm, K_storage_N_per_mm, loss_angle_deg, their u,
-    in_calibrated_range}} of a data sheet."""
+    in_calibrated_range}} of a data sheet, and {"ramp_d<mm>mm_<s>s": {peak_force_N,
+    held_force_N, their u, in_calibrated_range}} of its standard histories."""
     doc = json.loads(read_regular(json_path, 64 << 20, "data sheet"))
     out = {}
+    for h in doc.get("histories", []):
+        name = f"ramp_d{h['displacement_mm']:g}mm_{h['rise_time_s']:g}s"
+        out[name] = {k: h[k] for k in ("peak_force_N", "peak_force_u_N", "held_force_N",
+                                       "held_force_u_N", "in_calibrated_range") if k in h}
     for c in doc.get("cells", []):
         name = f"f{c['frequency_hz']:g}Hz_A{c['amplitude_mm']:g}mm_d0{c['preload_mm']:g}mm"
         out[name] = {k: c[k] for k in ("K_abs_N_per_mm", "K_abs_u_N_per_mm",

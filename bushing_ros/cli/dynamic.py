@@ -15,6 +15,7 @@ MAX_LOOPS = 4
 DEFAULT_FREQUENCIES_HZ = "0.01,0.03,0.1,0.3,1,3,10"
 DEFAULT_AMPLITUDES_MM = "0.1,0.5,1"
 DEFAULT_PRELOADS_MM = "0,2,4"
+DEFAULT_RAMPS_MM = "4,8"          # Table 1's smallest and largest steps
 MAX_VALUES = 50          # per axis of the data-sheet grid
 MAX_CELLS = 5000
 
@@ -48,6 +49,10 @@ def add_arguments(p):
                    help=f"data-sheet amplitudes in mm (default {DEFAULT_AMPLITUDES_MM})")
     g.add_argument("--preloads", default=DEFAULT_PRELOADS_MM, metavar="MM,...",
                    help=f"data-sheet static preloads d0 in mm (default {DEFAULT_PRELOADS_MM})")
+    g.add_argument("--ramps", default=DEFAULT_RAMPS_MM, metavar="MM,...",
+                   help="standard ramp-and-hold steps in mm (1 s rise, 60 s hold; the force at "
+                        f"the peak and after the hold, with uncertainties; default "
+                        f"{DEFAULT_RAMPS_MM})")
 
 
 def parse_values(text, option, positive=True):
@@ -85,8 +90,9 @@ def run(args) -> dict:
     if args.datasheet is not None:   # bad grid options fail before any log is read
         grid = (parse_values(args.frequencies, "--frequencies"),
                 parse_values(args.amplitudes, "--amplitudes"),
-                parse_values(args.preloads, "--preloads", positive=False))
-        if len(grid[0]) * len(grid[1]) * len(grid[2]) > MAX_CELLS:
+                parse_values(args.preloads, "--preloads", positive=False),
+                parse_values(args.ramps, "--ramps"))
+        if len(grid[0]) * len(grid[1]) * len(grid[2]) + len(grid[3]) > MAX_CELLS:
             raise BadInput(f"--frequencies x --amplitudes x --preloads: at most {MAX_CELLS} "
                            "cells")
     model = None
@@ -139,7 +145,7 @@ def _measured(args, model) -> dict:
     return summary
 
 
-def _datasheet(args, model, freqs_hz, amps_mm, preloads_mm) -> dict:
+def _datasheet(args, model, freqs_hz, amps_mm, preloads_mm, ramps_mm) -> dict:
     import sys
 
     from ..dynamic import datasheet, linearised, measured
@@ -164,6 +170,10 @@ def _datasheet(args, model, freqs_hz, amps_mm, preloads_mm) -> dict:
         uncertainty = "none (no calibration logs: give --calibration LOG...)"
     cells = datasheet.datasheet(model, freqs_hz, [a * 1e-3 for a in amps_mm],
                                 [d * 1e-3 for d in preloads_mm], cov, rng)
+    from ..dynamic.standard_histories import standard_histories
+
+    histories = [h.row() for h in standard_histories(model, [a * 1e-3 for a in ramps_mm],
+                                                     cov, rng)]
     warnings = range_warnings(cells, rng)
     if cov is None:
         warnings.insert(0, "no --calibration logs: no uncertainties; the calibrated range is "
@@ -181,7 +191,7 @@ def _datasheet(args, model, freqs_hz, amps_mm, preloads_mm) -> dict:
     info = {"params": str(args.params), "method": method, "uncertainty": uncertainty,
             "covariance": cov is not None, "calibrated_range": rng.as_dict(),
             "calibration_logs": [str(p) for p in logs],
-            "warnings": warnings}
+            "warnings": warnings, "histories": histories}
     files = write_datasheet(args.datasheet, rows, info)
     outside = sum(not r["in_calibrated_range"] for r in rows)
     print(f"data sheet: {len(rows)} cells ({len(freqs_hz)} frequencies x {len(amps_mm)} "

@@ -72,6 +72,9 @@ class Segment(NamedTuple):
     meta: dict
 
 
+REFERENCE_KEYS = ("tare_zeroing_steps", "tare_spans")   # cached reads of `Record.reference`
+
+
 @dataclass
 class Record:
     """A continuous record of measured samples at their own stamps, with the tests it holds as
@@ -95,6 +98,10 @@ class Record:
     grid: "Record | None" = None
     grid_rows: np.ndarray | None = None
     without_force: list = field(default_factory=list)  # two clocks: test ids, no force sample
+    # the material force that record members read steps of the force against (the selection's
+    # baseline, `set_reference`): a zeroing in a rest shows as a step of measured minus the
+    # material's recovery, not of the recovery itself (None: the measured force)
+    reference: np.ndarray | None = None
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
@@ -125,6 +132,13 @@ class Record:
                 self._cache.clear()
             hit = self._cache[key] = make()
         return hit
+
+    def set_reference(self, force) -> None:
+        """The material force record members read steps against (module note on
+        `reference`); what was read against the previous one is dropped."""
+        self.reference = None if force is None else np.asarray(force, dtype=float)
+        for key in [k for k in self._cache if k and k[0] in REFERENCE_KEYS]:
+            del self._cache[key]
 
     def mask_of(self, test_ids) -> np.ndarray:
         mask = np.zeros(len(self.t), dtype=bool)

@@ -179,6 +179,7 @@ def select(rec: Record, fit_mask, ho_mask, candidate_list=cands.CANDIDATES,
                                               if b.structure == structure]
     direct = base = _best_fit(structure, rec, fit_mask, starts, bounds, {})
     base, base_label = _better_baseline(base, baselines, rec, ho_mask)
+    rec.set_reference(base.prediction)
     used = fit_mask | ho_mask
     noise = noise_estimates(rec, base.prediction, used)
     sigma = noise["sigma_N"]

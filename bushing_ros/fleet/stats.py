@@ -5,7 +5,8 @@ A part is judged on what it does, never on the parameters a fit chose: fitted ti
 coefficients trade off against each other from one noise seed to the next (a fleet of identical
 parts spreads along that valley), so `fitted.*` is shown in the spread and never flagged. Judged
 (JUDGED): the model's behaviour (the data sheet's |K*|, K' and loss angle at the standard
-frequencies, amplitudes and preloads, each with its own uncertainty) and the errors on the
+frequencies, amplitudes and preloads, and its force on the standard ramp-and-hold histories,
+each with its own uncertainty) and the errors on the
 part's own tests (one-sided: a part that is described better than the fleet is not a defect).
 
 The robust z of a value x in a fleet is (x - median) / (1.4826 MAD) (the MAD scaled to a
@@ -47,7 +48,8 @@ JUDGED = {
     "validate": ((ERROR, r"overall_error_pct"), (ERROR, r"heldout_error_pct")),
     "diagnose": ((ERROR, r"baseline_error_pct"), (ERROR, r"extended_error_pct")),
     "datasheet": ((BEHAVIOUR, r"cell\..*\.K_(abs|storage)_N_per_mm"),
-                  (BEHAVIOUR, r"cell\..*\.loss_angle_deg")),
+                  (BEHAVIOUR, r"cell\..*\.loss_angle_deg"),
+                  (BEHAVIOUR, r"cell\.ramp_.*\.(peak|held)_force_N")),
 }
 # per command: figures shown in the spread, never flagged (parameters that trade off, a
 # maximum over tests, uncertainties)
@@ -67,8 +69,9 @@ def range_column(column: str) -> str:
 
 def uncertainty_column(column: str) -> str:
     """The column holding `column`'s standard uncertainty in a data-sheet row
-    (K_abs_N_per_mm -> K_abs_u_N_per_mm, loss_angle_deg -> loss_angle_u_deg)."""
-    for unit in ("_N_per_mm", "_deg"):
+    (K_abs_N_per_mm -> K_abs_u_N_per_mm, loss_angle_deg -> loss_angle_u_deg, peak_force_N ->
+    peak_force_u_N)."""
+    for unit in ("_N_per_mm", "_deg", "_N"):
         if column.endswith(unit):
             return column[: -len(unit)] + "_u" + unit
     return column + "_u"

@@ -140,7 +140,7 @@ def write_markdown(rows, info, figure, path) -> Path:
               "|---|---|---|---|---|---|---|---|"]
     def pm(r, key, ukey, fmt):
         u = r[ukey]
-        return _num(r[key], fmt) + ("" if isinstance(u, float) and math.isnan(u)
+        return _num(r[key], fmt) + ("" if u is None or (isinstance(u, float) and math.isnan(u))
                                     else f" ± {u:.2g}")
 
     for r in rows:
@@ -150,6 +150,15 @@ def write_markdown(rows, info, figure, path) -> Path:
                      f"{pm(r, 'K_loss_N_per_mm', 'K_loss_u_N_per_mm', '.4g')} | "
                      f"{pm(r, 'loss_angle_deg', 'loss_angle_u_deg', '.4g')} | "
                      f"{'✓' if r['in_calibrated_range'] else '✗'} |")
+    hist = info.get("histories") or []
+    if hist:
+        lines += ["", "## Standard histories (ramp and hold, Table 1)", "",
+                  "| step (mm) | rise (s) | hold (s) | peak force (N) | force after the hold (N) "
+                  "| in calibrated range |", "|---|---|---|---|---|---|"]
+        lines += [f"| {h['displacement_mm']:.4g} | {h['rise_time_s']:g} | {h['hold_s']:g} | "
+                  f"{pm(h, 'peak_force_N', 'peak_force_u_N', '.5g')} | "
+                  f"{pm(h, 'held_force_N', 'held_force_u_N', '.5g')} | "
+                  f"{'✓' if h['in_calibrated_range'] else '✗'} |" for h in hist]
     lines += ["", "Values ± one standard uncertainty (k = 1). Files: `datasheet.csv`, "
               "`datasheet.json`."]
     Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")

@@ -160,17 +160,63 @@ DECIDE = ("a like test (same kind, amplitude and rate) on each declared specimen
           "whether their stiffness differs (specimen)")
 
 
+def heldout_factors(step, rec, ho_mask, sigma) -> list:
+    """Each specimen's factor read from its own held-out tests: [(specimen, reference, read
+    ratio to the reference's, its standard error, fitted ratio)] for the specimens with a
+    fitted factor whose held-out samples and the reference's both carry force. A held-out
+    test's reading is the least-squares scale of the extended model's material force (its
+    prediction divided by the specimen's fitted factor) to the measured force, <f, m> / <m, m>,
+    standard error sigma / ||m||: samples the fit never saw, read against the material alone."""
+    p = step.parameters
+    labs = specimens_of_fit(step.fit)
+    factors = {lab: p.get(f"factor[{lab}]") for lab in labs}
+    pred = np.asarray(step.fit.prediction, dtype=float)
+    rows = {}
+    for lab, i0, i1 in _span_labels(rec):
+        if factors.get(lab):
+            rows.setdefault(lab, []).append(i0 + np.flatnonzero(ho_mask[i0:i1]))
+    read = {}
+    for lab, parts in rows.items():
+        idx = np.concatenate(parts)
+        m = pred[idx] / factors[lab]
+        mm = float(m @ m)
+        if idx.size >= 8 and mm > 0:
+            read[lab] = (float(rec.f[idx] @ m) / mm, float(sigma) / np.sqrt(mm))
+    if not labs or labs[0] not in read:
+        return []
+    ref = labs[0]
+    k_ref, s_ref = read[ref]
+    out = []
+    for lab, (k, se) in read.items():
+        if lab == ref or k_ref == 0:
+            continue
+        ratio = k / k_ref
+        out.append((lab, ref, ratio, abs(ratio) * float(np.hypot(se / k, s_ref / k_ref)),
+                    factors[lab] / factors[ref]))
+    return out
+
+
 def check(ctx):
     """The force ratio of a like test on two specimens (`signature`) against the fitted factor
     ratio, the clearest pair: shown where the measured departure from 1 has the fitted one's
-    sign and size (`evidence.judge`: the histories differ, so the size is the looser rule);
-    without a test repeated across specimens, no place."""
+    sign and size (`evidence.judge`: the histories differ, so the size is the looser rule).
+    Without a test repeated across specimens, each specimen's factor read from its own
+    held-out tests against the reference's (`heldout_factors`), the clearest; with neither,
+    no place."""
     p = ctx.p
     sig = signature(ctx.rec)
     if sig is None:
-        ctx.parts.append("no test repeated across specimens in this record: the factors "
-                         "cannot be shown by a like test")
-        return ctx.result(NO_PLACE, DECIDE)
+        read = heldout_factors(ctx.step, ctx.rec, ctx.ho_mask, ctx.sigma)
+        if not read:
+            ctx.parts.append("no test repeated across specimens in this record and no held-out "
+                             "tests on two specimens: the factors cannot be read")
+            return ctx.result(NO_PLACE, DECIDE)
+        lab, ref, ratio, se, fitted = max(read, key=lambda r: abs(r[2] - 1.0) / max(r[3],
+                                                                                   1e-12))
+        ctx.parts.append(f"no like test on two specimens; the held-out tests of {lab} and "
+                         f"{ref} read their own factors, {lab}/{ref} {ratio:.4g} +- {se:.2g}, "
+                         f"where the fitted factors give {fitted:.4g}")
+        return ctx.result(evidence.judge(ratio - 1.0, fitted - 1.0, se))
     kind, _a, lab, ref, ratio, se = max(sig, key=lambda s: abs(s[4] - 1.0) / max(s[5], 1e-12))
     fitted = p.get(f"factor[{lab}]", 1.0) / p.get(f"factor[{ref}]", 1.0)
     ctx.parts.append(f"a like {kind} on {lab} and {ref} reads {ratio:.4g} +- {se:.2g} where "

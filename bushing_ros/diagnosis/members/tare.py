@@ -41,7 +41,8 @@ SHOWN_Z = 5.0            # per-test offsets beyond one line in time, in chi-squa
 STEP_Z = 6.0
 JUMP_Z = 3.0
 LEVEL_Z = 5.0            # (a recovery's slope changes too where the lines are long)
-STEP_WINDOW = 40
+STEP_WINDOW = 40         # samples per line on the force itself (short: its recovery curves)
+STEP_WINDOW_REF = 150    # ... on the force less `Record.reference` (the recovery removed)
 STEP_SIDE = 3
 BEFORE_TEST = "tare.zeroed_before_test"     # the variant's option (fit.Structure.options)
 
@@ -54,11 +55,19 @@ def zeroing_steps(rec) -> list:
     """For each test after the first, the sample where the rest before it shows the cell
     zeroed (the first sample after the largest step of the force at zero displacement beyond
     STEP_Z, `_line_steps`), or None where its rest shows none (or has no zero-displacement
-    samples); cached on rec."""
+    samples); cached on rec. Two reads, the larger z kept: the force itself on short lines
+    (STEP_WINDOW: a rest right after an unloading recovers by tens of newtons, whose curvature
+    long lines would take for a step) and, where the selection has set `rec.reference` (its
+    baseline's material force), the force less that recovery on long lines (STEP_WINDOW_REF:
+    a zeroing of a newton or two needs the samples); the baseline misfit that a large tare
+    leaves in the second is what the first does not see."""
     def make():
         windows = sorted((sl.start, sl.stop) for sl in rec.windows.values())
         zero = zero_rows(rec)
         f = np.asarray(rec.f, dtype=float)
+        reads = [(f, STEP_WINDOW)]
+        if getattr(rec, "reference", None) is not None:
+            reads.append((f - rec.reference, STEP_WINDOW_REF))
         t = np.asarray(rec.t, dtype=float)
         runs = []
         for (_a, prev_stop), (start, _b) in zip(windows, windows[1:]):
@@ -73,21 +82,22 @@ def zeroing_steps(rec) -> list:
         for rest in runs:
             best = None
             for r in rest:
-                z, k = _line_steps(t[r], f[r], sigma)
-                if z > STEP_Z and (best is None or z > best[0]):
-                    best = (z, int(r[k]))
+                for force, window in reads:
+                    z, k = _line_steps(t[r], force[r], sigma, window)
+                    if z > STEP_Z and (best is None or z > best[0]):
+                        best = (z, int(r[k]))
             out.append(None if best is None else best[1])
         return out
     return rec.cached(("tare_zeroing_steps",), make)
 
 
-def _line_steps(t, f, sigma):
+def _line_steps(t, f, sigma, window=STEP_WINDOW):
     """(largest z, index of the first sample after it) of the steps between consecutive
     samples of one run: the straight line through the m samples before a step and the one
-    through the m after it (m = STEP_WINDOW, or what the run has), both at the instant between
+    through the m after it (m = `window`, or what the run has), both at the instant between
     the two samples, differ by z standard errors of white noise sigma."""
     n = t.size
-    m = min(STEP_WINDOW, n // 2)
+    m = min(window, n // 2)
     if m < STEP_SIDE or sigma <= 0.0:
         return 0.0, 0
     t = t - t[0]
