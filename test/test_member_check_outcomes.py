@@ -1,0 +1,138 @@
+"""Each member's record check (`adapters.check`) on records built to land in each of its four
+outcomes: shown (the claimed change is there and large against the noise), consistent (it is
+there but too small for the record to tell from none), contradicted (the fit claims a change
+the record does not carry) and no place (the record has nothing that could show it).
+
+The records are the project's synth campaigns without noise (the material itself, `current`),
+to which the test adds k x the claimed change and white noise of sigma = 0.5 N: k = 1 where the
+claim is true, 0 where it is not. The claimed changes are the members' own signatures: a force
+along d where d moves, holds, rests, negative d or repeats (the share checks); a loop width
+(friction); a load-cell offset (sensor_drift); a channel delay (channel_delay, from synth's
+own delayed record)."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from bushing_ros import synth
+from bushing_ros.diagnosis import adapters, dataset
+from bushing_ros.diagnosis.candidate import CONSISTENT, CONTRADICTED, NO_PLACE, SHOWN
+from bushing_ros.diagnosis.evidence import phases
+from bushing_ros.diagnosis.selection import Step
+from bushing_ros.synth.programs import named_program
+
+SIGMA = 0.5
+OUTCOMES = (SHOWN, CONSISTENT, CONTRADICTED, NO_PLACE)
+
+
+def _record(program="table1+validation", requests=()):
+    camp, _ = synth.generate(seed=17, requests=[(n, p, 1.0) for n, p in requests],
+                             tests=named_program(program, 30.0), rate_hz=20.0, noise_n=0.0)
+    return dataset.to_record(camp)
+
+
+def _check(name, rec, current, claimed, measured, params=None, masks=None, fit=None):
+    """The member's check of a fit whose prediction is current + claimed, on a record whose
+    force is `measured` (noise added here)."""
+    rng = np.random.default_rng(3)
+    rec.f = measured + rng.normal(0.0, SIGMA, measured.size)
+    fit = fit or SimpleNamespace(prediction=current + claimed, ended="")
+    step = Step(name, fit, 0.0, 50.0, 0.9, False, params or {})
+    n = rec.f.size
+    fit_mask, ho_mask = masks if masks is not None else (np.arange(n) % 2 == 0,
+                                                         np.arange(n) % 2 == 1)
+    return adapters.check(name, step, rec, current, SIGMA, fit_mask, ho_mask)
+
+
+def _signature(rec):
+    """A smooth change along d, present wherever d is not zero (N per unit size)."""
+    dmax = float(np.max(np.abs(rec.d)))
+    return rec.d / dmax * (1.0 + 0.3 * np.sin(0.05 * rec.t))
+
+
+SHARE_MEMBERS = {
+    # member: (the samples its check reads, a program without them or None: masks without them)
+    "fast_relaxation": (("ramp", "unload"), None),
+    "slow_relaxation": (("hold", "rest"), None),
+    "elastic_nonlinearity": (("hold",), None),
+    "asymmetry": ("negative", "table1"),
+    "mullins": ("repeats", "table1"),
+}
+
+
+def _share_case(member, outcome):
+    place, other = SHARE_MEMBERS[member]
+    rec = _record(other if outcome == NO_PLACE and other else "table1+validation")
+    current = rec.f.copy()
+    e = _signature(rec)
+    masks = None
+    if outcome == NO_PLACE and other is None:
+        keep = ~np.isin(phases(rec.d, rec.t), place)
+        masks = (keep & (np.arange(keep.size) % 2 == 0), keep & (np.arange(keep.size) % 2 == 1))
+    size = {SHOWN: 50.0, CONSISTENT: 0.002, CONTRADICTED: 50.0, NO_PLACE: 50.0}[outcome]
+    k = 0.0 if outcome == CONTRADICTED else 1.0
+    return _check(member, rec, current, size * e, current + k * size * e, masks=masks)
+
+
+@pytest.mark.parametrize("outcome", OUTCOMES)
+@pytest.mark.parametrize("member", list(SHARE_MEMBERS))
+def test_a_share_check_lands_in_each_outcome(member, outcome):
+    assert _share_case(member, outcome).status == outcome
+
+
+def _friction_case(outcome):
+    rec = _record("table1" if outcome == NO_PLACE else "table1+validation")
+    current = rec.f.copy()
+    v = np.gradient(rec.d, rec.t)
+    loops = np.zeros(rec.d.size, bool)
+    for seg in rec.segments:
+        if seg.kind == "triangle":
+            loops[rec.windows[seg.test_id]] = True
+    # a sliding force: +c loading, -c unloading (a loop 2c wide), on the triangles
+    e = np.where(loops, np.sign(v) * np.sign(rec.d), 0.0)
+    size = {SHOWN: 10.0, CONSISTENT: 0.3, CONTRADICTED: 10.0, NO_PLACE: 10.0}[outcome]
+    k = 0.0 if outcome == CONTRADICTED else 1.0
+    return _check("friction", rec, current, size * e, current + k * size * e)
+
+
+@pytest.mark.parametrize("outcome", OUTCOMES)
+def test_friction_check_lands_in_each_outcome(outcome):
+    assert _friction_case(outcome).status == outcome
+
+
+def _drift_case(outcome):
+    rec = _record()
+    current = rec.f.copy()
+    if outcome == NO_PLACE:           # a record that never returns to zero displacement
+        rec.d = rec.d + 1e-3
+    offset = {SHOWN: 5.0, CONSISTENT: 0.004, CONTRADICTED: 5.0, NO_PLACE: 5.0}[outcome]
+    k = 0.0 if outcome == CONTRADICTED else 1.0
+    claimed = np.full(rec.f.size, offset)
+    return _check("sensor_drift", rec, current, claimed, current + k * claimed,
+                  params={"offset_N": offset, "rate_N_per_s": 0.0})
+
+
+@pytest.mark.parametrize("outcome", OUTCOMES)
+def test_sensor_drift_check_lands_in_each_outcome(outcome):
+    found = _drift_case(outcome)
+    assert found.status == outcome
+    if outcome == CONTRADICTED:
+        assert "consistent with zero" in found.text
+
+
+def _delay_case(outcome):
+    program = "table1" if outcome == NO_PLACE else "table1+validation"
+    delay = {SHOWN: -5e-3, CONSISTENT: -2e-5, CONTRADICTED: -5e-3, NO_PLACE: -5e-3}[outcome]
+    current = _record(program).f.copy()
+    shifted = _record(program, [("channel_delay", {"delay_s": delay})])
+    measured = current if outcome == CONTRADICTED else shifted.f.copy()
+    fit = SimpleNamespace(prediction=shifted.f.copy(), ended="",
+                          prediction_with=lambda r, delay_s: current)
+    return _check("channel_delay", shifted, current, shifted.f - current, measured,
+                  params={"delay_s": delay}, fit=fit)
+
+
+@pytest.mark.parametrize("outcome", OUTCOMES)
+def test_channel_delay_check_lands_in_each_outcome(outcome):
+    assert _delay_case(outcome).status == outcome
