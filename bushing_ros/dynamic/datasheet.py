@@ -75,21 +75,29 @@ def harmonic_gradient(model, frequency_hz, amplitude_m, preload_m) -> np.ndarray
     return np.array(out)
 
 
-def numeric_gradient(model, frequency_hz, amplitude_m, preload_m, step_g=FD_STEP_G,
-                     step_log_tau=FD_STEP_LOG_TAU) -> np.ndarray:
-    """dK*/dtheta by central differences of `stiffness` (any member of the family)."""
+def parameter_gradient(model, value, step_g=FD_STEP_G, step_log_tau=FD_STEP_LOG_TAU):
+    """d value(model) / dtheta by central differences, theta as `uncertainty.parameter_vector`
+    orders it: an array of value's shape per parameter (last axis), value a number or an
+    array (any member of the family)."""
     names, theta = parameter_vector(model)
-    out = np.zeros(theta.size, dtype=complex)
+    cols = []
     for i in range(theta.size):
         h = (step_log_tau if ".log_tau[" in names[i]
              else step_g * max(abs(theta[i]), term_scale(names, theta, i)))
         up, dn = theta.copy(), theta.copy()
         up[i] += h
         dn[i] -= h
-        out[i] = (stiffness(with_parameters(model, up), frequency_hz, amplitude_m, preload_m)
-                  - stiffness(with_parameters(model, dn), frequency_hz, amplitude_m,
-                              preload_m)) / (2 * h)
-    return out
+        cols.append((np.asarray(value(with_parameters(model, up)))
+                     - np.asarray(value(with_parameters(model, dn)))) / (2 * h))
+    return np.stack(cols, axis=-1) if cols else np.zeros(0)
+
+
+def numeric_gradient(model, frequency_hz, amplitude_m, preload_m, step_g=FD_STEP_G,
+                     step_log_tau=FD_STEP_LOG_TAU) -> np.ndarray:
+    """dK*/dtheta by central differences of `stiffness` (any member of the family)."""
+    return parameter_gradient(
+        model, lambda m: stiffness(m, frequency_hz, amplitude_m, preload_m), step_g,
+        step_log_tau).astype(complex)
 
 
 def propagate(k_star: complex, grad: np.ndarray, cov: np.ndarray):

@@ -12,8 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.pipkin_rogers import BushingState
-from .datasheet import FD_STEP_G, FD_STEP_LOG_TAU
-from .uncertainty import parameter_vector, term_scale, with_parameters
+from .datasheet import parameter_gradient
 
 RISE_S = 1.0
 HOLD_S = 60.0
@@ -52,21 +51,6 @@ def ramp_hold_forces(model, d_m, rise_s=RISE_S, hold_s=HOLD_S, rate_hz=RATE_HZ):
     return float(f[n_rise]), float(f[-1])
 
 
-def _gradient(model, d_m, rise_s, hold_s):
-    names, theta = parameter_vector(model)
-    out = np.zeros((2, theta.size))
-    for i in range(theta.size):
-        h = (FD_STEP_LOG_TAU if ".log_tau[" in names[i]
-             else FD_STEP_G * max(abs(theta[i]), term_scale(names, theta, i)))
-        up, dn = theta.copy(), theta.copy()
-        up[i] += h
-        dn[i] -= h
-        fu = ramp_hold_forces(with_parameters(model, up), d_m, rise_s, hold_s)
-        fd = ramp_hold_forces(with_parameters(model, dn), d_m, rise_s, hold_s)
-        out[:, i] = (np.array(fu) - np.array(fd)) / (2 * h)
-    return out
-
-
 def standard_histories(model, displacements_m, covariance=None, calibrated_range=None,
                        rise_s=RISE_S, hold_s=HOLD_S) -> list:
     """A RampHold per displacement (m, != 0), with uncertainties where `covariance` is given
@@ -79,7 +63,8 @@ def standard_histories(model, displacements_m, covariance=None, calibrated_range
         peak, held = ramp_hold_forces(model, d, rise_s, hold_s)
         r = RampHold(float(d), rise_s, hold_s, peak, held)
         if covariance is not None:
-            g = _gradient(model, d, rise_s, hold_s)
+            g = parameter_gradient(model, lambda m, d=d: ramp_hold_forces(m, d, rise_s,
+                                                                          hold_s))
             cov = covariance.cov
             free = ~np.isnan(np.diag(cov))
             c = cov[np.ix_(free, free)]
