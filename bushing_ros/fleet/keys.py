@@ -1,6 +1,7 @@
 """What identifies a job: the sha256 of its input (the log's bytes) and a key over that hash,
-the command, its options and the software version, so that a finished job is known again
-after a restart and a changed log, option or version is run afresh."""
+the command, its options and the software (its version and the digest of its source files:
+`code_version`), so that a finished job is known again after a restart and a changed log,
+option, version or source is run afresh."""
 
 import hashlib
 import json
@@ -39,6 +40,25 @@ def input_sha256(log) -> str:
             digest = hashlib.file_digest(fh, "sha256").digest()
         h.update(len(rel).to_bytes(4, "big") + rel + digest)
     return h.hexdigest()
+
+
+_CODE = []
+
+
+def code_version() -> str:
+    """`<version>+<16 hex>`: the package version and the sha256 of bushing_ros's source files
+    (names and bytes), computed once per process: code changed under one version string (a
+    checkout being worked on) is other software."""
+    if not _CODE:
+        from .. import __version__
+
+        root = Path(__file__).resolve().parents[1]
+        h = hashlib.sha256()
+        for path in sorted(root.rglob("*.py")):
+            h.update(str(path.relative_to(root)).encode())
+            h.update(path.read_bytes())
+        _CODE.append(f"{__version__}+{h.hexdigest()[:16]}")
+    return _CODE[0]
 
 
 def job_key(command: str, inputs: dict, options: list, version: str) -> str:
