@@ -81,3 +81,14 @@ def test_hold_figure_draws_every_hold(tmp_path, monkeypatch):
                                           held_out=frozenset(holds[:2]))
     assert got is not None and sum(drawn) == len(holds) and drawn == [len(holds) - 2, 2]
     assert np.isfinite(rec.f).all()
+
+
+def test_mullins_figure_draws_every_repeated_pair(tmp_path):
+    from bushing_ros.diagnosis import evidence
+
+    rec = _record(named_program("table1+validation", 30.0))
+    pairs = evidence.repeats(rec)
+    got = FIGURES["mullins"](tmp_path, "m.png", None, rec, rec.f, rec.f,
+                             held_out=frozenset({pairs[0][1]}))
+    assert f"every repeated test ({min(len(pairs), 4)} pairs" in got[1]
+    assert (tmp_path / "m.png").read_bytes()[:8] == PNG

@@ -33,6 +33,7 @@ if str(ROOT) not in sys.path:
 from bushing_ros.calibration.direct_method import calibrate_direct  # noqa: E402
 from bushing_ros.calibration.validation import pooled_error  # noqa: E402
 from bushing_ros.diagnosis import diagnose  # noqa: E402
+from bushing_ros.diagnosis.side_by_side import available_cores  # noqa: E402
 from bushing_ros.logs import read_logs  # noqa: E402
 
 
@@ -156,12 +157,14 @@ def direct_fit_pct(case, basis=None):
     return float(pooled_error(fit.model, [case.campaign], ids=set(case.holdout)))
 
 
-def run_case(case, max_rate_hz, out=None, progress=None):
-    """The diagnosis and the plain direct fit of one case: a dict of figures and times."""
+def run_case(case, max_rate_hz, out=None, progress=None, workers=1):
+    """The diagnosis and the plain direct fit of one case: a dict of figures and times.
+    workers: processes for a round's candidates (`bushing diagnose --workers`)."""
     camp = case.campaign
     t0 = time.perf_counter()
     diag = diagnose.run(camp, case.fit, case.holdout, max_rate_hz=max_rate_hz,
-                        progress=progress, gauge_length_m=case.gauge_length_m)
+                        progress=progress, gauge_length_m=case.gauge_length_m,
+                        workers=workers)
     t_diag = time.perf_counter() - t0
     s = diag.summary
     t1 = time.perf_counter()
@@ -233,6 +236,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="write each case's report here")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows as JSON")
     ap.add_argument("--only", default=None, help="comma-separated case labels to run")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="processes per diagnosis, as `bushing diagnose --workers` (default: "
+                         "the cores)")
     args = ap.parse_args(argv)
     rates = {n: d.max_rate_hz for n, d in SETS.items()}
     for item in args.max_rate:
@@ -261,7 +267,8 @@ def main(argv=None) -> int:
             print(f"{case.label}: {len(case.campaign.t_ns)} samples, diagnosing at <= "
                   f"{rates[name]:g} Hz ...", file=sys.stderr, flush=True)
             row = run_case(case, rates[name], args.out,
-                           progress=lambda line: print("  " + line, file=sys.stderr, flush=True))
+                           progress=lambda line: print("  " + line, file=sys.stderr, flush=True),
+                           workers=args.workers or available_cores())
             rows.append(row)
             print(f"{case.label}: done in {row['wall_diagnose_s']:.0f} s + "
                   f"{row['wall_direct_s']:.0f} s", file=sys.stderr, flush=True)
