@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from bushing_ros import synth
-from bushing_ros.diagnosis import adapters, dataset
+from bushing_ros.diagnosis import adapters, dataset, evidence
 from bushing_ros.diagnosis.candidate import CONSISTENT, CONTRADICTED, NO_PLACE, SHOWN
 from bushing_ros.diagnosis.evidence import phases
 from bushing_ros.diagnosis.selection import Step
@@ -136,3 +136,20 @@ def _delay_case(outcome):
 @pytest.mark.parametrize("outcome", OUTCOMES)
 def test_channel_delay_check_lands_in_each_outcome(outcome):
     assert _delay_case(outcome).status == outcome
+
+
+def test_a_softening_that_comes_and_goes_from_test_to_test_is_no_mullins():
+    """The repeats read the claimed change, but the tests between carry it with alternating
+    sign (two specimens in alternate tests, undeclared): contradicted, and said where."""
+    rec = _record()
+    current = rec.f.copy()
+    e = 50.0 * _signature(rec)
+    sign = np.ones(rec.f.size)
+    order = sorted(rec.segments, key=lambda s: s.rows.start)
+    repeats = {again for _first, again in evidence.repeats(rec)}
+    for j, seg in enumerate(order):
+        if seg.test_id not in repeats and j % 2:
+            sign[seg.rows] = -1.0
+    found = _check("mullins", rec, current, e, current + sign * e)
+    assert found.status == CONTRADICTED and "the opposite sign" in found.text
+    assert _check("mullins", rec, current, e, current + e).status == SHOWN

@@ -6,7 +6,7 @@ import numpy as np
 from ...model.members import mullins as member
 from ...units import MM
 from .. import evidence
-from ..candidate import Adapter, Candidate
+from ..candidate import CONTRADICTED, SHOWN, Adapter, Candidate
 
 NAME = member.MEMBER.name
 
@@ -62,13 +62,37 @@ DECIDE = ("a repeat of an earlier test after a larger one (same amplitude) would
 
 def check(ctx):
     """The tests repeated after a larger one read lower than the model it extends by the
-    softening the fit claims there (`claimed_share` over the repeats)."""
+    softening the fit claims there (`claimed_share` over the repeats); and the claim holds
+    test by test: no test where the record resolves the claimed change (share standard error
+    <= 1 / Z_SHOW) reads it with the opposite sign beyond Z_SHOW standard errors. A softening
+    stays once the specimen has seen a larger displacement; a stiffness that comes and goes
+    from test to test (two specimens in alternate tests, undeclared) is not one, though a
+    repeat on the other specimen reads lower."""
     rec = ctx.rec
     pairs = evidence.repeats(rec)
     place = np.zeros(len(rec.t), dtype=bool)
     for _first, again in pairs:
         place[rec.windows[again]] = True
-    return evidence.share_check(ctx, place, "tests repeated after a larger one", DECIDE)
+    found = evidence.share_check(ctx, place, "tests repeated after a larger one", DECIDE)
+    if found.status != SHOWN:
+        return found
+    worst = None
+    for tid, w in rec.windows.items():
+        e, r = ctx.e[w], ctx.r[w]
+        ee = float(e @ e)
+        if ee <= 0.0:
+            continue
+        k, se = float(r @ e) / ee, ctx.sigma / float(np.sqrt(ee))
+        if se <= 1.0 / evidence.Z_SHOW and k < -evidence.Z_SHOW * se:
+            if worst is None or k / se < worst[1] / worst[2]:
+                worst = (tid, k, se)
+    if worst is None:
+        return found
+    tid, k, se = worst
+    ctx.parts.append(f"but {tid} reads {100 * k:+.3g} % +- {100 * se:.2g} % of the change the "
+                     "fit claims there: the opposite sign (a stiffness that comes and goes from "
+                     "test to test, not a softening that stays)")
+    return ctx.result(CONTRADICTED, DECIDE)
 
 
 ADAPTER = Adapter(MullinsCandidate(), describe=describe, check=check, decide_with=DECIDE)
