@@ -411,3 +411,21 @@ def test_a_tare_is_named_wherever_in_the_rest_the_cell_was_zeroed(zero_at, steps
     off = np.array([got[f"offset_N[{tid}]"] for tid in ids])
     assert np.max(np.abs(off - np.array(want))) < 0.5, (off, want)
     assert s["extended_error_pct"] <= 0.2 * s["baseline_error_pct"]
+
+
+def test_a_zeroing_the_rest_cannot_place_leaves_the_tare_undecided():
+    """Rests logged at 1 Hz (30 samples) and the cell zeroed half-way through each, by 1 N
+    steps: too few samples on either side for `zeroing_steps` to place most of them, so the
+    level jumps inside the places the tare reads. One jump, not a trend: the check is
+    consistent (the tare not decided, the rests that would show it said), never contradicted
+    as a level that moves at rest; and nothing else is named in its place."""
+    from bushing_ros.synth.programs import named_program
+
+    camp, _ = synth.generate(seed=315, rate_hz=50.0, rest_rate_hz=1.0, noise_n=NOISE_N,
+                             tests=named_program("table1+validation", 60.0), requests=[
+                                 ("tare", {"spread_N": 1.0, "seed": 15, "zero_at": 0.5}, 1.0)])
+    s = diagnose.run(camp, workers=2).summary
+    tare = next(t for t in s["tried"] if t["name"] == "tare" and "record_check" in t)
+    assert tare["record_check"]["status"] == "consistent"
+    assert "in one jump of" in tare["record_check"]["evidence"]
+    assert s["verdict"] == ["inconclusive"]

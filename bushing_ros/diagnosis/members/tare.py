@@ -16,7 +16,8 @@ import numpy as np
 from ...model.member import record_spans
 from ...model.members import tare as member
 from ...model.record_rules import mad_sigma
-from ..candidate import CONTRADICTED, NO_PLACE, SHOWN, Adapter, Candidate
+from ..candidate import CONSISTENT, CONTRADICTED, NO_PLACE, SHOWN, Adapter, Candidate
+from ..evidence import Z_SHOW
 from ..record_rows import (
     beyond_one_line,
     steps_about_one_line,
@@ -355,21 +356,55 @@ def check(ctx):
     drift = _drift_within_tests(ctx.rec, ctx.rec.f - material(ctx.step, ctx.rec),
                                 spans_of_fit(ctx.step.fit))
     if drift is not None:
-        tid, change, tz = drift
+        tid, change, tz, rows = drift
         ctx.parts.append(f"but the force at zero displacement before {tid} changes by "
                          f"{change:.3g} N within that one place ({tz:.3g} standard errors)")
         if tz >= SHOWN_Z and change > steps:
+            r = (ctx.rec.f - material(ctx.step, ctx.rec))[rows]
+            jump = _step_not_trend(np.asarray(ctx.rec.t, dtype=float)[rows], r, ctx.sigma)
+            if jump is not None:
+                # a level that jumps once, as a zeroing does, where the rest is too short or
+                # too coarse for `zeroing_steps` to place it: the tare is not decided
+                ctx.parts.append(f"in one jump of {jump:+.3g} N, as a zeroing the record "
+                                 f"cannot place ({rows.size} samples there)")
+                return ctx.result(CONSISTENT, DECIDE_WHERE, "a zeroing inside a rest")
             # a tare is constant within a test: a level that moves at rest is the specimen
             # still recovering (or a drift), not a zero set per test
             return ctx.result(CONTRADICTED, DECIDE, "a level that moves at rest, not a tare")
     return ctx.result(SHOWN)
 
 
+DECIDE_WHERE = ("rests logged longer or faster before each test (tens of samples on either "
+                "side of a zeroing) would show where in the rest the cell was zeroed (tare)")
+
+
+def _step_not_trend(t, r, sigma):
+    """The jump (N) where one step between two levels describes r better than a straight
+    line by more than Z_SHOW^2 noise variances (both two-parameter forms, the step at its
+    best sample), else None."""
+    n = r.size
+    if n < 2 * STEP_SIDE or sigma <= 0.0:
+        return None
+    tc = t - t.mean()
+    sxx = float(tc @ tc)
+    y = r - r.mean()
+    line = float(y @ y) - (float(tc @ y) ** 2 / sxx if sxx > 0 else 0.0)
+    c = np.cumsum(r)
+    k = np.arange(STEP_SIDE, n - STEP_SIDE + 1)
+    left, right = c[k - 1] / k, (c[-1] - c[k - 1]) / (n - k)
+    sse = float(r @ r) - k * left ** 2 - (n - k) * right ** 2
+    j = int(np.argmin(sse))
+    if line - float(sse[j]) > Z_SHOW ** 2 * sigma ** 2:
+        return float(right[j] - left[j])
+    return None
+
+
 MIN_DRIFT_SAMPLES = 8
 
 
 def _drift_within_tests(rec, r, spans=None):
-    """(test id, change of r over the place (N), its slope in standard errors) of the test
+    """(test id, change of r over the place (N), its slope in standard errors, the place's
+    rows) of the test
     whose own zero-displacement samples show the largest change of r by a straight line in
     time, over tests with at least MIN_DRIFT_SAMPLES of them; None when no test has."""
     best = None
@@ -386,7 +421,7 @@ def _drift_within_tests(rec, r, spans=None):
         change = abs(slope) * float(t[-1] - t[0])
         tz = abs(slope) / se if se > 0 else float("inf")
         if best is None or change > best[1]:
-            best = (tid, change, tz)
+            best = (tid, change, tz, rows)
     return best
 
 
