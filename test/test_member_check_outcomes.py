@@ -153,3 +153,76 @@ def test_a_softening_that_comes_and_goes_from_test_to_test_is_no_mullins():
     found = _check("mullins", rec, current, e, current + sign * e)
     assert found.status == CONTRADICTED and "the opposite sign" in found.text
     assert _check("mullins", rec, current, e, current + e).status == SHOWN
+
+
+def _adr_case(outcome):
+    from bushing_ros.synth.programs import ramp_hold, triangle
+    from bushing_ros.units import MM
+
+    if outcome == NO_PLACE:       # one amplitude per rise time: no contrast to read
+        camp, _ = synth.generate(seed=17, tests=[
+            ramp_hold("a", 4 * MM, 1.0, 30.0), ramp_hold("b", 6 * MM, 0.5, 30.0),
+            triangle("t", 6 * MM, 1.5 * MM)], rate_hz=20.0, noise_n=0.0)
+        rec = dataset.to_record(camp)
+    else:
+        rec = _record()
+    current = rec.f.copy()
+    since = np.zeros_like(rec.t)
+    for seg in rec.segments:
+        w = rec.windows[seg.test_id]
+        since[w] = rec.t[w] - rec.t[w][0]
+    # a relaxation that runs faster the larger the step: a shape contrast between amplitudes
+    e = (rec.d / 8e-3) ** 3 * np.exp(-since / 5.0) * np.abs(current)
+    size = {SHOWN: 0.02, CONSISTENT: 1e-6, CONTRADICTED: 0.02, NO_PLACE: 0.02}[outcome]
+    k = 0.0 if outcome == CONTRADICTED else 1.0
+    return _check("amplitude_dependent_relaxation", rec, current, size * e,
+                  current + k * size * e)
+
+
+@pytest.mark.parametrize("outcome", OUTCOMES)
+def test_amplitude_dependent_relaxation_check_lands_in_each_outcome(outcome):
+    assert _adr_case(outcome).status == outcome
+
+
+def _specimen_case(outcome, like_test):
+    """Two declared specimens in alternate tests; the claim: S2's whole force `factor` x the
+    material's. like_test: the 4 mm, 1 s ramp-hold run on both (T1_d4_r1 on S1, repeat_d4 on
+    S2, after larger tests: another history), read over the material's own ratio; else no
+    test alike on both (amplitudes made distinct), and each specimen's held-out tests read its
+    factor. No place: no like test and no held-out test on S2."""
+    rec = _record()
+    order = sorted(rec.segments, key=lambda s: s.rows.start)
+    for j, seg in enumerate(order):
+        seg.meta["specimen"] = "S1" if j % 2 == 0 else "S2"
+    by_id = {seg.test_id: seg for seg in order}
+    by_id["T1_d4_r1"].meta["specimen"], by_id["repeat_d4"].meta["specimen"] = "S1", "S2"
+    if not like_test:
+        for j, seg in enumerate(order):
+            seg.meta["amplitude_m"] = (seg.meta.get("amplitude_m") or 0.0) + 1e-9 * j
+    ho = np.zeros(rec.f.size, bool)
+    for j, seg in enumerate(order):
+        if j % 4 in (2, 3) and not (outcome == NO_PLACE and seg.meta["specimen"] == "S2"):
+            ho[rec.windows[seg.test_id]] = True
+    rec._cache.clear()
+    current = rec.f.copy()
+    factor = {SHOWN: 1.05, CONSISTENT: 1.0 + 1e-7, CONTRADICTED: 1.05, NO_PLACE: 1.05}[outcome]
+    on_s2 = np.zeros(rec.f.size, bool)
+    for seg in order:
+        if seg.meta["specimen"] == "S2":
+            on_s2[seg.rows] = True
+    scale = np.where(on_s2, factor, 1.0)
+    true_scale = np.ones_like(scale) if outcome == CONTRADICTED else scale
+    fit = SimpleNamespace(prediction=current * scale, ended="", record=rec)
+    return _check("specimen", rec, current, current * (scale - 1.0), current * true_scale,
+                  params={"specimens": 2.0, "factor[S1]": 1.0, "factor[S2]": factor},
+                  masks=(~ho, ho), fit=fit)
+
+
+@pytest.mark.parametrize("outcome, like_test", [
+    (SHOWN, True), (CONSISTENT, True), (CONTRADICTED, True),
+    (SHOWN, False), (CONSISTENT, False), (CONTRADICTED, False), (NO_PLACE, False)])
+def test_specimen_check_lands_in_each_outcome(outcome, like_test):
+    found = _specimen_case(outcome, like_test)
+    assert found.status == outcome, found.text
+    if outcome != NO_PLACE:
+        assert ("a like ramp_hold on S2 and S1" in found.text) == like_test

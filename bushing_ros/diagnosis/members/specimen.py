@@ -95,10 +95,27 @@ def specimens_of_fit(fit):
     return specimens_of(rec)[:MAX_SPECIMENS] if rec is not None else []
 
 
-def signature(rec, ids=None):
+def material_of(step, rec):
+    """The extended model's material force (its prediction over each sample's fitted
+    specimen factor), N per sample of rec."""
+    p = step.parameters
+    factor = np.ones(len(rec.t))
+    for lab, i0, i1 in _span_labels(rec):
+        k = p.get(f"factor[{lab}]")
+        if k:
+            factor[i0:i1] = k
+    return np.asarray(step.fit.prediction, dtype=float) / factor
+
+
+def signature(rec, ids=None, material=None):
     """A test repeated across specimens: [(kind, amplitude m, specimen, reference specimen,
     ratio of their RMS forces, its standard error)] for like tests (same kind, amplitude and
-    rate or frequency) run on a specimen and on the reference; the standard error from the
+    rate or frequency) run on a specimen and on the reference, each over the same time from
+    its start (the shorter's: a like ramp held 30 s on one and 60 s on the other compares its
+    first 30 s on both). With `material` (the model's material force per sample) the ratio is
+    divided by the material's own ratio over the same samples: what the two tests' histories
+    give the material (a repeat after larger tests relaxes from another state) is not the
+    specimens' difference. The standard error from the
     force noise (second differences) of both. None when no test is repeated across
     specimens (the record cannot show a difference between them)."""
     specs = specimens_of(rec)
@@ -121,15 +138,25 @@ def signature(rec, ids=None):
         for lab, tid in by.items():
             if lab == ref:
                 continue
-            fa, fb = rec.f[rec.windows[tid]], rec.f[rec.windows[by[ref]]]
+            wa, wb = rec.windows[tid], rec.windows[by[ref]]
+            ta, tb = rec.t[wa] - rec.t[wa][0], rec.t[wb] - rec.t[wb][0]
+            common = min(float(ta[-1]), float(tb[-1]))    # the same time from each start
+            fa, fb = rec.f[wa][ta <= common], rec.f[wb][tb <= common]
             ra, rb = float(np.sqrt(np.mean(fa ** 2))), float(np.sqrt(np.mean(fb ** 2)))
             if rb <= 0:
                 continue
             sa = float(np.std(np.diff(fa, 2)) / np.sqrt(6.0)) if fa.size > 3 else 0.0
             sb = float(np.std(np.diff(fb, 2)) / np.sqrt(6.0)) if fb.size > 3 else 0.0
-            se = (ra / rb) * float(np.hypot(sa / max(ra, 1e-300) / np.sqrt(fa.size),
-                                            sb / rb / np.sqrt(fb.size)))
-            out.append((key[0], key[1], lab, ref, ra / rb, se))
+            ratio = ra / rb
+            if material is not None:
+                ma, mb = material[wa][ta <= common], material[wb][tb <= common]
+                rma, rmb = float(np.sqrt(np.mean(ma ** 2))), float(np.sqrt(np.mean(mb ** 2)))
+                if rma <= 0 or rmb <= 0:
+                    continue
+                ratio /= rma / rmb
+            se = ratio * float(np.hypot(sa / max(ra, 1e-300) / np.sqrt(fa.size),
+                                        sb / rb / np.sqrt(fb.size)))
+            out.append((key[0], key[1], lab, ref, ratio, se))
     return out or None
 
 
@@ -141,13 +168,14 @@ def describe(ctx):
     for lab in labs[1:]:
         ctx.add(f"fitted stiffness factor of {lab}", p[f"factor[{lab}]"], "x",
                 "fitted model", f"{lab} {{}} of {labs[0]}", same_clause=True)
-    sig = signature(ctx.rec)
+    sig = signature(ctx.rec, material=material_of(ctx.step, ctx.rec))
     if sig is None:
         ctx.parts.append("no test repeated across specimens in this record: the factors "
                          "cannot be shown by a like test")
         return
     kind, _a, lab, ref, ratio, se = max(sig, key=lambda s: abs(s[4] - 1.0) / max(s[5], 1e-12))
-    src = "measured, RMS force of a like test on each specimen"
+    src = ("measured, RMS force of a like test on each specimen, over the material's own "
+           "ratio there")
     ctx.add(f"measured force ratio {lab}/{ref} on a like {kind}", ratio, "x", src,
             f"a like {kind} on {lab} and {ref} reads {{}}")
     ctx.add(f"its standard error ({lab}/{ref})", se, "x", src, "(s.e. {})", same_clause=True)
@@ -197,14 +225,15 @@ def heldout_factors(step, rec, ho_mask, sigma) -> list:
 
 
 def check(ctx):
-    """The force ratio of a like test on two specimens (`signature`) against the fitted factor
-    ratio, the clearest pair: shown where the measured departure from 1 has the fitted one's
+    """The force ratio of a like test on two specimens over the material's own ratio there
+    (`signature` with the extended model's material force) against the fitted factor ratio,
+    the clearest pair: shown where the measured departure from 1 has the fitted one's
     sign and size (`evidence.judge`: the histories differ, so the size is the looser rule).
     Without a test repeated across specimens, each specimen's factor read from its own
     held-out tests against the reference's (`heldout_factors`), the clearest; with neither,
     no place."""
     p = ctx.p
-    sig = signature(ctx.rec)
+    sig = signature(ctx.rec, material=material_of(ctx.step, ctx.rec))
     if sig is None:
         read = heldout_factors(ctx.step, ctx.rec, ctx.ho_mask, ctx.sigma)
         if not read:

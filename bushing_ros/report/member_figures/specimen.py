@@ -12,7 +12,7 @@ def figure(out, fname, step, rec, base, ext, held_out=()):
     """(fname, caption) of the figure written to out / fname, or None (`FIGURES`)."""
     p = step.parameters
     labs = [k[len("factor["):-1] for k in p if k.startswith("factor[")]
-    sig = adapter.signature(rec) or []
+    sig = adapter.signature(rec, material=adapter.material_of(step, rec)) or []
     fig, ax = figures.new_figure("Stiffness of each specimen relative to the first",
                                  "specimen", "stiffness factor")
     ax.plot(range(len(labs)), [p[f"factor[{lab}]"] for lab in labs], "C1^",
