@@ -117,3 +117,15 @@ def test_files_each_zeroed_on_their_own(tmp_path):
     s = _json(["diagnose", *sorted(out.glob("*.csv")), "--chain", "--quiet", "-o",
                tmp_path / "x.yaml"])
     assert s["verdict"] == ["tare"]
+
+
+def test_a_start_that_decays_is_no_tare():
+    """A force left at each test's start, decaying with 38 s (synth's unrecovered_start): the
+    zero-displacement level moves within each place, so the tare's check is contradicted ("a
+    level that moves at rest") and no tare is named. (At 30 s holds the decay does not end
+    within the tests, so unrecovered_start is not admissible either: `unexplained`.)"""
+    s = diagnose.run(_campaign([("unrecovered_start", {})]), workers=2).summary
+    tare = next(t for t in s["tried"] if t["name"] == "tare" and "record_check" in t)
+    assert tare["record_check"]["status"] == "contradicted"
+    assert "a level that moves at rest" in tare["record_check"]["evidence"]
+    assert "tare" not in s["verdict"]

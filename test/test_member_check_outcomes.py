@@ -8,7 +8,14 @@ to which the test adds k x the claimed change and white noise of sigma = 0.5 N: 
 claim is true, 0 where it is not. The claimed changes are the members' own signatures: a force
 along d where d moves, holds, rests, negative d or repeats (the share checks); a loop width
 (friction); a load-cell offset (sensor_drift); a channel delay (channel_delay, from synth's
-own delayed record)."""
+own delayed record); amplitude_dependent_relaxation (a relaxation that runs faster the larger
+the step) and specimen (a like test on both specimens, or each one's held-out tests), each in
+four; slack in three (its place is where the floor changes the force by more than 3 noise
+standard errors a sample, so a claim there is always decisive). Elsewhere: tare shown (the blind
+tests), consistent (a zeroing the rest cannot place, test_record_members), contradicted (a
+decaying start, test_blind_record_grid) and no place (no zero samples, test_record_members);
+unrecovered_start's check is reached only by admissible fits (a decay beyond offsets, z >= 5),
+so only shown."""
 
 from types import SimpleNamespace
 
@@ -226,3 +233,20 @@ def test_specimen_check_lands_in_each_outcome(outcome, like_test):
     assert found.status == outcome, found.text
     if outcome != NO_PLACE:
         assert ("a like ramp_hold on S2 and S1" in found.text) == like_test
+
+
+@pytest.mark.parametrize("outcome", (SHOWN, CONTRADICTED, NO_PLACE))
+def test_slack_check_lands_in_three_outcomes(outcome):
+    """slack: a floor at -50 N under Table 1 + validation's compression tests (down to
+    -1 275 N). Its place is where the floor changes the force by more than 3 noise standard
+    errors per sample, so a claim there is always decisive: no `consistent` outcome."""
+    rec = _record()
+    current = rec.f.copy()
+    buckling = 1e9 if outcome == NO_PLACE else 50.0
+    floored = np.maximum(current, -buckling)
+    measured = current if outcome == CONTRADICTED else floored
+    fit = SimpleNamespace(prediction=floored, ended="",
+                          prediction_with=lambda r, slack_buckling_N: current)
+    found = _check("slack", rec, current, floored - current, measured,
+                   params={"buckling_force_N": buckling}, fit=fit)
+    assert found.status == outcome, found.text
