@@ -404,9 +404,9 @@ MIN_DRIFT_SAMPLES = 8
 
 def _drift_within_tests(rec, r, spans=None):
     """(test id, change of r over the place (N), its slope in standard errors, the place's
-    rows) of the test
-    whose own zero-displacement samples show the largest change of r by a straight line in
-    time, over tests with at least MIN_DRIFT_SAMPLES of them; None when no test has."""
+    rows) of the test whose own zero-displacement samples show the largest change of r by a
+    straight line in time, over tests with at least MIN_DRIFT_SAMPLES of them; None when no
+    test has."""
     best = None
     for tid, _i0, rows in zero_rows_of_spans(rec, MIN_DRIFT_SAMPLES, spans=spans):
         t = np.asarray(rec.t, dtype=float)[rows]
