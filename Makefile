@@ -52,7 +52,7 @@ cosim: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/run_all.py
 
-# The false-alarm / power sweep of diagnose (~12 min on 2 cores: clean, power and record parts), on the engine of `bushing
+# The false-alarm / power / record sweep of diagnose (~12 min on 2 cores), on the engine of `bushing
 # batch` (a local Dask cluster; SWEEP_ARGS="--scheduler tcp://host:8786" for an existing one).
 # Stopped and started again, it runs only the jobs not finished ($(SWEEP_OUT:.jsonl=.jobs)/).
 SLICE ?= 0/1
