@@ -36,10 +36,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bushing_ros import synth  # noqa: E402
+from bushing_ros import __version__, synth  # noqa: E402
 from bushing_ros.diagnosis import diagnose  # noqa: E402
 from bushing_ros.fleet import engine  # noqa: E402
-from bushing_ros.fleet.keys import code_version, job_key  # noqa: E402
+from bushing_ros.fleet.keys import job_key, source_digest  # noqa: E402
 from bushing_ros.logs.records import Campaign, TestRecord  # noqa: E402
 
 NOISES = (0.1, 0.5, 2.0)
@@ -236,8 +236,9 @@ def tables(rows) -> str:
 
 def engine_jobs(todo) -> list:
     """The sweep's jobs for the batch engine, keyed by the job's fields and the software that
-    runs them (`keys.code_version`: the version and the source's digest)."""
-    return [engine.Job(job_key("sweep-diagnose", {"job": job}, [], code_version()), job)
+    runs them (the version and `keys.source_digest`)."""
+    code = f"{__version__}+{source_digest()}"
+    return [engine.Job(job_key("sweep-diagnose", {"job": job}, [], code), job)
             for job in todo]
 
 

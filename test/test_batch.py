@@ -227,14 +227,16 @@ def test_a_restart_after_sigint_does_not_redo_finished_jobs(fleet, tmp_path, pro
     proc = processes.start([*BUSHING, *argv], cwd=ROOT)
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and proc.poll() is None:
-        if (out / "jobs").is_dir() and len(_job_files(out)) >= 2:
+        # 3: the corrupt log's two error rows are stored at once, before any worker has run
+        # a job; the third is a calibration done, the cluster up and busy with the others
+        if (out / "jobs").is_dir() and len(_job_files(out)) >= 3:
             break
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGINT)                 # Ctrl-C: the batch and its cluster
     proc.wait(timeout=120)
     assert proc.returncode == 130, proc.stderr.read()[-2000:]
     done = _job_files(out)
-    assert 2 <= len(done) < 10
+    assert 3 <= len(done) < 10
     s = _json(argv)
     assert s["reused"] == len(done) and s["ran"] == 10 - len(done) and s["lost"] == 0
     after = _job_files(out)

@@ -216,16 +216,16 @@ def test_input_hash_and_job_key(tmp_path):
                 keys.job_key("validate", {"log": h + "0"}, ["--window", "60"], "0.1.0")}) == 4
 
 
-def test_a_job_run_by_other_source_code_is_another_job(tmp_path, monkeypatch):
+def test_a_job_run_by_other_source_code_is_another_job(monkeypatch):
     """The key's software is the version and the digest of the package's source: the same
     version string over changed code (a checkout being worked on) keys other jobs."""
-    first = keys.code_version()
-    assert first.startswith("0.1.0+") and len(first.split("+")[1]) == 16
-    assert keys.code_version() == first                       # once per process
-    monkeypatch.setattr(keys, "_CODE", [])
+    first = keys.source_digest()
+    assert len(first) == 16 and keys.source_digest() == first            # once per process
+    monkeypatch.setattr(keys, "_DIGEST", [])
     real = keys.Path.read_bytes
     monkeypatch.setattr(keys.Path, "read_bytes",
                         lambda p: real(p) + (b"#" if p.name == "stats.py" else b""))
-    assert keys.code_version() != first
-    assert (keys.job_key("diagnose", {"log": "a"}, [], first)
-            != keys.job_key("diagnose", {"log": "a"}, [], keys.code_version()))
+    other = keys.source_digest()
+    assert other != first
+    assert (keys.job_key("diagnose", {"log": "a"}, [], f"0.1.0+{first}")
+            != keys.job_key("diagnose", {"log": "a"}, [], f"0.1.0+{other}"))

@@ -14,7 +14,7 @@ from .. import __version__
 from ..errors import BadInput
 from ..files import output_dir, read_regular, write_text
 from ..fleet.engine import Job
-from ..fleet.keys import code_version, job_key
+from ..fleet.keys import job_key, source_digest
 from ..fleet.table import RECOVERED
 
 COMMANDS = ("calibrate-paper", "calibrate-direct", "validate", "diagnose", "datasheet")
@@ -119,7 +119,7 @@ def plan(entries, folders, hashes, commands, out_root: Path, log_opts, extra,
                     raise BadInput(f"--commands {command}: needs a model: {cal} in --commands "
                                    f"(--model {model_method}) or a params column for "
                                    f"{entry.where or entry.log}")
-            key = job_key(command, inputs, argv_t, code_version())
+            key = job_key(command, inputs, argv_t, f"{__version__}+{source_digest()}")
             argv = [_fill(a, entry.log, out, params) for a in argv_t]
             payload = {"command": command, "argv": argv, "out": str(out),
                        "input_ok": not digest.startswith("error:"),

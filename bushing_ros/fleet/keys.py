@@ -1,6 +1,6 @@
 """What identifies a job: the sha256 of its input (the log's bytes) and a key over that hash,
 the command, its options and the software (its version and the digest of its source files:
-`code_version`), so that a finished job is known again after a restart and a changed log,
+`source_digest`), so that a finished job is known again after a restart and a changed log,
 option, version or source is run afresh."""
 
 import hashlib
@@ -42,23 +42,21 @@ def input_sha256(log) -> str:
     return h.hexdigest()
 
 
-_CODE = []
+_DIGEST = []
 
 
-def code_version() -> str:
-    """`<version>+<16 hex>`: the package version and the sha256 of bushing_ros's source files
-    (names and bytes), computed once per process: code changed under one version string (a
-    checkout being worked on) is other software."""
-    if not _CODE:
-        from .. import __version__
-
+def source_digest() -> str:
+    """16 hex of the sha256 of bushing_ros's source files (names and bytes), computed once per
+    process: a job key's software is the version and this (code changed under one version
+    string, a checkout being worked on, is other software)."""
+    if not _DIGEST:
         root = Path(__file__).resolve().parents[1]
         h = hashlib.sha256()
         for path in sorted(root.rglob("*.py")):
             h.update(str(path.relative_to(root)).encode())
             h.update(path.read_bytes())
-        _CODE.append(f"{__version__}+{h.hexdigest()[:16]}")
-    return _CODE[0]
+        _DIGEST.append(h.hexdigest()[:16])
+    return _DIGEST[0]
 
 
 def job_key(command: str, inputs: dict, options: list, version: str) -> str:
