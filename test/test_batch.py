@@ -224,7 +224,11 @@ def test_a_restart_after_sigint_does_not_redo_finished_jobs(fleet, tmp_path, pro
     out = tmp_path / "out"
     argv = ["batch", str(fleet), "-o", str(out), "--workers", "1", "--commands",
             "calibrate-paper,calibrate-direct", "--calibrate-args", CALIBRATE]
-    proc = processes.start([*BUSHING, *argv], cwd=ROOT)
+    # Ctrl-C as a terminal sends it: the default disposition in the child, whatever this
+    # process inherited (a suite started in the background ignores SIGINT, and a Python
+    # started with SIGINT ignored keeps ignoring it)
+    proc = processes.start([*BUSHING, *argv], cwd=ROOT,
+                           preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and proc.poll() is None:
         # 3: the corrupt log's two error rows are stored at once, before any worker has run
