@@ -14,11 +14,13 @@ exact stamps, in one run (goal: within 1.5x), and a 12 Hz record of ~56 k sample
 
 Then records as labs bring them (`--only-lab` runs that part alone), each beside `calibrate
 --method direct` on the same record, measured side by side in one run and printed as the
-ratio diagnose / direct (target: <= 5x on 2 cores): the Table 1 + validation campaign (tests
-50 Hz, rests 1 Hz, compression ramp-holds among them) clean and with each record member hidden
-(a per-test tare, the force channel 5 ms late, two specimens in alternate tests), a jittered
-12 Hz bench-rig record, and a VHB-like record of 24 CSV files without rests (8 relaxations and
-16 cycles, each file its own test from zero, diagnosed with a gauge length as the real set is).
+ratio diagnose / direct (target: <= 5x on 2 cores), and beside the same diagnosis searched
+with least_squares' forward differences in place of the written-out Jacobian ("2-point"): the
+Table 1 + validation campaign (tests 50 Hz, rests 1 Hz, compression ramp-holds among them)
+clean and with each record member hidden (a per-test tare, the force channel 5 ms late, two
+specimens in alternate tests), a jittered 12 Hz bench-rig record, and a VHB-like record of 24
+CSV files without rests (8 relaxations and 16 cycles, each file its own test from zero,
+diagnosed with a gauge length as the real set is).
 `--workers N` sets the diagnosis's processes (default: the cores this process may use)."""
 
 import os
@@ -32,6 +34,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from bushing_ros.diagnosis import candidates, dataset, diagnose, selection  # noqa: E402
+from bushing_ros.diagnosis import fit as fit_mod  # noqa: E402
 from bushing_ros.logs import read_logs  # noqa: E402
 
 RIG = ROOT / "config" / "rig" / "loadcell_noise.yaml"
@@ -197,7 +200,8 @@ def bench_lab(workers):
 
     print(f"\nrecords as labs bring them (diagnose with {workers} workers; load average "
           f"{os.getloadavg()[0]:.2f}):")
-    print(f"{'record':<66}{'samples':>9}{'direct s':>10}{'diagnose s':>12}{'ratio':>7}  verdict")
+    print(f"{'record':<58}{'samples':>9}{'direct s':>9}{'diagnose s':>11}{'ratio':>6}"
+          f"{'2-point s':>10}{'exact/2pt':>10}  verdict")
     with tempfile.TemporaryDirectory() as tmp:
         cases = _lab_campaigns(tmp)
         for label, camp, kw in cases:
@@ -207,13 +211,24 @@ def bench_lab(workers):
             t0 = time.perf_counter()
             diag = diagnose.run(camp, workers=workers, **kw)
             t_diag = time.perf_counter() - t0
+            # the same diagnosis with least_squares' forward differences of the whole residual
+            # in place of the written-out Jacobian (the search before shape_jacobian)
+            fit_mod.JACOBIAN = "2-point"
+            try:
+                t0 = time.perf_counter()
+                old = diagnose.run(camp, workers=workers, **kw)
+                t_old = time.perf_counter() - t0
+            finally:
+                fit_mod.JACOBIAN = "exact"
             s = diag.summary
             refused = [t["name"] for t in s["tried"] if "refused" in t]
             ended = [t["name"] for t in s["tried"] if "fit_ended" in t]
-            print(f"{label[:66]:<66}{len(camp.t_ns):>9}{t_direct:>10.1f}{t_diag:>12.1f}"
-                  f"{t_diag / t_direct:>7.1f}  {','.join(s['verdict'])}"
-                  f" (refused: {','.join(refused) or '-'}; ended: {','.join(ended) or '-'})",
-                  flush=True)
+            same = "same" if old.summary["verdict"] == s["verdict"] else (
+                "2-point: " + ",".join(old.summary["verdict"]))
+            print(f"{label[:58]:<58}{len(camp.t_ns):>9}{t_direct:>9.1f}{t_diag:>11.1f}"
+                  f"{t_diag / t_direct:>6.1f}{t_old:>10.1f}{t_diag / t_old:>10.2f}  "
+                  f"{','.join(s['verdict'])} ({same}; refused: {','.join(refused) or '-'}; "
+                  f"ended: {','.join(ended) or '-'})", flush=True)
 
 
 def main():

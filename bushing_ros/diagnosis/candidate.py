@@ -48,7 +48,13 @@ class Candidate:
     `read(rec, x, names, coef, mask, shapes)` (the amplitudes the fit rows do not determine, read
     from the record's own samples, e.g. a held-out test's zero-displacement samples),
     `record_factor(rec, shapes)` (a factor on the material's force per sample). Any member
-    may give `refusal(rec, scales)` (why the record rules it out before a fit).
+    may give `refusal(rec, scales)` (why the record rules it out before a fit). A member
+    whose own columns read the modes' time constants sets `reads_modes` (the shape search's
+    Jacobian then differences its columns in each tau: `shape_jacobian`). A member writes out
+    its shapes' derivatives (natural units) by its stage: `inverse_clock_slope(shapes, name)`
+    (d(1/a)/d shape on arrays), `factor_slope(rec, shapes, name)`, `column_slopes(rec, shapes,
+    name)` ([(amplitude name, d column)]) or `floor_slope(shapes, name)`; without one (None)
+    the Jacobian takes a forward difference of the design in that shape.
     """
 
     name = ""
@@ -57,6 +63,19 @@ class Candidate:
     # fit the candidate from the baseline's generic mode starts too, every start refined: for
     # a member that changes what the modes had to take up everywhere (a factor per specimen)
     restart_modes = False
+    reads_modes = False
+
+    def inverse_clock_slope(self, shapes, name):
+        return None
+
+    def factor_slope(self, rec, shapes, name):
+        return None
+
+    def column_slopes(self, rec, shapes, name):
+        return None
+
+    def floor_slope(self, shapes, name):
+        return None
 
     def extend(self, structure):
         return structure.with_member(self.name)

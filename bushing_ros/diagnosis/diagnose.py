@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import BadInput
-from . import adapters, dataset, evidence, selection, split, verdicts
+from . import adapters, dataset, evidence, residual_portrait, selection, split, verdicts
 from .fit import Fit, Structure, design
 
 # Fewer fit samples than this per baseline parameter (10: g_inf and two modes on d and d^3,
@@ -95,7 +95,7 @@ def _user_split(fit, holdout, rec):
     return fit_ids, ho_ids, "user split (--fit/--holdout)"
 
 
-def _effects(sel, rec, base_pred, base_label):
+def _effects(sel, rec, base_pred, base_label, ho_mask):
     out = []
     for step in sel.named:
         text, figs = adapters.describe(step.name, step, rec, base_pred, base_label)
@@ -108,10 +108,13 @@ def _effects(sel, rec, base_pred, base_label):
                         "evidence": f"held-out residual RMS {sel.rms_ratio_final:.2f} x noise: "
                                     "at the noise level; no catalogue entry passes"})
         elif name == "unexplained":
+            what = residual_portrait.portrait(rec, sel.final.prediction, ho_mask)
             out.append({"name": name, "parameters": {}, "figures": [],
                         "evidence": f"held-out residual RMS {sel.rms_ratio_final:.2f} x noise, "
                                     f"lag-1 autocorrelation {sel.rho1_final:.2f}: structured, "
-                                    "and no catalogue entry explains it"})
+                                    "and no catalogue entry explains it"
+                                    + (f". {what['sentence']}" if what else ""),
+                        **({"residual": what} if what else {})})
         elif name == "inconclusive":
             q = sel.open_question
             out.append({"name": name, "parameters": {}, "figures": [],
@@ -183,7 +186,7 @@ def run(campaign, fit=None, holdout=None, max_rate_hz=dataset.DEFAULT_MAX_RATE_H
                                                                scored)
     summary = {
         "verdict": sel.verdict,
-        "effects": _effects(sel, rec, base_pred, base_label),
+        "effects": _effects(sel, rec, base_pred, base_label, ho_mask),
         "baseline": sel.baseline_label,
         "baseline_error_pct": base_err,
         "extended_error_pct": ext_err,

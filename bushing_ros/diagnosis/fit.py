@@ -4,8 +4,8 @@ The model is run over the whole record (rests included), so every test inherits 
 of the tests before it; only the samples of the fitting tests enter the loss. For fixed shape
 parameters the force is linear in the amplitudes (g_inf, g, the members' own), which are
 solved by least squares; the few shape parameters are searched by `scipy.optimize.least_squares`
-on the projected residual. Which columns a member adds, and how, its candidate says
-(diagnosis/members/, `candidate.Candidate`).
+on the projected residual, with its Jacobian written out (`shape_jacobian`). Which columns a
+member adds, and how, its candidate says (diagnosis/members/, `candidate.Candidate`).
 """
 
 from dataclasses import dataclass, field, replace
@@ -19,7 +19,7 @@ from ..calibration.start_rules import cannot_overtake
 from ..model import family
 from ..model.compiled import jit
 from ..model.mode_columns import RecordSteps
-from . import adapters, columns
+from . import adapters, columns, shape_jacobian
 
 
 @dataclass(frozen=True)
@@ -323,6 +323,54 @@ class MaskedSystem:
         coef = self._solve()
         return self.x @ coef - self.fm
 
+    def jacobian(self, cols, names, rows, k, floor, derivs):
+        """d(residual)/du on the fit rows (m x shapes) for the design cols (`residual`'s or
+        `floored_residual`'s) and each shape's derivative columns and floor slope
+        (`shape_jacobian.derivative_columns`): Golub and Pereyra's exact form
+        (shape_jacobian's module note), with the residual's own amplitudes and active set."""
+        changed = self._gather(cols, names, rows)
+        if changed:
+            _normal_update(self.x, np.array(changed, dtype=np.int64), self.fm, self.gram,
+                           self.rhs)
+        idx = self.rows if rows is None else rows[self.rows]
+        n, p = self.x.shape
+        below = None
+        if floor is None:
+            x, gram, coef = self.x, self.gram, self._solve()
+            fm = self.fm
+        else:   # the censored fit's active set: no material columns on the rows below
+            every = np.ones(n, dtype=bool)
+            coef = solve_floored(self.x, self.fm, every, k, floor)
+            below = self.x[:, :k] @ coef[:k] < floor
+            x = np.array(self.x, order="F")
+            x[below, :k] = 0.0
+            fm = np.where(below, self.fm - floor, self.fm)
+            gram, rhs = np.zeros((p, p)), np.zeros(p)
+            _normal_update(x, np.arange(p, dtype=np.int64), fm, gram, rhs)
+        r = _times(x, coef) - fm
+        diag = np.diag(gram)
+        live = diag > 0.0
+        jac = np.zeros((n, len(derivs)))
+        if not live.any():
+            return jac
+        scale = np.sqrt(diag[live] / n)
+        solve = _gram_solver(gram[np.ix_(live, live)] / np.outer(scale, scale))
+        xl = x if live.all() else np.asfortranarray(x[:, live])
+        for s, (dcols, dfloor, _written) in enumerate(derivs):
+            v = np.zeros(n)
+            w = np.zeros(p)
+            for j, col in dcols:
+                dj = np.ascontiguousarray(col[idx], dtype=float)
+                if below is not None and j < k:
+                    dj[below] = 0.0
+                v += dj * coef[j]
+                w[j] = _dot(dj, r)
+            if below is not None and dfloor:
+                v[below] += dfloor     # the floor's own change, on the rows it holds
+            b = (_transposed_times(xl, v) + w[live]) / scale
+            jac[:, s] = v - _times(xl, solve(b) / scale)
+        return jac
+
     def _gather(self, cols, names, rows):
         """The changed columns' fit rows into the kept matrix; their indices."""
         fresh = self.names != list(names) or len(self.src) != len(cols)
@@ -366,6 +414,20 @@ class MaskedSystem:
         return coef
 
 
+def _gram_solver(gram):
+    """b -> G^-1 b for a scaled Gram matrix; G^+ b (eigenvalues below 1e-13 of the largest
+    dropped) where the columns are dependent, as the amplitudes' own solve then takes the
+    least-squares solution (`MaskedSystem._solve`)."""
+    try:
+        cho = scipy.linalg.cho_factor(gram, check_finite=False)
+        return lambda b: scipy.linalg.cho_solve(cho, b, check_finite=False)
+    except np.linalg.LinAlgError:
+        w, v = scipy.linalg.eigh(gram, check_finite=False)
+        keep = w > 1e-13 * max(float(w[-1]), 0.0)
+        vk, wk = v[:, keep], w[keep]
+        return lambda b: vk @ ((vk.T @ b) / wk)
+
+
 @jit
 def _normal_update(x, changed, f, gram, rhs):
     """gram[:, c] = gram[c, :] = x^T x[:, c] and rhs[c] = x[:, c]^T f for each c in changed,
@@ -385,6 +447,26 @@ def _normal_update(x, changed, f, gram, rhs):
 
 
 @jit
+def _dot(a, b):
+    """a . b, a plain sum in order (BLAS's dot is threaded: other bits with other threads)."""
+    s = 0.0
+    for k in range(a.size):
+        s += a[k] * b[k]
+    return s
+
+
+@jit
+def _times(x, w):
+    """x w, each row's sum over the columns in order (x in Fortran order)."""
+    n, p = x.shape
+    out = np.zeros(n)
+    for c in range(p):
+        for k in range(n):
+            out[k] += x[k, c] * w[c]
+    return out
+
+
+@jit
 def _transposed_times(x, v):
     """x^T v, each entry a plain sum over the rows in order (as `_normal_update`)."""
     n, p = x.shape
@@ -396,6 +478,10 @@ def _transposed_times(x, v):
         out[c] = s
     return out
 
+
+# the shape search's Jacobian: "exact" (`shape_jacobian`), or "2-point" (least_squares' own
+# forward differences of the whole residual, kept for the benchmark that sets them side by side)
+JACOBIAN = "exact"
 
 MAX_FLOOR_ROUNDS = 25     # active-set rounds of the floored fit (it settles in a few)
 
@@ -478,12 +564,21 @@ def fit(structure: Structure, rec: Record, mask, start: dict, bounds: dict,
             return system.residual(cols, names_, rows)
         return system.floored_residual(cols, names_, rows, k, floor)   # a censored fit
 
+    def jacobian(u):
+        shapes = from_u(u)
+        floor = floor_of(structure, shapes)
+        cols, names_, k, rows = design_columns(structure, shapes, rec)
+        derivs = shape_jacobian.derivative_columns(design_columns, floor_of, structure,
+                                                   from_u, rec, u, lo, hi, cols, names_, floor)
+        return system.jacobian(cols, names_, rows, k, floor, derivs)
+
     ended = ""
     if names:
         callback = (None if give_up_above is None else
                     cannot_overtake(0.5 * give_up_above, max_nfev))
-        sol = least_squares(residual, u0, bounds=(lo, hi), method="trf", x_scale=1.0,
-                            diff_step=1e-4, max_nfev=max_nfev, callback=callback)
+        sol = least_squares(residual, u0, jac=jacobian if JACOBIAN == "exact" else "2-point",
+                            bounds=(lo, hi), method="trf", x_scale=1.0, diff_step=1e-4,
+                            max_nfev=max_nfev, callback=callback)
         u = sol.x
         if sol.status == -2:
             ended = (f"ended after {sol.nfev} evaluations: its fit-test SSE "

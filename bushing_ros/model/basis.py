@@ -14,13 +14,13 @@ The same Python expression is evaluated on floats (one sample, `BushingState.ste
 arrays (a whole record, `simulate`) so that both give bit-identical results.
 """
 
-import hashlib
 import math
 from dataclasses import dataclass, field
 from math import comb, exp, expm1
 
 import numpy as np
 
+from .compiled import jit
 from .exact_kernels import X_TAYLOR, exprel_neg, phi, phi_taylor, phi_upto
 
 
@@ -66,6 +66,14 @@ class Monomial:
             else:
                 acc = acc + coeffs[j] * dpow
         return acc
+
+    def increment_slope(self, d0, d1, x):
+        """dI/dx of the exact increment over each step (x = dt / tau; arrays or floats): as
+        phi_j' = -phi_{j+1}, the increment's own form with the weights of the phi one up."""
+        n = self.power
+        x = np.asarray(x, dtype=float)
+        return self.increment(d0, d1, [-(n * comb(n - 1, j) * (-1.0) ** j) * phi(j + 1, x)
+                                       for j in range(n)])
 
     def unit_scale(self, units_per_metre: float) -> float:
         """Factor that turns a coefficient per unit^n into one per m^n (mm: 1000.0**n)."""
@@ -283,6 +291,21 @@ _PIECE_X, _PIECE_STRETCH = 0.5, 0.02
 _SERIES_X, _SERIES_TERMS, _SERIES_MIN_STEPS = 1.0, 26, 64
 
 
+@jit
+def _moment_series(mom, xn):
+    """sum_k xn^k / k! mom[k] at every step by Horner (xn = -x): per step the float operations
+    of the array form acc *= xn / k; acc += mom[k - 1], in one pass instead of 2 per term."""
+    terms, n = mom.shape
+    out = np.empty(n)
+    for i in range(n):
+        acc = mom[terms - 1, i]
+        for k in range(terms - 1, 0, -1):
+            acc = acc * (xn[i] / k)
+            acc = acc + mom[k - 1, i]
+        out[i] = acc
+    return out
+
+
 @dataclass(frozen=True)
 class StretchLaw:
     """A uniaxial hyperelastic term of an incompressible elastomer, in the stretch
@@ -314,7 +337,7 @@ class StretchLaw:
             raise ValueError(f"unknown stretch law {self.kind!r} (known: {STRETCH_KINDS})")
         if not self.name:
             object.__setattr__(self, "name", self.kind)
-        object.__setattr__(self, "_series_cache", {})
+        object.__setattr__(self, "_series_cache", [])
 
     def _parts(self, d):
         lam = 1.0 + np.asarray(d, dtype=float) / self.gauge_length_m
@@ -398,16 +421,52 @@ class StretchLaw:
             mom = self._moments(d0, d1)
             if not near.all():
                 mom = mom[:, near]
-            xn = -x[near]
-            acc = mom[-1].copy()
-            for k in range(_SERIES_TERMS - 1, 0, -1):
-                acc *= xn / k
-                acc += mom[k - 1]
-            out[near] = acc
+            out[near] = _moment_series(np.ascontiguousarray(mom), -x[near])
         if not near.all():
             far = ~near
             out[far] = self._increment(d0[far], d1[far], x[far])
         return out
+
+    def increment_slope(self, d0, d1, x):
+        """dI/dx of each step's increment: -delta int_0^1 (1 - u) e^{-x (1 - u)} f'(d0 + u delta)
+        du, where x <= _SERIES_X by the series of the moments one up (I' = -sum_k (-x)^k / k!
+        M_{k+1}: the series of `increment_array` differentiated term by term), elsewhere by the
+        pieces of `_increment` differentiated (`_slope_pieces`)."""
+        d0, d1, x = np.broadcast_arrays(np.asarray(d0, float), np.asarray(d1, float),
+                                        np.asarray(x, float))
+        d0, d1, x = np.atleast_1d(d0), np.atleast_1d(d1), np.atleast_1d(x)
+        near = x <= _SERIES_X
+        out = np.empty(d0.shape)
+        if near.any():
+            mom = self._moments(d0, d1)
+            if not near.all():
+                mom = mom[:, near]
+            out[near] = -_moment_series(np.ascontiguousarray(mom[1:]), -x[near])
+        if not near.all():
+            far = np.flatnonzero(~near)
+            m = self.pieces(d0[far], d1[far], x[far])
+            for mk in np.unique(m).tolist():
+                at = far[m == mk]
+                out[at] = self._slope_pieces(d0[at], d1[at], x[at], int(mk))
+        return out
+
+    def _slope_pieces(self, d0, d1, x, m):
+        """d/dx of `_increment_pieces` (the same pieces and rule): with xp = x / m, each piece
+        acc <- e^{-xp} acc + dp inner, so acc' <- e^{-xp} (acc' - acc / m) + dp inner'."""
+        xp, dp = x / m, (d1 - d0) / m
+        one_minus = 1.0 - _GL_U
+        e = np.exp(-xp[..., None] * one_minus)
+        acc = np.zeros(dp.shape)
+        dacc = np.zeros(dp.shape)
+        for k in range(m):
+            a = d0 + k * dp
+            fd = e * self.derivative(a[..., None] + _GL_U * dp[..., None])
+            inner = fd @ _GL_W
+            dinner = -(fd * one_minus) @ _GL_W / m
+            ex = np.exp(-xp)
+            dacc = ex * (dacc - acc / m) + dp * dinner
+            acc = ex * acc + dp * inner
+        return dacc
 
     def increment_once(self, d0, d1, coeffs):
         """`increment_array` for steps asked for once (a delayed record's partial steps, new
@@ -419,11 +478,11 @@ class StretchLaw:
         (rows: k), by the 16-point rule on the stretch pieces of `pieces` (x plays no part):
         I(x) = sum_k (-x)^k / k! M_k, whose terms fall (|M_k| <= |M_0|: every law's f' >= 0;
         x <= 1) and whose tail after _SERIES_TERMS is below 1 / _SERIES_TERMS! ~ 1e-26 of
-        M_0. Kept for the last few records asked for (by their bytes)."""
-        key = hashlib.blake2b(d0.tobytes() + d1.tobytes(), digest_size=16).digest()
-        hit = self._series_cache.get(key)
-        if hit is not None:
-            return hit
+        M_0. Kept for the last few records asked for, found by their values (a comparison
+        costs a hundredth of hashing the steps)."""
+        for k0, k1, hit in self._series_cache:
+            if k0.shape == d0.shape and np.array_equal(k0, d0) and np.array_equal(k1, d1):
+                return hit
 
         delta = d1 - d0
         m = self.pieces(d0, d1, np.zeros_like(d0))
@@ -443,7 +502,7 @@ class StretchLaw:
         mom *= delta
         if len(self._series_cache) >= 8:
             self._series_cache.clear()
-        self._series_cache[key] = mom
+        self._series_cache.append((d0.copy(), d1.copy(), mom))
         return mom
 
     def advance_reduced(self, hs: list, taus: tuple, d0: float, d1: float, dpsi: float):

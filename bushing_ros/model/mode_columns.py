@@ -31,6 +31,7 @@ from scipy.signal import lfilter
 from .basis import get_basis
 from .compiled import jit
 from .exact_kernels import TAYLOR, X_TAYLOR, decay, kummer_sum
+from .exact_kernels import phi as phi_of
 from .record_rules import fresh_starts
 from .step_runs import run_edges
 
@@ -380,3 +381,51 @@ def _scan_loop(a, u, out):
     for i in range(u.size):
         h = a[i] * h + u[i]
         out[i] = h
+
+
+def mode_derivative(h, x, dx, slope, fresh):
+    """dh/dtheta of a unit mode column h (`RecordSteps.column`, `stepwise_column`) whose step
+    ending at sample i has x[i] = dpsi[i] / tau, dx[i] = dx[i]/dtheta and the increment's slope
+    dI/dx = slope[i] (`increment_slope`): the recursion h[i] = e^{-x} h[i-1] + I(x)
+    differentiated, itself a hereditary column of the same decays,
+        g[i] = e^{-x[i]} g[i-1] + dx[i] (slope[i] - e^{-x[i]} h[i-1]),
+    and 0 at a fresh sample (h = f(d) there). theta = ln tau: dx = -x. One compiled pass."""
+    out = np.empty(h.size)
+    _mode_derivative_loop(np.ascontiguousarray(h, dtype=float),
+                          np.ascontiguousarray(x, dtype=float),
+                          np.ascontiguousarray(dx, dtype=float),
+                          np.ascontiguousarray(slope, dtype=float),
+                          np.ascontiguousarray(fresh, dtype=np.bool_), out)
+    return out
+
+
+@jit
+def _mode_derivative_loop(h, x, dx, slope, fresh, out):
+    g = 0.0
+    for i in range(h.size):
+        if fresh[i]:
+            g = 0.0
+        else:
+            a = math.exp(-x[i])
+            g = a * g + dx[i] * (slope[i] - a * h[i - 1])
+        out[i] = g
+
+
+def tau_derivative_inputs(steps: RecordSteps, basis_name, tau):
+    """(x, slope, fresh) of a plain-clock unit mode over a prepared record, for
+    `mode_derivative` (None: the basis has no `increment_slope`)."""
+    basis = get_basis(basis_name)
+    if not hasattr(basis, "increment_slope"):
+        return None
+    inv = np.repeat(steps.inv_run, steps.run_lengths)
+    xs = steps.steps / tau
+    if hasattr(basis, "power"):    # the few distinct steps' phis, spread to the samples
+        n = basis.power
+        dc = [np.asarray(-(n * comb(n - 1, j) * (-1.0) ** j) * phi_of(j + 1, xs))[inv]
+              for j in range(n)]
+        slope = sum(c * p for c, p in zip(dc, steps.parts(basis_name)))
+    else:
+        slope = basis.increment_slope(steps.d0, steps.d, xs[inv])
+    fresh = np.zeros(steps.d.size, dtype=bool)
+    fresh[np.array(steps.fresh, dtype=int)] = True
+    return xs[inv], slope, fresh

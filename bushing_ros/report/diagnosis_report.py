@@ -53,6 +53,39 @@ def _residual_vs_d_and_rate(out, rec, base, ext):
             "fast modes)")
 
 
+def _residual_portrait(out, effect):
+    """An `unexplained` verdict's residual binned against rate, force level, time since the
+    last reversal and the test's position (diagnosis/residual_portrait.py), each panel with
+    the share of the residual's mean square its bin means carry."""
+    p = effect.get("residual")
+    if not p:
+        return None
+    keys = [k for k in ("rate", "force", "since_reversal", "position") if k in p]
+    fig, ax = figures.plt.subplots(1, len(keys), figsize=(4 * len(keys), 3.5), squeeze=False,
+                                   sharey=True)
+    scale = {"rate": (1.0 / MM, "mm/s"), "force": (1.0, "N"), "since_reversal": (1.0, "s"),
+             "position": (1.0, "test")}
+    for a, k in zip(ax[0], keys):
+        f, unit = scale[k]
+        bins = p[k]["bins"]
+        if k == "position":
+            x = np.arange(len(bins))
+            a.set_xticks(x, [b.get("test_id", "") for b in bins], rotation=60, fontsize=6)
+        else:
+            x = np.array([0.5 * (b["lo"] + b["hi"]) * f for b in bins])
+        a.errorbar(x, [b["mean_N"] for b in bins], yerr=[2.0 * b["se_N"] for b in bins],
+                   fmt="o-", ms=4, capsize=2)
+        a.axhline(0.0, color="0.6", lw=0.7)
+        a.set_xlabel(f"{p[k]['label']} ({unit})" if k != "position" else p[k]["label"],
+                     fontsize=8)
+        a.set_title(f"share {p[k]['share']:.0%}; {p[k]['direction']}", fontsize=9)
+    ax[0][0].set_ylabel("held-out residual, measured − model (N)\nbin mean ± 2 s.e.")
+    figures.save(fig, out / "residual_portrait.png")
+    return ("residual_portrait.png", "what the held-out residual left by the final model "
+            "follows: its mean per bin of each feature (share: of its mean square, carried by "
+            "the bin means). " + p["sentence"])
+
+
 def _loops(out, rec, base, ext):
     tri = [s.test_id for s in rec.segments if s.kind == "triangle"]
     if not tri:
@@ -187,6 +220,9 @@ def write_report(diag, out_dir) -> Path:
                   f"({', '.join(pm['heldout_tests'])}); the search starts from: "
                   f"{s['baseline']}", ""]
     lines += ["## Verdict and named causes", ""]
+    for k, e in enumerate(s["effects"]):
+        if e["name"] == "unexplained" and k >= len(causes):
+            causes += [None] * (k - len(causes)) + [_residual_portrait(out, e)]
     for e, fig in zip(s["effects"], causes + [None] * len(s["effects"])):
         lines.append(f"- **{e['name']}**: {e['evidence']}"
                      + (f" Parameters: {e['parameters']}" if e["parameters"] else ""))

@@ -26,6 +26,10 @@ class ShiftCandidate(Candidate):
             return None
         return lambda d: member.inverse_shift(d, c)
 
+    def inverse_clock_slope(self, shapes, name):
+        c = shapes["shift_c"]
+        return lambda d: member.inverse_shift_slope(d, c)
+
     def kernel_from_fit(self, amplitudes, shapes):
         return member.ShiftFactor(shapes["shift_c"], member.D_REF_M)
 

@@ -27,6 +27,10 @@ class FrictionCandidate(Candidate):
         return [("friction.force_N", rec.cached(("fr", y), lambda: member.friction_column(
             rec.d, y, rec.from_rest)))]
 
+    def column_slopes(self, rec, shapes, name):
+        y = shapes["friction_slip_m"]
+        return [("friction.force_N", member.friction_slope(rec.d, y, rec.from_rest))]
+
     def kernel_from_fit(self, amplitudes, shapes):
         return member.DahlFriction(amplitudes["friction.force_N"], shapes["friction_slip_m"])
 

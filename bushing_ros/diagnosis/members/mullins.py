@@ -31,6 +31,14 @@ class MullinsCandidate(Candidate):
         return 1.0 - shapes["mullins_softening"] * rec.cached(
             ("m", w), lambda: member.mullins_softness(rec.d, w, rec.from_rest))
 
+    def factor_slope(self, rec, shapes, name):
+        w = shapes["mullins_width_m"]
+        if name == "mullins_softening":
+            return -rec.cached(("m", w), lambda: member.mullins_softness(rec.d, w,
+                                                                         rec.from_rest))
+        return -shapes["mullins_softening"] * rec.cached(
+            ("m'", w), lambda: member.mullins_softness_slope(rec.d, w, rec.from_rest))
+
     def kernel_from_fit(self, amplitudes, shapes):
         return member.MullinsSoftening(shapes["mullins_softening"], shapes["mullins_width_m"])
 

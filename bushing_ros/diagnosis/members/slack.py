@@ -76,6 +76,9 @@ class SlackCandidate(Candidate):
     def floor_n(self, shapes):
         return -shapes["slack_buckling_N"]
 
+    def floor_slope(self, shapes, name):
+        return -1.0
+
     def kernel_from_fit(self, amplitudes, shapes):
         return member.Slack(shapes["slack_buckling_N"])
 

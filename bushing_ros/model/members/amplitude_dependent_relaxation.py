@@ -58,6 +58,12 @@ def inverse_shift(d, c: float):
     return np.exp(np.log(10.0) * c * (np.asarray(d, dtype=float) / D_REF_M) ** 2)
 
 
+def inverse_shift_slope(d, c: float):
+    """d/dc of `inverse_shift`: ln 10 (d / D_REF)^2 / a(d)."""
+    r2 = (np.asarray(d, dtype=float) / D_REF_M) ** 2
+    return np.log(10.0) * r2 * inverse_shift(d, c)
+
+
 MEMBER = Member(
     name=NAME, kind="material", kernel=ShiftFactor, linearised=True,
     where="relaxation curves at different d that do not collapse",

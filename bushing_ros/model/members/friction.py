@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..compiled import jit
 from ..member import Bound, Member, Parameter
 from ..record_rules import fresh_starts
 
@@ -65,25 +66,64 @@ class DahlFriction:
         return f + np.array(out), ff
 
 
-def friction_column(d, slip_m: float, from_rest=(0,)):
-    """Dahl element normalised to +-1 (`dahl` with z_max = 1), decays vectorised;
-    z = 0 and d = 0 before the first sample and every from_rest sample."""
+def _steps(d, slip_m, from_rest):
+    """Each step's direction, |delta| and decay exp(-|delta| / slip) (numpy's exp: the column's
+    bits), and the fresh samples (a step from d = 0, z = 0 before it)."""
     d = np.asarray(d, dtype=float)
     fresh = fresh_starts(from_rest, d.size)
     prev = np.concatenate(([0.0], d[:-1]))
     prev[fresh] = 0.0
     steps = d - prev
-    sgn = np.sign(steps).tolist()
-    dec = np.exp(-np.abs(steps) / slip_m).tolist()
-    out = np.empty(len(d))
-    starts = set(fresh)
-    z = 0.0
-    for i, (s, e) in enumerate(zip(sgn, dec)):
-        if i in starts:
-            z = 0.0
-        z = dahl(z, s, e, 1.0)
-        out[i] = z
+    is_fresh = np.zeros(d.size, dtype=np.bool_)
+    is_fresh[np.array(fresh, dtype=int)] = True
+    size = np.abs(steps)
+    return np.sign(steps), size, np.exp(-size / slip_m), is_fresh
+
+
+def friction_column(d, slip_m: float, from_rest=(0,)):
+    """Dahl element normalised to +-1 (`dahl` with z_max = 1), decays vectorised;
+    z = 0 and d = 0 before the first sample and every from_rest sample."""
+    sgn, _size, dec, fresh = _steps(d, slip_m, from_rest)
+    out = np.empty(sgn.size)
+    _dahl_loop(sgn, dec, fresh, out)
     return out
+
+
+@jit
+def _dahl_loop(sgn, dec, fresh, out):
+    """`dahl` (z_max = 1) sample after sample: its float operations, compiled."""
+    z = 0.0
+    for i in range(sgn.size):
+        if fresh[i]:
+            z = 0.0
+        s = sgn[i]
+        if s != 0.0:
+            z = s + (z - s) * dec[i]
+        out[i] = z
+
+
+def friction_slope(d, slip_m: float, from_rest=(0,)):
+    """d z / d slip of `friction_column` (1/m): the Dahl step differentiated, with
+    de/dslip = e |delta| / slip^2 for its decay e, so dz1 = e dz0 + (z0 - c) de on a moving
+    step and dz1 = dz0 on a hold; 0 before a fresh start."""
+    sgn, size, dec, fresh = _steps(d, slip_m, from_rest)
+    out = np.empty(sgn.size)
+    _dahl_slope_loop(sgn, dec, dec * size / (slip_m * slip_m), fresh, out)
+    return out
+
+
+@jit
+def _dahl_slope_loop(sgn, dec, ddec, fresh, out):
+    z = 0.0
+    dz = 0.0
+    for i in range(sgn.size):
+        if fresh[i]:
+            z, dz = 0.0, 0.0
+        s = sgn[i]
+        if s != 0.0:
+            dz = dec[i] * dz + (z - s) * ddec[i]
+            z = s + (z - s) * dec[i]
+        out[i] = dz
 
 
 MEMBER = Member(

@@ -54,17 +54,29 @@ class MullinsSoftening:
         return f, float(d_max[-1])
 
 
-def mullins_softness(d, width_m: float, from_rest=(0,)):
-    """erf((d_max - |d|) / width), d_max = largest |d| so far since the last fresh start (the
-    family's Mullins factor)."""
-    from scipy.special import erf
-
+def _below_max(d, from_rest):
+    """d_max - |d|, d_max the largest |d| so far since the last fresh start (m)."""
     ad = np.abs(np.asarray(d, dtype=float))
     fresh = fresh_starts(from_rest, ad.size)
     d_max = np.empty_like(ad)
     for i0, i1 in zip(fresh, fresh[1:] + [ad.size]):
         d_max[i0:i1] = np.maximum.accumulate(ad[i0:i1])
-    return erf((d_max - ad) / width_m)
+    return d_max - ad
+
+
+def mullins_softness(d, width_m: float, from_rest=(0,)):
+    """erf((d_max - |d|) / width), d_max = largest |d| so far since the last fresh start (the
+    family's Mullins factor)."""
+    from scipy.special import erf
+
+    return erf(_below_max(d, from_rest) / width_m)
+
+
+def mullins_softness_slope(d, width_m: float, from_rest=(0,)):
+    """d/d width of `mullins_softness` (1/m): -(2 / sqrt(pi)) exp(-(q / w)^2) q / w^2 with
+    q = d_max - |d|."""
+    q = _below_max(d, from_rest) / width_m
+    return -(2.0 / np.sqrt(np.pi)) * np.exp(-q * q) * q / width_m
 
 
 MEMBER = Member(

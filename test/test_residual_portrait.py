@@ -1,0 +1,89 @@
+"""What an `unexplained` residual follows (diagnosis/residual_portrait.py), on residuals built
+to follow one feature each, on white noise (nothing), and through `diagnose` and its report
+on a campaign no member explains (backlash)."""
+
+import numpy as np
+import pytest
+
+from bushing_ros import synth
+from bushing_ros.diagnosis import dataset, diagnose, residual_portrait
+from bushing_ros.report.diagnosis_report import write_report
+
+SEED = 20261226
+
+
+@pytest.fixture(scope="module")
+def record():
+    camp, _truth = synth.generate([], seed=SEED, rate_hz=10.0, noise_n=0.0)
+    return dataset.to_record(camp)
+
+
+def _portrait(rec, residual, noise=0.5, seed=1):
+    rng = np.random.default_rng(seed)
+    r = residual + rng.normal(0.0, noise, residual.size)
+    mask = rec.mask_of([s.test_id for s in rec.segments])
+    return residual_portrait.portrait(rec, rec.f - r, mask)
+
+
+def _top(p):
+    return max((k for k, v in p.items() if isinstance(v, dict)), key=lambda k: p[k]["share"])
+
+
+def test_a_residual_that_follows_the_rate_in_the_motions_sense(record):
+    v = residual_portrait._rates(record)
+    p = _portrait(record, 3.0 * v / np.max(np.abs(v)))
+    assert _top(p) == "rate" and p["rate"]["direction"] == "rises"
+    assert p["sentence"].startswith("The held-out residual follows the displacement rate")
+
+
+def test_a_residual_that_follows_the_force_level(record):
+    p = _portrait(record, 0.01 * np.abs(record.f))
+    assert _top(p) == "force" and p["force"]["direction"] == "rises"
+
+
+def test_a_residual_that_decays_after_each_reversal(record):
+    since = residual_portrait._since_reversal(record, residual_portrait._rates(record))
+    p = _portrait(record, 5.0 * np.exp(-since / 1.0))
+    assert _top(p) == "since_reversal" and p["since_reversal"]["direction"] == "falls"
+
+
+def test_a_residual_that_grows_from_test_to_test(record):
+    index = np.zeros(len(record.t))
+    for k, seg in enumerate(record.segments):
+        index[seg.rows] = k
+    p = _portrait(record, 0.5 * index)
+    assert _top(p) == "position" and p["position"]["direction"] == "rises"
+    ids = [b["test_id"] for b in p["position"]["bins"]]
+    assert ids == [s.test_id for s in record.segments]
+
+
+def test_white_noise_follows_nothing(record):
+    p = _portrait(record, np.zeros(len(record.t)), noise=2.0, seed=5)
+    assert all(v["share"] < residual_portrait.FOLLOWS for v in p.values() if isinstance(v, dict))
+    assert p["sentence"].startswith("The held-out residual follows none of")
+
+
+def test_since_reversal_counts_from_the_last_change_of_direction():
+    class Rec:
+        t = np.arange(8, dtype=float)
+        from_rest = [0]
+        segments = []
+
+    v = np.array([0.0, 1.0, 1.0, 0.0, 0.0, -1.0, -1.0, 1.0])
+    # reversals between samples 4-5 (the hold continues the last motion's time) and 6-7
+    assert residual_portrait._since_reversal(Rec, v).tolist() == [0, 1, 2, 3, 4, 1, 2, 1]
+
+
+def test_an_unexplained_diagnosis_carries_the_portrait_to_json_and_report(tmp_path):
+    camp, _truth = synth.generate(["backlash"], seed=SEED + 13, rate_hz=10.0, noise_n=0.5)
+    diag = diagnose.run(camp)
+    s = diag.summary
+    assert s["verdict"] == ["unexplained"]
+    (e,) = s["effects"]
+    p = e["residual"]
+    assert p["sentence"] in e["evidence"]
+    # backlash: the force is lost right after each reversal, while the gap is crossed
+    assert p["since_reversal"]["share"] >= residual_portrait.FOLLOWS
+    assert p["since_reversal"]["direction"] == "falls"
+    text = write_report(diag, tmp_path).read_text()
+    assert "residual_portrait.png" in text and (tmp_path / "residual_portrait.png").stat().st_size
