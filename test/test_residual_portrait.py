@@ -25,8 +25,11 @@ def _portrait(rec, residual, noise=0.5, seed=1):
     return residual_portrait.portrait(rec, rec.f - r, mask)
 
 
+FEATURES = [f[0] for f in residual_portrait.FEATURES]
+
+
 def _top(p):
-    return max((k for k, v in p.items() if isinstance(v, dict)), key=lambda k: p[k]["share"])
+    return max((k for k in FEATURES if k in p), key=lambda k: p[k]["share"])
 
 
 def test_a_residual_that_follows_the_rate_in_the_motions_sense(record):
@@ -59,8 +62,29 @@ def test_a_residual_that_grows_from_test_to_test(record):
 
 def test_white_noise_follows_nothing(record):
     p = _portrait(record, np.zeros(len(record.t)), noise=2.0, seed=5)
-    assert all(v["share"] < residual_portrait.FOLLOWS for v in p.values() if isinstance(v, dict))
+    assert all(p[k]["share"] < residual_portrait.FOLLOWS for k in FEATURES + ["offset"])
     assert p["sentence"].startswith("The held-out residual follows none of")
+
+
+def test_a_common_offset_is_said_first_and_not_counted_for_the_features(record):
+    p = _portrait(record, np.full(len(record.t), 3.0))
+    assert p["offset"]["share"] > 0.9 and abs(p["offset"]["mean_N"] - 3.0) < 0.05
+    assert all(p[k]["share"] < residual_portrait.FOLLOWS for k in FEATURES)
+    assert p["sentence"].startswith("The held-out residual has a common offset of +")
+    assert f"{p['offset']['mean_N']:+.3g} N" in p["sentence"]
+
+
+def test_one_pull_one_way_says_what_it_cannot_tell_apart():
+    """A single slow pull held out (as a tensile test to failure): the force level and the
+    time since the motion started move together, and a force against the motion is the
+    offset; the sentence says both instead of crediting them."""
+    tests = [synth.TestSpec("pull", "unknown", [(0.0, 0.0), (60.0, 8e-3)], {}, rest_s=0.0)]
+    camp, _truth = synth.generate([], seed=SEED, rate_hz=10.0, noise_n=0.0, tests=tests)
+    rec = dataset.to_record(camp)
+    p = _portrait(rec, 0.02 * np.abs(rec.f))
+    assert p["rate"].get("one_direction") is True
+    assert ["force", "since_reversal"] in p["together"]
+    assert "move together" in p["sentence"] and "goes one way only" in p["sentence"]
 
 
 def test_since_reversal_counts_from_the_last_change_of_direction():

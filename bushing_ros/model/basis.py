@@ -418,14 +418,18 @@ class StretchLaw:
         near = x <= _SERIES_X
         out = np.empty(d0.shape)
         if near.any():
-            mom = self._moments(d0, d1)
-            if not near.all():
-                mom = mom[:, near]
-            out[near] = _moment_series(np.ascontiguousarray(mom), -x[near])
+            out[near] = self._moment_series_at(d0, d1, x, near, 0)
         if not near.all():
             far = ~near
             out[far] = self._increment(d0[far], d1[far], x[far])
         return out
+
+    def _moment_series_at(self, d0, d1, x, near, first):
+        """sum_k (-x)^k / k! M_{first + k} at the steps `near` (`_moments`)."""
+        mom = self._moments(d0, d1)
+        if not near.all():
+            mom = mom[:, near]
+        return _moment_series(np.ascontiguousarray(mom[first:]), -x[near])
 
     def increment_slope(self, d0, d1, x):
         """dI/dx of each step's increment: -delta int_0^1 (1 - u) e^{-x (1 - u)} f'(d0 + u delta)
@@ -438,10 +442,7 @@ class StretchLaw:
         near = x <= _SERIES_X
         out = np.empty(d0.shape)
         if near.any():
-            mom = self._moments(d0, d1)
-            if not near.all():
-                mom = mom[:, near]
-            out[near] = -_moment_series(np.ascontiguousarray(mom[1:]), -x[near])
+            out[near] = -self._moment_series_at(d0, d1, x, near, 1)
         if not near.all():
             far = np.flatnonzero(~near)
             m = self.pieces(d0[far], d1[far], x[far])
