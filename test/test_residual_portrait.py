@@ -34,20 +34,29 @@ def _top(p):
 
 def test_a_residual_that_follows_the_rate_in_the_motions_sense(record):
     v = residual_portrait._rates(record)
-    p = _portrait(record, 3.0 * v / np.max(np.abs(v)))
+    # a viscous force left out: 3 N at the median moving rate
+    p = _portrait(record, 3.0 * v / np.median(np.abs(v[v != 0.0])))
     assert _top(p) == "rate" and p["rate"]["direction"] == "rises"
     assert p["sentence"].startswith("The held-out residual follows the displacement rate")
 
 
-def test_a_residual_that_follows_the_force_level(record):
-    p = _portrait(record, 0.01 * np.abs(record.f))
+def test_a_missing_stiffening_odd_in_the_force_is_seen(record):
+    """r ~ d^3 (a stiffening left out) is odd: read by |force| it would cancel in each bin."""
+    p = _portrait(record, 2.0 * (record.d / np.max(np.abs(record.d))) ** 3)
     assert _top(p) == "force" and p["force"]["direction"] == "rises"
+    assert p["force"]["share"] >= residual_portrait.FOLLOWS
 
 
-def test_a_residual_that_decays_after_each_reversal(record):
-    since = residual_portrait._since_reversal(record, residual_portrait._rates(record))
-    p = _portrait(record, 5.0 * np.exp(-since / 1.0))
-    assert _top(p) == "since_reversal" and p["since_reversal"]["direction"] == "falls"
+@pytest.mark.parametrize("odd", [True, False])
+def test_a_residual_that_decays_after_each_reversal(record, odd):
+    """A transient after each reversal, its sign following the new motion (odd) or not."""
+    since, last = residual_portrait._since_reversal(record, residual_portrait._rates(record))
+    p = _portrait(record, 5.0 * np.exp(-since / 1.0) * (last if odd else 1.0))
+    assert p["since_reversal"]["share"] >= residual_portrait.FOLLOWS
+    assert p["since_reversal"]["label"] in p["sentence"].split("Not:")[0]
+    # not asserted: which of the two leads. In these programs the motion goes on after each
+    # reversal and holds come later, so a transient after a reversal also follows the rate
+    # (moving against holding, and its sign): the sentence names both
 
 
 def test_a_residual_that_grows_from_test_to_test(record):
@@ -95,7 +104,9 @@ def test_since_reversal_counts_from_the_last_change_of_direction():
 
     v = np.array([0.0, 1.0, 1.0, 0.0, 0.0, -1.0, -1.0, 1.0])
     # reversals between samples 4-5 (the hold continues the last motion's time) and 6-7
-    assert residual_portrait._since_reversal(Rec, v).tolist() == [0, 1, 2, 3, 4, 1, 2, 1]
+    since, last = residual_portrait._since_reversal(Rec, v)
+    assert since.tolist() == [0, 1, 2, 3, 4, 1, 2, 1]
+    assert last.tolist() == [0, 1, 1, 1, 1, -1, -1, 1]
 
 
 def test_an_unexplained_diagnosis_carries_the_portrait_to_json_and_report(tmp_path):
@@ -108,6 +119,5 @@ def test_an_unexplained_diagnosis_carries_the_portrait_to_json_and_report(tmp_pa
     assert p["sentence"] in e["evidence"]
     # backlash: the force is lost right after each reversal, while the gap is crossed
     assert p["since_reversal"]["share"] >= residual_portrait.FOLLOWS
-    assert p["since_reversal"]["direction"] == "falls"
     text = write_report(diag, tmp_path).read_text()
     assert "residual_portrait.png" in text and (tmp_path / "residual_portrait.png").stat().st_size

@@ -157,9 +157,13 @@ def test_jacobian_on_two_clocks():
     rec = dataset.to_record(_diag_two_clock(camp, truth, "half_rate_13.7ms", 7))
     assert rec.grid is not None
     mask, _ho = _masks(rec)
+    done = set()
     for name, structure, shapes in _member_structures(rec, mask):
         if name.split(":")[0] in ("fast_relaxation", "unrecovered_start", "mullins"):
-            _check(structure, _separated(shapes), rec, mask, name)
+            written = _check(structure, _separated(shapes), rec, mask, name)
+            assert all(written), (name, written)     # on the grid, nothing differenced
+            done.add(name.split(":")[0])
+    assert done == {"fast_relaxation", "unrecovered_start", "mullins"}
 
 
 def test_jacobian_of_a_censored_fit_under_slacks_floor():
@@ -183,7 +187,7 @@ def test_jacobian_of_a_censored_fit_under_slacks_floor():
         x, _names, _k = fit.design_parts(structure, s, rec)
         coef = fit.solve_floored(x, rec.f, mask, k, floor)
         assert np.any(mask & (x[:, :k] @ coef[:k] < floor)), "no row on the floor"
-        _check(structure, s, rec, mask, name)
+        assert all(_check(structure, s, rec, mask, name))
         done += 1
     assert done and cand.name == "slack"
 
@@ -221,3 +225,26 @@ def test_member_slopes_are_their_functions_derivatives():
         e = 1e-6 * x
         fd = (f(x + e) - f(x - e)) / (2.0 * e)
         assert np.max(np.abs(slope - fd)) <= 1e-7 * np.max(np.abs(fd))
+
+
+def test_jacobian_with_a_stretch_law_and_with_a_clock_on_it():
+    """A gauge length offers the stretch laws: the elastic-law variants in stretch (every mode
+    on the law too), and the same with the shift-factor clock on its modes."""
+    from bushing_ros.model.basis import STRETCH_KINDS, make_basis
+
+    _camp, _truth, rec = _record()
+    rec.laws = {k: make_basis(k, gauge_length_m=0.08) for k in STRETCH_KINDS}
+    mask, _ho = _masks(rec)
+    seen = 0
+    for name, structure, shapes in _member_structures(rec, mask):
+        if not name.startswith("elastic_nonlinearity") or not any(
+                b in rec.laws for g in structure.modes for b in g):
+            continue
+        assert all(_check(structure, _separated(shapes), rec, mask, name))
+        clocked = structure.with_member("amplitude_dependent_relaxation")
+        assert all(_check(clocked, {**_separated(shapes), "shift_c": 0.3}, rec, mask,
+                          name + " + clock"))
+        seen += 1
+        if seen == 2:
+            break
+    assert seen == 2

@@ -338,7 +338,9 @@ class MaskedSystem:
         if floor is None:
             x, gram, coef = self.x, self.gram, self._solve()
             fm = self.fm
-        else:   # the censored fit's active set: no material columns on the rows below
+        else:   # the censored fit's active set: no material columns on the rows below (the
+            # residual's own set; where the active-set rounds did not settle, MAX_FLOOR_ROUNDS,
+            # the amplitudes are not quite optimal on it and the formula is approximate)
             every = np.ones(n, dtype=bool)
             coef = solve_floored(self.x, self.fm, every, k, floor)
             below = self.x[:, :k] @ coef[:k] < floor
@@ -415,9 +417,11 @@ class MaskedSystem:
 
 
 def _gram_solver(gram):
-    """b -> G^-1 b for a scaled Gram matrix; G^+ b (eigenvalues below 1e-13 of the largest
-    dropped) where the columns are dependent, as the amplitudes' own solve then takes the
-    least-squares solution (`MaskedSystem._solve`)."""
+    """b -> G^-1 b for a scaled Gram matrix; where the columns are dependent (no Cholesky),
+    G^+ b with the eigenvalues below 1e-13 of the largest dropped. There the amplitudes' own
+    solve (`MaskedSystem._solve`, gelsy on the columns) keeps directions the Gram cannot
+    resolve, so the Jacobian is the nearest well-posed one, not the residual's exact
+    derivative: the search only needs a descent direction there."""
     try:
         cho = scipy.linalg.cho_factor(gram, check_finite=False)
         return lambda b: scipy.linalg.cho_solve(cho, b, check_finite=False)

@@ -54,9 +54,10 @@ def _residual_vs_d_and_rate(out, rec, base, ext):
 
 
 def _residual_portrait(out, effect):
-    """An `unexplained` verdict's residual binned against rate, force level, time since the
-    last reversal and the test's position (diagnosis/residual_portrait.py), each panel with
-    the share of the residual's mean square its bin means carry."""
+    """An `unexplained` verdict's residual binned against the signed rate, model force and
+    time since the last reversal, and the test's position (diagnosis/residual_portrait.py),
+    each panel with the share of the residual's mean square its bin means carry beyond the
+    offset."""
     p = effect.get("residual")
     if not p:
         return None
@@ -79,7 +80,8 @@ def _residual_portrait(out, effect):
         a.set_xlabel(f"{p[k]['label']} ({unit})" if k != "position" else p[k]["label"],
                      fontsize=8)
         a.set_title(f"share {p[k]['share']:.0%}; {p[k]['direction']}", fontsize=9)
-    ax[0][0].set_ylabel("held-out residual, measured − model (N)\nbin mean ± 2 s.e.")
+    ax[0][0].set_ylabel("held-out residual, measured − model (N)\nbin mean ± 2 s.e. "
+                        f"(widened {p.get('se_widened_by', 1.0):.1f}x)")
     figures.save(fig, out / "residual_portrait.png")
     return ("residual_portrait.png", "what the held-out residual left by the final model "
             "follows: its mean per bin of each feature (share: of its mean square, carried by "

@@ -48,6 +48,7 @@ def decay_columns(rec, tau_s):
 
 class UnrecoveredCandidate(Candidate):
     reads_modes = True      # its decay columns take the model's longest time constant
+
     def refusal(self, rec, scales):
         return too_few_zero_spans(rec, MIN_ZERO_SAMPLES, "its decay")
 
