@@ -85,7 +85,7 @@ def _residual_portrait(out, effect):
     figures.save(fig, out / "residual_portrait.png")
     return ("residual_portrait.png", "what the held-out residual left by the final model "
             "follows: its mean per bin of each feature (share: of its mean square, carried by "
-            "the bin means). " + p["sentence"])
+            "the bin means beyond its common offset). " + p["sentence"])
 
 
 def _loops(out, rec, base, ext):
