@@ -304,10 +304,7 @@ class MaskedSystem:
     def floored_residual(self, cols, names, rows, k, floor):
         """The censored fit's residual on the fit rows (`solve_floored` and `floored` on the
         kept rows alone: the same operations on the same rows as on the whole design)."""
-        changed = self._gather(cols, names, rows)
-        if changed:     # kept current for a residual without the floor after it
-            _normal_update(self.x, np.array(changed, dtype=np.int64), self.fm, self.gram,
-                           self.rhs)
+        self._refresh(cols, names, rows)   # kept current for a residual without the floor
         every = np.ones(self.rows.size, dtype=bool)
         coef = solve_floored(self.x, self.fm, every, k, floor)
         return floored(self.x, coef, k, floor) - self.fm
@@ -315,11 +312,7 @@ class MaskedSystem:
     def residual(self, cols, names, rows=None):
         """X_m c - f_m on the fit rows, c the least-squares amplitudes there (`rows`: the
         samples' indices in the columns, a two-clock record's grid rows)."""
-        changed = self._gather(cols, names, rows)
-        if changed:     # the normal equations' rows and columns of the changed columns only
-            # (compiled sums in one order: BLAS would give other bits with other threads)
-            _normal_update(self.x, np.array(changed, dtype=np.int64), self.fm, self.gram,
-                           self.rhs)
+        self._refresh(cols, names, rows)
         coef = self._solve()
         return self.x @ coef - self.fm
 
@@ -328,10 +321,7 @@ class MaskedSystem:
         `floored_residual`'s) and each shape's derivative columns and floor slope
         (`shape_jacobian.derivative_columns`): Golub and Pereyra's exact form
         (shape_jacobian's module note), with the residual's own amplitudes and active set."""
-        changed = self._gather(cols, names, rows)
-        if changed:
-            _normal_update(self.x, np.array(changed, dtype=np.int64), self.fm, self.gram,
-                           self.rhs)
+        self._refresh(cols, names, rows)
         idx = self.rows if rows is None else rows[self.rows]
         n, p = self.x.shape
         below = None
@@ -372,6 +362,15 @@ class MaskedSystem:
             b = (_transposed_times(xl, v) + w[live]) / scale
             jac[:, s] = v - _times(xl, solve(b) / scale)
         return jac
+
+    def _refresh(self, cols, names, rows):
+        """The kept rows and normal equations current for the design cols: the changed
+        columns gathered again and their rows and columns of the normal equations formed
+        (compiled sums in one order: BLAS would give other bits with other threads)."""
+        changed = self._gather(cols, names, rows)
+        if changed:
+            _normal_update(self.x, np.array(changed, dtype=np.int64), self.fm, self.gram,
+                           self.rhs)
 
     def _gather(self, cols, names, rows):
         """The changed columns' fit rows into the kept matrix; their indices."""

@@ -31,6 +31,7 @@ import numpy as np
 
 from ..model.compiled import jit
 from ..model.record_rules import fresh_starts
+from .selection import lag1
 
 BINS = 8
 FOLLOWS = 0.10          # the share from which the residual is said to follow a feature
@@ -83,15 +84,6 @@ def _since_loop(t, sign, starts, out, last):
             last_s = s
         out[i] = t[i] - last_t
         last[i] = last_s
-
-
-def _lag1(r):
-    """Lag-1 autocorrelation of r in its order (0 for fewer than 3 samples)."""
-    if r.size < 3:
-        return 0.0
-    c = r - r.mean()
-    den = float(c @ c)
-    return float(c[1:] @ c[:-1]) / den if den > 0 else 0.0
 
 
 def _ranks(x):
@@ -177,7 +169,7 @@ def portrait(rec, prediction, mask) -> dict | None:
     r = r_all[rows]
     total = float(r @ r)
     offset = float(r.mean())
-    rho = _lag1(r)
+    rho = lag1(r)
     widen = float(np.sqrt((1.0 + min(max(rho, 0.0), 0.99)) / (1.0 - min(max(rho, 0.0), 0.99))))
     out = {"offset": {"mean_N": offset, "share": rows.size * offset ** 2 / total
                       if total > 0 else 0.0},

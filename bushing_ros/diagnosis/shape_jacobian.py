@@ -34,7 +34,7 @@ import numpy as np
 from ..model import family
 from ..model.basis import get_basis
 from ..model.mode_columns import mode_derivative, tau_derivative_inputs
-from ..model.record_rules import fresh_starts
+from ..model.record_rules import fresh_starts, step_starts
 from . import columns
 
 STEP = 1e-4     # the forward step in u, relative to max(1, |u|): least_squares' diff_step
@@ -118,9 +118,8 @@ class _Design:
             return None
         rec = self.rec
         d = np.asarray(rec.d, dtype=float)
-        dprev = _previous(rec)
         dt = np.broadcast_to(np.asarray(rec.steps, dtype=float), d.shape)
-        ddpsi = dt * (ia(dprev) + 4.0 * ia(0.5 * (dprev + d)) + ia(d)) / 6.0
+        ddpsi = columns.reduced_steps(dt, step_starts(d, rec.from_rest), d, ia)
         out = []
         for gi, group in enumerate(self.structure.modes):
             tau = self.shapes[f"tau[{gi}]"]
@@ -159,14 +158,6 @@ class _Design:
         return None
 
 
-def _previous(rec):
-    """d at the start of each step (0 at a fresh sample)."""
-    d = np.asarray(rec.d, dtype=float)
-    dprev = np.concatenate(([0.0], d[:-1]))
-    dprev[fresh_starts(rec.from_rest, d.size)] = 0.0
-    return dprev
-
-
 def _mode_inputs(rec, b, tau, inverse_a, law, basis):
     """(x, slope, fresh) of one unit mode over the record, on `columns.hereditary_column`'s two
     paths: the prepared plain clock, or a step of its own per sample."""
@@ -174,11 +165,9 @@ def _mode_inputs(rec, b, tau, inverse_a, law, basis):
         return tau_derivative_inputs(rec.mode_steps, b, tau)
     d = np.asarray(rec.d, dtype=float)
     dt = np.broadcast_to(np.asarray(rec.steps, dtype=float), d.shape)
-    dprev = _previous(rec)
-    if inverse_a is None:
-        dpsi = np.array(dt, dtype=float)
-    else:   # the reduced step of `columns.hereditary_column`, by the same expression
-        dpsi = dt * (inverse_a(dprev) + 4.0 * inverse_a(0.5 * (dprev + d)) + inverse_a(d)) / 6.0
+    dprev = step_starts(d, rec.from_rest)
+    dpsi = (np.array(dt, dtype=float) if inverse_a is None
+            else columns.reduced_steps(dt, dprev, d, inverse_a))
     x = np.asarray(dpsi, dtype=float) / tau
     fresh = np.zeros(d.size, dtype=bool)
     fresh[np.array(fresh_starts(rec.from_rest, d.size), dtype=int)] = True

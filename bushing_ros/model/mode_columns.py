@@ -32,7 +32,7 @@ from .basis import get_basis
 from .compiled import jit
 from .exact_kernels import TAYLOR, X_TAYLOR, decay, kummer_sum
 from .exact_kernels import phi as phi_of
-from .record_rules import fresh_starts
+from .record_rules import fresh_starts, step_starts
 from .step_runs import run_edges
 
 _TAYLOR_ROWS = np.array(TAYLOR, dtype=float)    # phi_j's Horner coefficients, row j
@@ -68,10 +68,10 @@ class RecordSteps:
         lens = i1s - i0s
         self.run_lengths = lens
         self.steps, self.inv_run = _unique_inverse(dt[i0s])
-        self.d0 = np.concatenate(([0.0], self.d[:-1]))
-        self.d0[fresh] = 0.0
+        self.d0 = step_starts(self.d, self.fresh)
         self._parts = {}
         self._group_parts = {}
+        self._sample_steps = None
         # runs in time order; a long run is filtered with the other long runs of its step (its
         # group): plan_off is its offset in the group's concatenation, -1 for a short run
         is_fresh = np.zeros(n + 1, bool)
@@ -109,6 +109,13 @@ class RecordSteps:
         self.short_group = self.inv_run[sample_run[self.short]]
         self.short_dt = self.steps[self.short_group]
         self.short_fresh = is_fresh[self.short]
+
+    @property
+    def sample_steps(self):
+        """Each sample's index into `steps` (its run's distinct step)."""
+        if self._sample_steps is None:
+            self._sample_steps = np.repeat(self.inv_run, self.run_lengths)
+        return self._sample_steps
 
     @property
     def constant(self) -> bool:
@@ -152,7 +159,7 @@ class RecordSteps:
         """Exact increments of a unit mode at every sample (tau in s); f(d) at fresh ones."""
         basis = get_basis(basis_name)
         coeffs = basis.increment_coefficients(self.steps / tau)
-        inv = np.repeat(self.inv_run, self.run_lengths)
+        inv = self.sample_steps
         if hasattr(basis, "power"):
             inc = sum(np.asarray(c)[inv] * p for c, p in zip(coeffs, self.parts(basis_name)))
         else:
@@ -353,8 +360,7 @@ def stepwise_column(basis, tau, dpsi, d, from_rest=(0,)):
     rounding of `scan`."""
     d = np.asarray(d, dtype=float)
     fresh = fresh_starts(from_rest, d.size)
-    dprev = np.concatenate(([0.0], d[:-1]))
-    dprev[fresh] = 0.0
+    dprev = step_starts(d, fresh)
     x = np.asarray(dpsi, dtype=float) / tau
     w = basis.increment_coefficients(x)
     inc = basis.increment_array(dprev, d, w)
@@ -417,7 +423,7 @@ def tau_derivative_inputs(steps: RecordSteps, basis_name, tau):
     basis = get_basis(basis_name)
     if not hasattr(basis, "increment_slope"):
         return None
-    inv = np.repeat(steps.inv_run, steps.run_lengths)
+    inv = steps.sample_steps
     xs = steps.steps / tau
     if hasattr(basis, "power"):    # the few distinct steps' phis, spread to the samples
         n = basis.power

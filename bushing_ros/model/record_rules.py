@@ -2,6 +2,7 @@
 the robust scale of the load-cell noise estimates.
 
     fresh_starts(from_rest, n) -> [0, i1, i2, ...]   sorted sample indices, each once
+    step_starts(d, from_rest) -> d0                   d at the start of each step (0 fresh)
     mad_sigma(x) -> float                             1.4826 * median |x - median x|
 """
 
@@ -15,6 +16,15 @@ def fresh_starts(from_rest, n: int) -> list:
     """The indices of a record of `n` samples where the specimen starts from rest: 0 (at rest
     before the first sample) and every index of `from_rest` inside [0, n), sorted, each once."""
     return sorted({0, *(int(i) for i in from_rest if 0 <= int(i) < n)})
+
+
+def step_starts(d, from_rest=(0,)):
+    """The displacement at the start of the step ending at each sample: the sample before it,
+    and 0 at every fresh start (the specimen at rest at d = 0 before it)."""
+    d = np.asarray(d, dtype=float)
+    d0 = np.concatenate(([0.0], d[:-1]))
+    d0[fresh_starts(from_rest, d.size)] = 0.0
+    return d0
 
 
 def mad_sigma(x) -> float:

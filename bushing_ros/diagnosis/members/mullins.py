@@ -26,16 +26,17 @@ class MullinsCandidate(Candidate):
         return {"mullins_softening": (-0.5, 0.95),
                 "mullins_width_m": (0.02 * MM * k, 20 * MM * k)}
 
+    @staticmethod
+    def _softness(rec, w):
+        return rec.cached(("m", w), lambda: member.mullins_softness(rec.d, w, rec.from_rest))
+
     def factor(self, rec, shapes):
-        w = shapes["mullins_width_m"]
-        return 1.0 - shapes["mullins_softening"] * rec.cached(
-            ("m", w), lambda: member.mullins_softness(rec.d, w, rec.from_rest))
+        return 1.0 - shapes["mullins_softening"] * self._softness(rec, shapes["mullins_width_m"])
 
     def factor_slope(self, rec, shapes, name):
         w = shapes["mullins_width_m"]
         if name == "mullins_softening":
-            return -rec.cached(("m", w), lambda: member.mullins_softness(rec.d, w,
-                                                                         rec.from_rest))
+            return -self._softness(rec, w)
         return -shapes["mullins_softening"] * rec.cached(
             ("m'", w), lambda: member.mullins_softness_slope(rec.d, w, rec.from_rest))
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..compiled import jit
 from ..member import Bound, Member, Parameter
-from ..record_rules import fresh_starts
+from ..record_rules import fresh_starts, step_starts
 
 NAME = "friction"
 
@@ -71,9 +71,7 @@ def _steps(d, slip_m, from_rest):
     bits), and the fresh samples (a step from d = 0, z = 0 before it)."""
     d = np.asarray(d, dtype=float)
     fresh = fresh_starts(from_rest, d.size)
-    prev = np.concatenate(([0.0], d[:-1]))
-    prev[fresh] = 0.0
-    steps = d - prev
+    steps = d - step_starts(d, fresh)
     is_fresh = np.zeros(d.size, dtype=np.bool_)
     is_fresh[np.array(fresh, dtype=int)] = True
     size = np.abs(steps)
